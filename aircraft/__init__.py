@@ -1,0 +1,1 @@
+"""Shipped JSBSim aircraft models (package data)."""

@@ -1,0 +1,1 @@
+"""Shipped example missions (package data; the YAML files are the content)."""

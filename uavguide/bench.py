@@ -1,0 +1,78 @@
+"""``uavguide bench-step``: guidance step cost per path type and simulation speed.
+
+Prints figures; asserts nothing (timing goals are read, not tested).
+Targets from the foundation issue: GVF step p99 <= 50 us; reduced-order
+simulation real-time factor >= 1000x.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from uavguide.commands import OuterLoopConfig
+from uavguide.guidance.gvf import GvfGains, GvfLaw
+from uavguide.paths.spec import path_from_spec
+from uavguide.types import VehicleState
+
+STEP_TARGET_P99_US = 50.0
+RTF_TARGET = 1000.0
+
+BENCH_PATHS = {
+    "line": {"type": "line", "angle_deg": 45},
+    "circle": {"type": "circle", "radius_m": 80},
+    "ellipse": {"type": "ellipse", "semi_major_m": 120, "semi_minor_m": 60, "rotation_deg": 30},
+    "sinusoid": {"type": "sinusoid", "amplitude_m": 50, "omega_rad_m": 0.0251},
+    "cassini": {"type": "cassini", "a_m": 110, "c_m": 109},
+    "figure8": {"type": "figure8", "half_length_m": 150, "half_width_m": 60},
+    "expression": {"type": "expression", "expression": "(x/100)**4 + (y/100)**4 - 1"},
+    "moving circle": {"type": "circle", "radius_m": 80,
+                      "frame": {"origin_m": [0, 0], "velocity_m_s": [1, 2], "rotation_deg": 20}},
+}
+
+
+def time_law_steps(spec: dict, samples: int, seed: int = 0) -> np.ndarray:
+    """Per-step wall time (us) of GvfLaw.step at random states within 200 m of the origin."""
+    law = GvfLaw(path_from_spec(spec), GvfGains(0.01, 1.0), OuterLoopConfig())
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(-200, 200, (samples, 2))
+    hdg = rng.uniform(-math.pi, math.pi, samples)
+    states = [VehicleState(i * 0.0167, float(p[0]), float(p[1]), -50.0,
+                           11.5 * math.cos(h), 11.5 * math.sin(h) + 4.0, 0.0, 0.0, 0.0, float(h),
+                           0.0, 0.0, 0.0, 11.5, 0.0, 4.0, 0.0)
+              for i, (p, h) in enumerate(zip(pos, hdg))]
+    for s in states[:200]:       # warm up
+        law.step(s)
+    out = np.empty(samples)
+    perf = time.perf_counter_ns
+    step = law.step
+    for i, s in enumerate(states):
+        t0 = perf()
+        step(s)
+        out[i] = (perf() - t0) / 1000.0
+    return out
+
+
+def bench_steps(samples: int = 20000, sim_seconds: float = 300.0) -> int:
+    print(f"GVF step time over {samples} random states (target p99 <= {STEP_TARGET_P99_US:.0f} us)")
+    print(f"{'path':<14} {'p50 us':>8} {'p99 us':>8} {'max us':>9}")
+    for name, spec in BENCH_PATHS.items():
+        us = time_law_steps(spec, samples)
+        print(f"{name:<14} {np.percentile(us, 50):8.2f} {np.percentile(us, 99):8.2f} {us.max():9.1f}")
+
+    from uavguide.mission.loader import load_mission
+    from uavguide.sim.runner import SimOptions, fly_mission
+
+    print(f"\nsimulation real-time factor, {sim_seconds:.0f} s simulated (target >= {RTF_TARGET:.0f}x, "
+          "loop and recording only)")
+    for mission_name, model in (("seed000_sinusoid", "reduced"), ("seed000_cassini_moving", "unicycle")):
+        m = load_mission(mission_name)
+        res = fly_mission(m, SimOptions(model=model, duration_s=sim_seconds))
+        wall = sum(r.wall_s for r in res.results)
+        sim = sum(r.sim_s for r in res.results)
+        rate = m.guidance.rate_hz
+        print(f"{mission_name:<24} {model:<9} guidance {rate:g} Hz, physics {m.sim.physics_rate_hz:g} Hz: "
+              f"{sim / wall:8.0f}x real time")
+    return 0

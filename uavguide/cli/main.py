@@ -1,0 +1,201 @@
+"""``uavguide`` command line: thin wrappers over library functions.
+
+Exit status: 0 success, 1 a flight ended abnormally or a benchmark missed its target
+is NOT an error (reported only), 2 bad input (mission file, options, log file).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from uavguide.errors import LogError, MissionError, UavguideError
+
+EXIT_OK = 0
+EXIT_FLIGHT_FAILED = 1
+EXIT_BAD_INPUT = 2
+
+
+def _wind(text: str) -> tuple[float, float, float]:
+    try:
+        parts = [float(p) for p in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--wind wants N,E,D in m/s, got {text!r}") from None
+    if len(parts) == 2:
+        parts.append(0.0)
+    if len(parts) != 3 or not all(abs(p) < 100 for p in parts):
+        raise argparse.ArgumentTypeError(f"--wind wants N,E,D in m/s (each below 100), got {text!r}")
+    return tuple(parts)  # type: ignore[return-value]
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not v > 0 or v > 86400:
+        raise argparse.ArgumentTypeError(f"expected a number in (0, 86400], got {text!r}")
+    return v
+
+
+def _seed(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--seed wants a whole number >= 0, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"--seed wants a whole number >= 0, got {text!r}")
+    return v
+
+
+def _progress_factory(enabled: bool):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    def factory(run_name: str, total: int):
+        bar = tqdm(total=total, desc=f"run {run_name}", unit="step", file=sys.stderr, leave=False,
+                   mininterval=0.5)
+        last = [0]
+
+        def cb(k: int) -> None:
+            bar.update(k - last[0])
+            last[0] = k
+            if k + (total // 100 or 1) > total:
+                bar.close()
+        return cb
+    return factory
+
+
+def _print_table(summary: dict) -> None:
+    head = f"{'run':<10} {'status':<14} {'xt rms':>8} {'xt max':>8} {'steady rms':>10} {'steady max':>10} " \
+           f"{'alt rms':>8} {'roll sat':>8} {'rt factor':>9}"
+    print(f"mission {summary['mission']}  law {summary['law']}  model {summary['model']}  "
+          f"duration {summary['duration_s']} s")
+    print(head)
+    print("-" * len(head))
+
+    def fmt(v, spec):
+        return format(v, spec) if isinstance(v, (int, float)) else "-"
+
+    for name, r in summary["runs"].items():
+        print(f"{name:<10} {r['status']:<14} {fmt(r['cross_track_rms_m'], '8.3f')} "
+              f"{fmt(r['cross_track_max_m'], '8.2f')} {fmt(r['steady_cross_track_rms_m'], '10.3f')} "
+              f"{fmt(r['steady_cross_track_max_m'], '10.3f')} {fmt(r['altitude_rms_m'], '8.3f')} "
+              f"{fmt(r['roll_cmd_saturated_fraction'], '8.3f')} {fmt(r['realtime_factor'], '9.0f')}")
+    print("(errors in metres; steady = after "
+          f"{summary['steady_after_s']} s; guidance step p50/p99 "
+          f"{fmt(summary['guidance_step_us_p50'], '.1f')}/{fmt(summary['guidance_step_us_p99'], '.1f')} us)")
+
+
+def cmd_sim(args) -> int:
+    from uavguide.log.mcap_log import write_flight_log
+    from uavguide.mission.loader import load_mission
+    from uavguide.plots import plot_all
+    from uavguide.sim.runner import SimOptions, fly_mission
+    from uavguide.summary import flight_summary
+
+    mission = load_mission(args.mission)
+    out = Path(args.out) if args.out else Path("runs") / mission.name
+    out.mkdir(parents=True, exist_ok=True)
+    opts = SimOptions(model=args.model, duration_s=args.duration, wind_ned_m_s=args.wind, seed=args.seed)
+    show = args.progress if args.progress is not None else sys.stderr.isatty()
+    result = fly_mission(mission, opts, progress_factory=_progress_factory(show))
+    summary = flight_summary(result)
+    summary["mission_file"] = str(args.mission)
+    write_flight_log(result.log, out / "flight.mcap")
+    plot_all(result.log, out)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n")
+    _print_table(summary)
+    print(f"wrote {out / 'flight.mcap'}, {out / 'track.png'}, {out / 'errors.png'}, {out / 'summary.json'}")
+    return EXIT_OK if summary["status"] == "completed" else EXIT_FLIGHT_FAILED
+
+
+def cmd_plot(args) -> int:
+    from uavguide.log.mcap_log import read_flight_log
+    from uavguide.plots import plot_all
+
+    log = read_flight_log(args.log)
+    out = Path(args.out) if args.out else Path(args.log).resolve().parent
+    out.mkdir(parents=True, exist_ok=True)
+    for p in plot_all(log, out):
+        print(f"wrote {p}")
+    return EXIT_OK
+
+
+def cmd_missions(args) -> int:
+    from uavguide.mission.loader import list_shipped_missions, load_mission
+
+    for name in list_shipped_missions():
+        m = load_mission(name)
+        desc = (m.description or "").strip().splitlines()
+        print(f"{name:<28} {m.model:<9} {m.path_spec()['type']:<11} {desc[0] if desc else ''}")
+    return EXIT_OK
+
+
+def cmd_bench_step(args) -> int:
+    from uavguide.bench import bench_steps
+
+    return bench_steps(samples=args.samples, sim_seconds=args.sim_seconds)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="uavguide", description="Guiding-vector-field guidance for fixed-wing UAVs.")
+    from uavguide import __version__
+    p.add_argument("--version", action="version", version=f"uavguide {__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    s = sub.add_parser("sim", help="fly a mission against a simulated aircraft",
+                       description="Fly MISSION (a file path or a shipped mission name) and write "
+                                   "flight.mcap, track.png, errors.png and summary.json to --out.")
+    s.add_argument("mission", help="mission YAML file, or the name of a shipped mission (see 'uavguide missions')")
+    s.add_argument("--out", help="output folder (default runs/<mission name>)")
+    s.add_argument("--model", choices=["reduced", "unicycle"], help="aircraft model (default: the mission's)")
+    s.add_argument("--duration", type=_positive, help="flight time in seconds (default: the mission's)")
+    s.add_argument("--wind", type=_wind, help="mean wind N,E[,D] in m/s (default: the mission's)")
+    s.add_argument("--seed", type=_seed, help="random seed for measurement noise (default: the mission's)")
+    s.add_argument("--progress", dest="progress", action="store_true", default=None,
+                   help="show a progress bar (default: when stderr is a terminal)")
+    s.add_argument("--no-progress", dest="progress", action="store_false")
+    s.set_defaults(func=cmd_sim)
+
+    pl = sub.add_parser("plot", help="redraw track.png and errors.png from a flight log alone")
+    pl.add_argument("log", help="a flight.mcap written by uavguide")
+    pl.add_argument("--out", help="output folder (default: beside the log)")
+    pl.set_defaults(func=cmd_plot)
+
+    m = sub.add_parser("missions", help="list the shipped missions")
+    m.set_defaults(func=cmd_missions)
+
+    b = sub.add_parser("bench-step", help="benchmark the guidance step per path type and the sim real-time factor")
+    b.add_argument("--samples", type=int, default=20000, help="guidance steps timed per path type")
+    b.add_argument("--sim-seconds", type=float, default=300.0, help="simulated seconds for the real-time factor")
+    b.set_defaults(func=cmd_bench_step)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except MissionError as exc:
+        for line in exc.problems:
+            print(f"error: {line}", file=sys.stderr)
+        print("nothing was flown.", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except LogError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except UavguideError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

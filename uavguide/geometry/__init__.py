@@ -1,0 +1,1 @@
+"""Frames, rotations, angle wrapping and geodesy. Pure: numpy and math only."""

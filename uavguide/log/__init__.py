@@ -1,0 +1,1 @@
+"""Flight records, the MCAP writer/reader and replay."""

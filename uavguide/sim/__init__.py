@@ -1,0 +1,1 @@
+"""Simulated aircraft (reduced-order, unicycle; JSBSim later) and the simulation loop."""

@@ -1,0 +1,50 @@
+"""Build the blocks a mission describes: path, law, outer loops, aircraft model."""
+
+from __future__ import annotations
+
+import math
+
+from uavguide.commands import OuterLoopConfig
+from uavguide.errors import UavguideError
+from uavguide.guidance.gvf import GvfGains, GvfLaw
+from uavguide.paths.spec import path_from_spec
+from uavguide.sim.reduced import ReducedOrderModel, ReducedParams
+from uavguide.sim.unicycle import UnicycleModel
+
+MODELS = ("reduced", "unicycle")
+
+
+def outer_loop_config(mission) -> OuterLoopConfig:
+    af, g = mission.airframe, mission.guidance
+    return OuterLoopConfig(
+        roll_limit_rad=af.roll_limit_rad, flight_path_limit_rad=af.flight_path_limit_rad,
+        airspeed_cmd_m_s=af.airspeed_m_s, altitude_gain_1_s=g.altitude_gain_1_s,
+        thrust_mode=af.thrust_mode, thrust_trim=af.thrust_trim, airspeed_gain=g.airspeed_gain,
+        pitch_offset_rad=0.0)
+
+
+def build_law(mission):
+    g = mission.guidance
+    if g.law != "gvf":
+        raise UavguideError(f"guidance law {g.law!r} is not available")
+    return GvfLaw(path_from_spec(mission.path_spec()),
+                  GvfGains(g.k_n, g.k_delta, g.psi, g.psi_scale), outer_loop_config(mission))
+
+
+def build_model(mission, initial, model: str, wind_ned_m_s):
+    af = mission.airframe
+    airspeed = initial.airspeed_m_s if initial.airspeed_m_s is not None else af.airspeed_m_s
+    if model == "reduced":
+        params = ReducedParams(
+            roll_limit_rad=af.roll_limit_rad, roll_rate_limit_rad_s=math.radians(af.roll_rate_limit_deg_s),
+            flight_path_limit_rad=af.flight_path_limit_rad, roll_kp=af.roll_kp, roll_kd=af.roll_kd,
+            flight_path_gain_1_s=af.flight_path_gain_1_s, airspeed_gain_1_s=af.airspeed_gain_1_s,
+            airspeed_trim_m_s=af.airspeed_m_s, thrust_trim=af.thrust_trim,
+            airspeed_per_thrust_m_s=af.airspeed_per_thrust_m_s)
+        return ReducedOrderModel(params, north_m=initial.north_m, east_m=initial.east_m,
+                                 altitude_m=initial.altitude_m, heading_rad=initial.heading_rad,
+                                 airspeed_m_s=airspeed, wind_ned_m_s=wind_ned_m_s)
+    if model == "unicycle":
+        return UnicycleModel(north_m=initial.north_m, east_m=initial.east_m, altitude_m=initial.altitude_m,
+                             heading_rad=initial.heading_rad, speed_m_s=airspeed, wind_ned_m_s=wind_ned_m_s)
+    raise UavguideError(f"model {model!r} is not available here (available: {', '.join(MODELS)})")

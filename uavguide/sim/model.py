@@ -1,0 +1,34 @@
+"""The interface every simulated aircraft implements, and the run-time statuses."""
+
+from __future__ import annotations
+
+from enum import Enum
+from typing import Protocol
+
+from uavguide.types import AttitudeCommand, VehicleState
+
+
+class FlightStatus(str, Enum):
+    """Why a flight ended (``summary.json`` ``status``)."""
+
+    COMPLETED = "completed"
+    GROUND_IMPACT = "ground_impact"
+    NON_FINITE_STATE = "non_finite_state"
+
+
+class AircraftModel(Protocol):
+    """A simulated aircraft with its autopilot, stepped at a fixed rate.
+
+    ``step(cmd, dt_s)`` advances the physics by ``dt_s`` holding ``cmd``
+    (zero-order hold); ``state()`` returns the true state at the current time;
+    ``status`` is None while the flight may go on, else a FlightStatus.
+    """
+
+    name: str
+
+    def state(self) -> VehicleState: ...
+
+    def step(self, cmd: AttitudeCommand, dt_s: float) -> None: ...
+
+    @property
+    def status(self) -> FlightStatus | None: ...

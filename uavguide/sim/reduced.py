@@ -1,0 +1,129 @@
+"""Reduced-order autopilot model of a fixed-wing aircraft (the fast fallback).
+
+The roll / flight-path variant of Beard & McLain's guidance model used by Zhao et
+al. (HGVF): the autopilot's closed loops are low-order responses, the airframe a
+point mass in a coordinated turn.  State (SI, NED, radians):
+
+  north_m, east_m, h_m        position (h = -down)
+  psi                         heading, clockwise from North
+  phi, p                      roll and roll rate
+  gamma                       flight-path angle (climb positive)
+  va                          airspeed
+
+Dynamics, with the commands held over a step:
+  p_dot     = roll_kp (phi_c - phi) - roll_kd p       (second-order roll loop)
+  phi_dot   = p,   |p| <= roll-rate limit,  |phi| <= roll limit
+  gamma_dot = k_gamma (gamma_c - gamma),    |gamma_c| <= flight-path limit
+  psi_dot   = g tan(phi) / va                          (coordinated turn)
+  va_dot    = k_va (va_eq - va);  va_eq = va_trim + (thrust - thrust_trim) * dva/dthrust,
+              or va_eq = airspeed command when thrust is left to the autopilot
+  n_dot = va cos(gamma) cos(psi) + w_n,  e_dot = va cos(gamma) sin(psi) + w_e,
+  h_dot = va sin(gamma) - w_d
+Integrated by classical RK4 at a fixed step; limits are applied on the commands
+and, after each step, on the states.  Deterministic: no randomness, no clock.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from uavguide.commands import G_M_S2
+from uavguide.sim.model import FlightStatus
+from uavguide.types import AttitudeCommand, VehicleState
+
+
+@dataclass(frozen=True, slots=True)
+class ReducedParams:
+    roll_limit_rad: float = math.radians(45.0)
+    roll_rate_limit_rad_s: float = math.radians(180.0)
+    flight_path_limit_rad: float = math.radians(15.0)
+    roll_kp: float = 8.0
+    roll_kd: float = 5.0
+    flight_path_gain_1_s: float = 2.0
+    airspeed_gain_1_s: float = 4.2
+    airspeed_trim_m_s: float = 11.5
+    thrust_trim: float = 0.5
+    airspeed_per_thrust_m_s: float = 20.0
+    min_airspeed_m_s: float = 0.5
+
+
+class ReducedOrderModel:
+    name = "reduced"
+
+    def __init__(self, params: ReducedParams, *, north_m: float, east_m: float, altitude_m: float,
+                 heading_rad: float, airspeed_m_s: float, wind_ned_m_s=(0.0, 0.0, 0.0), t0_s: float = 0.0):
+        self.p = params
+        self.t_s = t0_s
+        self.x = [north_m, east_m, altitude_m, heading_rad, 0.0, 0.0, 0.0, airspeed_m_s]
+        self.wind = tuple(float(w) for w in wind_ned_m_s)
+        self._status: FlightStatus | None = None
+        self._wn, self._we, self._wd = self.wind
+        self._cmd = (0.0, 0.0, airspeed_m_s)
+
+    @property
+    def status(self) -> FlightStatus | None:
+        return self._status
+
+    def _deriv(self, psi, phi, pr, gamma, va, phi_c, gamma_c, va_eq):
+        """Time derivatives of (n, e, h, psi, phi, p, gamma, va); position-independent."""
+        p = self.p
+        vg = va * math.cos(gamma)
+        return (vg * math.cos(psi) + self._wn, vg * math.sin(psi) + self._we,
+                va * math.sin(gamma) - self._wd,
+                G_M_S2 * math.tan(phi) / (va if va > p.min_airspeed_m_s else p.min_airspeed_m_s),
+                pr,
+                p.roll_kp * (phi_c - phi) - p.roll_kd * pr,
+                p.flight_path_gain_1_s * (gamma_c - gamma),
+                p.airspeed_gain_1_s * (va_eq - va))
+
+    def step(self, cmd: AttitudeCommand, dt_s: float) -> None:
+        p = self.p
+        phi_c = max(-p.roll_limit_rad, min(p.roll_limit_rad, cmd.roll_rad))
+        gamma_c = max(-p.flight_path_limit_rad, min(p.flight_path_limit_rad, cmd.flight_path_rad))
+        if cmd.thrust is not None:
+            va_eq = p.airspeed_trim_m_s + (cmd.thrust - p.thrust_trim) * p.airspeed_per_thrust_m_s
+        else:
+            va_eq = cmd.airspeed_cmd_m_s
+        n, e, h, psi, phi, pr, gamma, va = self.x
+        f = self._deriv
+        h2 = 0.5 * dt_s
+        k1 = f(psi, phi, pr, gamma, va, phi_c, gamma_c, va_eq)
+        k2 = f(psi + h2 * k1[3], phi + h2 * k1[4], pr + h2 * k1[5], gamma + h2 * k1[6],
+               va + h2 * k1[7], phi_c, gamma_c, va_eq)
+        k3 = f(psi + h2 * k2[3], phi + h2 * k2[4], pr + h2 * k2[5], gamma + h2 * k2[6],
+               va + h2 * k2[7], phi_c, gamma_c, va_eq)
+        k4 = f(psi + dt_s * k3[3], phi + dt_s * k3[4], pr + dt_s * k3[5], gamma + dt_s * k3[6],
+               va + dt_s * k3[7], phi_c, gamma_c, va_eq)
+        h6 = dt_s / 6.0
+        xn = [a + h6 * (b + 2.0 * c + 2.0 * d + q) for a, b, c, d, q in zip(self.x, k1, k2, k3, k4)]
+        # state limits: roll rate, roll, flight-path angle
+        rr = p.roll_rate_limit_rad_s
+        xn[5] = max(-rr, min(rr, xn[5]))
+        if abs(xn[4]) > p.roll_limit_rad:
+            xn[4] = math.copysign(p.roll_limit_rad, xn[4])
+            if xn[5] * xn[4] > 0:
+                xn[5] = 0.0
+        xn[6] = max(-p.flight_path_limit_rad, min(p.flight_path_limit_rad, xn[6]))
+        xn[3] = math.remainder(xn[3], 2.0 * math.pi)
+        self.x = xn
+        self._cmd = (phi_c, gamma_c, va_eq)
+        self.t_s += dt_s
+        if not all(math.isfinite(v) for v in xn):
+            self._status = FlightStatus.NON_FINITE_STATE
+        elif xn[2] < 0.0:
+            self._status = FlightStatus.GROUND_IMPACT
+
+    def state(self) -> VehicleState:
+        n, e, h, psi, phi, pr, gamma, va = self.x
+        d = self._deriv(psi, phi, pr, gamma, va, *self._cmd)
+        cg = math.cos(gamma)
+        w = self.wind
+        return VehicleState(
+            t_s=self.t_s, north_m=n, east_m=e, down_m=-h,
+            v_north_m_s=va * cg * math.cos(psi) + w[0], v_east_m_s=va * cg * math.sin(psi) + w[1],
+            v_down_m_s=-va * math.sin(gamma) + w[2],
+            roll_rad=phi, pitch_rad=gamma, yaw_rad=psi,
+            # Euler-angle rates stand in for body rates (the model has no body axes)
+            roll_rate_rad_s=pr, pitch_rate_rad_s=d[6], yaw_rate_rad_s=d[3],
+            airspeed_m_s=va, wind_north_m_s=w[0], wind_east_m_s=w[1], wind_down_m_s=w[2])

@@ -1,0 +1,178 @@
+"""The simulation loop: fly a mission against a simulated aircraft, record every step.
+
+Guidance runs at ``guidance.rate_hz``; the aircraft model is stepped
+``physics_rate_hz / rate_hz`` times per guidance step with the command held.
+The loop owns the clock: simulated time advances by exact integer steps
+(t = k / rate_hz), wall-clock time is read only to measure cost.
+
+Safety: a command that is not finite is never applied.  The previous command
+(or wings level at the start) is held instead and the event is counted in
+``RunResult.rejected_commands``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from uavguide.log.record import COMMAND_FIELDS, DIAGNOSTIC_FIELDS, STATE_FIELDS, BOOL_FIELDS, FlightLog, \
+    RunRecord
+from uavguide.sim.build import build_law, build_model
+from uavguide.sim.model import FlightStatus
+from uavguide.types import AttitudeCommand, VehicleState
+
+
+@dataclass
+class RunResult:
+    record: RunRecord
+    wall_s: float
+    sim_s: float
+    rejected_commands: int = 0
+
+    @property
+    def realtime_factor(self) -> float:
+        return self.sim_s / self.wall_s if self.wall_s > 0 else float("inf")
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    model: str | None = None              # None: the mission's model
+    duration_s: float | None = None       # None: the mission's duration
+    wind_ned_m_s: tuple[float, float, float] | None = None
+    seed: int | None = None
+
+
+def _columns(rows: list[tuple], names: tuple[str, ...]) -> dict[str, np.ndarray]:
+    out = {}
+    for i, n in enumerate(names):
+        col = [r[i] for r in rows]
+        if n in BOOL_FIELDS:
+            out[n] = np.array(col, dtype=bool)
+        else:
+            out[n] = np.array([np.nan if v is None else v for v in col], dtype=float)
+    return out
+
+
+def _noisy(state: VehicleState, rng: np.random.Generator, pos_m: float, vel_m_s: float,
+           heading_rad: float) -> VehicleState:
+    dp = rng.normal(0.0, pos_m, 3) if pos_m > 0 else (0.0, 0.0, 0.0)
+    dv = rng.normal(0.0, vel_m_s, 3) if vel_m_s > 0 else (0.0, 0.0, 0.0)
+    dh = float(rng.normal(0.0, heading_rad)) if heading_rad > 0 else 0.0
+    return state._replace(
+        north_m=state.north_m + float(dp[0]), east_m=state.east_m + float(dp[1]),
+        down_m=state.down_m + float(dp[2]), v_north_m_s=state.v_north_m_s + float(dv[0]),
+        v_east_m_s=state.v_east_m_s + float(dv[1]), v_down_m_s=state.v_down_m_s + float(dv[2]),
+        yaw_rad=state.yaw_rad + dh)
+
+
+def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
+            wind_ned_m_s, seed: int, run_index: int = 0,
+            progress: Callable[[int], None] | None = None) -> RunResult:
+    """Fly one initial state; returns the record and its cost."""
+    law = build_law(mission)
+    aircraft = build_model(mission, initial, model, wind_ned_m_s)
+    rate = mission.guidance.rate_hz
+    sub = int(round(mission.sim.physics_rate_hz / rate))
+    dt_phys = 1.0 / (rate * sub)
+    n_steps = int(round(duration_s * rate))
+    nz = mission.noise
+    noisy = nz.position_m > 0 or nz.velocity_m_s > 0 or nz.heading_deg > 0
+    rng = np.random.default_rng([seed, run_index])
+    heading_noise_rad = math.radians(nz.heading_deg)
+
+    states: list[tuple] = []
+    commands: list[tuple] = []
+    diags: list[tuple] = []
+    last_cmd = None
+    rejected = 0
+    status = FlightStatus.COMPLETED
+    perf = time.perf_counter_ns
+    step = law.step
+    t_start = perf()
+    chunk = max(1, n_steps // 100)
+    for k in range(n_steps + 1):
+        truth = aircraft.state()
+        # exact step clock: t = k / rate (no float drift from repeated additions)
+        truth = truth._replace(t_s=k / rate)
+        seen = _noisy(truth, rng, nz.position_m, vel_m_s=nz.velocity_m_s,
+                      heading_rad=heading_noise_rad) if noisy else truth
+        t0 = perf()
+        out = step(seen)
+        t1 = perf()
+        cmd = out.command
+        if not cmd.is_finite():
+            rejected += 1
+            cmd = last_cmd if last_cmd is not None else AttitudeCommand(
+                truth.t_s, 0.0, 0.0, 0.0, None, truth.airspeed_m_s, 0.0)
+        last_cmd = cmd
+        states.append(truth)
+        commands.append(cmd)
+        diags.append((truth.t_s,) + tuple(out.diagnostics) + ((t1 - t0) / 1000.0,))
+        if k == n_steps:
+            break
+        for _ in range(sub):
+            aircraft.step(cmd, dt_phys)
+        if aircraft.status is not None:
+            status = aircraft.status
+            st = aircraft.state()._replace(t_s=(k + 1) / rate)
+            states.append(st)
+            commands.append(cmd)
+            diags.append((st.t_s,) + tuple(out.diagnostics) + (float("nan"),))
+            break
+        if progress is not None and k % chunk == 0:
+            progress(k)
+    wall_s = (perf() - t_start) / 1e9
+    channels = {
+        "state": _columns(states, STATE_FIELDS),
+        "command": _columns(commands, COMMAND_FIELDS),
+        "diagnostics": _columns(diags, DIAGNOSTIC_FIELDS),
+    }
+    sim_s = float(channels["state"]["t_s"][-1])
+    return RunResult(RunRecord(run_name, channels, status.value), wall_s, sim_s, rejected)
+
+
+@dataclass
+class FlightResult:
+    log: FlightLog
+    results: list[RunResult] = field(default_factory=list)
+
+
+def fly_mission(mission, opts: SimOptions = SimOptions(), progress_factory=None) -> FlightResult:
+    """Fly every initial state of the mission; returns the FlightLog and per-run costs."""
+    model = opts.model or mission.model
+    duration = opts.duration_s if opts.duration_s is not None else mission.sim.duration_s
+    w = mission.wind
+    wind = opts.wind_ned_m_s if opts.wind_ned_m_s is not None else (w.north_m_s, w.east_m_s, w.down_m_s)
+    seed = opts.seed if opts.seed is not None else mission.sim.seed
+    steady_after = mission.metrics.steady_after_s
+    if steady_after is None or steady_after >= duration:
+        steady_after = 0.5 * duration
+    from uavguide import __version__
+
+    meta = {
+        "mission": mission.name, "law": mission.guidance.law, "model": model,
+        "uavguide_version": __version__, "guidance_rate_hz": mission.guidance.rate_hz,
+        "physics_rate_hz": mission.sim.physics_rate_hz, "duration_s": duration, "seed": seed,
+        "wind_ned_m_s": list(wind), "steady_after_s": steady_after,
+        "home": {"lat_deg": mission.home.lat_deg, "lon_deg": mission.home.lon_deg,
+                 "alt_msl_m": mission.home.alt_msl_m},
+        "limits": {"roll_limit_rad": mission.airframe.roll_limit_rad,
+                   "flight_path_limit_rad": mission.airframe.flight_path_limit_rad},
+        "guidance": {"law": mission.guidance.law, "k_n": mission.guidance.k_n,
+                     "k_delta": mission.guidance.k_delta, "psi": mission.guidance.psi,
+                     "psi_scale": mission.guidance.psi_scale},
+        "mission_spec": mission.to_dict(),
+    }
+    flight = FlightLog(meta=meta, path=mission.path_spec())
+    result = FlightResult(flight)
+    for i, (name, init) in enumerate(mission.initial_states_map().items()):
+        cb = progress_factory(name, int(round(duration * mission.guidance.rate_hz))) if progress_factory else None
+        r = fly_run(mission, name, init, model=model, duration_s=duration, wind_ned_m_s=wind, seed=seed,
+                    run_index=i, progress=cb)
+        flight.runs.append(r.record)
+        result.results.append(r)
+    return result

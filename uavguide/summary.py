@@ -1,0 +1,106 @@
+"""``summary.json``: the figures a user reads after a flight.
+
+Per run, and for the whole mission (the worst run: max of errors and fractions,
+min of the real-time factor).  "Steady" figures use the samples at or after
+``steady_after_s`` (the mission's ``metrics.steady_after_s``, default the second
+half of the flight).  Cross-track error is the Euclidean distance to the
+nearest point of the path (``uavguide.metrics.cross_track_m``), not phi.
+``altitude_rms_m`` is the RMS of (altitude - path altitude) over the steady
+window.  Timing fields (``realtime_factor``, ``guidance_step_us_*``) are the
+only ones that differ between two runs of the same mission and seed.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from uavguide.metrics import cross_track_m, rms
+from uavguide.paths.spec import path_from_spec
+
+TIMING_FIELDS = ("realtime_factor", "guidance_step_us_p50", "guidance_step_us_p99", "wall_s")
+
+
+def _f(x: float) -> float | None:
+    """JSON-safe float (None for NaN/inf), rounded to 9 significant digits for readability."""
+    x = float(x)
+    if not math.isfinite(x):
+        return None
+    return float(f"{x:.9g}")
+
+
+def run_summary(run, path, steady_after_s: float, wall_s: float) -> dict[str, Any]:
+    st, cmd, dg = run.channels["state"], run.channels["command"], run.channels["diagnostics"]
+    t = st["t_s"]
+    xt = cross_track_m(path, t, st["north_m"], st["east_m"])
+    steady = t >= steady_after_s
+    if not np.any(steady):
+        steady = np.ones_like(t, bool)
+    alt_err = -st["down_m"] - path.altitude_m
+    roll = cmd["roll_rad"]
+    sat = cmd["roll_saturated"]
+    te = dg["tracking_error"]
+    step_us = dg["guidance_step_us"][np.isfinite(dg["guidance_step_us"])]
+    sim_s = float(t[-1] - t[0])
+    return {
+        "status": run.status,
+        "duration_s": _f(sim_s),
+        "cross_track_rms_m": _f(rms(xt)),
+        "cross_track_max_m": _f(np.max(xt)),
+        "steady_cross_track_rms_m": _f(rms(xt[steady])),
+        "steady_cross_track_max_m": _f(np.max(xt[steady])),
+        "steady_tracking_error_max": _f(np.max(np.abs(te[steady]))),
+        "altitude_rms_m": _f(rms(alt_err[steady])),
+        "roll_cmd_rms_rad": _f(rms(roll)),
+        "roll_cmd_saturated_fraction": _f(np.mean(sat)),
+        "steady_roll_cmd_saturated_fraction": _f(np.mean(sat[steady])),
+        "singular_steps": int(np.sum(dg["singular"])),
+        "realtime_factor": _f(sim_s / wall_s) if wall_s > 0 else None,
+        "guidance_step_us_p50": _f(np.percentile(step_us, 50)) if step_us.size else None,
+        "guidance_step_us_p99": _f(np.percentile(step_us, 99)) if step_us.size else None,
+    }
+
+
+WORST_MAX = ("cross_track_rms_m", "cross_track_max_m", "steady_cross_track_rms_m",
+             "steady_cross_track_max_m", "steady_tracking_error_max", "altitude_rms_m",
+             "roll_cmd_rms_rad", "roll_cmd_saturated_fraction", "steady_roll_cmd_saturated_fraction",
+             "guidance_step_us_p50", "guidance_step_us_p99")
+
+
+def flight_summary(result) -> dict[str, Any]:
+    """Summary dict of a :class:`uavguide.sim.runner.FlightResult`."""
+    log = result.log
+    path = path_from_spec(log.path)
+    steady_after = float(log.meta["steady_after_s"])
+    runs = {}
+    for r in result.results:
+        runs[r.record.name] = run_summary(r.record, path, steady_after, r.wall_s)
+    vals = list(runs.values())
+    statuses = sorted({v["status"] for v in vals})
+    out: dict[str, Any] = {
+        "mission": log.meta["mission"], "law": log.meta["law"], "model": log.meta["model"],
+        "duration_s": _f(log.meta["duration_s"]), "seed": log.meta["seed"],
+        "status": statuses[0] if len(statuses) == 1 else "mixed:" + ",".join(statuses),
+        "steady_after_s": _f(steady_after),
+    }
+    for k in WORST_MAX:
+        xs = [v[k] for v in vals if v[k] is not None]
+        out[k] = max(xs) if xs else None
+    rtf = [v["realtime_factor"] for v in vals if v["realtime_factor"] is not None]
+    total_wall = sum(r.wall_s for r in result.results)
+    total_sim = sum(r.sim_s for r in result.results)
+    out["realtime_factor"] = _f(total_sim / total_wall) if total_wall > 0 else None
+    out["singular_steps"] = sum(v["singular_steps"] for v in vals)
+    out["rejected_commands"] = sum(r.rejected_commands for r in result.results)
+    out["runs"] = runs
+    return out
+
+
+def without_timing(summary: dict[str, Any]) -> dict[str, Any]:
+    """The summary minus the timing fields (for determinism checks)."""
+    out = {k: v for k, v in summary.items() if k not in TIMING_FIELDS}
+    if "runs" in out:
+        out["runs"] = {n: {k: v for k, v in r.items() if k not in TIMING_FIELDS} for n, r in out["runs"].items()}
+    return out
