@@ -73,6 +73,7 @@ def bench_steps(samples: int = 20000, sim_seconds: float = 300.0) -> int:
         wall = sum(r.wall_s for r in res.results)
         sim = sum(r.sim_s for r in res.results)
         rate = m.guidance.rate_hz
+        steps = sim * rate
         print(f"{mission_name:<24} {model:<9} guidance {rate:g} Hz, physics {m.sim.physics_rate_hz:g} Hz: "
-              f"{sim / wall:8.0f}x real time")
+              f"{sim / wall:6.0f}x real time ({steps / wall:,.0f} guidance steps/s)")
     return 0

@@ -105,11 +105,13 @@ class AttitudeCommand(NamedTuple):
     pitch_saturated: bool = False
 
     def is_finite(self) -> bool:
-        vals = (self.roll_rad, self.pitch_rad, self.flight_path_rad, self.airspeed_cmd_m_s,
-                self.heading_rate_cmd_rad_s)
+        """True when every number in the command is finite (NaN/inf never reach an aircraft)."""
+        # a sum is finite only if every term is (finite terms this small cannot overflow)
+        total = (self.roll_rad + self.pitch_rad + self.flight_path_rad + self.airspeed_cmd_m_s
+                 + self.heading_rate_cmd_rad_s)
         if self.thrust is not None:
-            vals = vals + (self.thrust,)
-        return all(math.isfinite(v) for v in vals)
+            total += self.thrust
+        return math.isfinite(total) and max(abs(self.roll_rad), abs(self.pitch_rad)) < 1e6
 
 
 class GuidanceOutput(NamedTuple):

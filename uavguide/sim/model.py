@@ -25,6 +25,7 @@ class AircraftModel(Protocol):
     """
 
     name: str
+    t_s: float   # the model's clock; the loop sets it to k / rate each step (no drift)
 
     def state(self) -> VehicleState: ...
 

@@ -109,7 +109,7 @@ class ReducedOrderModel:
         self.x = xn
         self._cmd = (phi_c, gamma_c, va_eq)
         self.t_s += dt_s
-        if not all(math.isfinite(v) for v in xn):
+        if not math.isfinite(sum(xn)):  # any NaN or inf makes the sum non-finite
             self._status = FlightStatus.NON_FINITE_STATE
         elif xn[2] < 0.0:
             self._status = FlightStatus.GROUND_IMPACT

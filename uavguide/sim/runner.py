@@ -95,9 +95,9 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
     t_start = perf()
     chunk = max(1, n_steps // 100)
     for k in range(n_steps + 1):
-        truth = aircraft.state()
         # exact step clock: t = k / rate (no float drift from repeated additions)
-        truth = truth._replace(t_s=k / rate)
+        aircraft.t_s = k / rate
+        truth = aircraft.state()
         seen = _noisy(truth, rng, nz.position_m, vel_m_s=nz.velocity_m_s,
                       heading_rad=heading_noise_rad) if noisy else truth
         t0 = perf()
@@ -118,7 +118,8 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
             aircraft.step(cmd, dt_phys)
         if aircraft.status is not None:
             status = aircraft.status
-            st = aircraft.state()._replace(t_s=(k + 1) / rate)
+            aircraft.t_s = (k + 1) / rate
+            st = aircraft.state()
             states.append(st)
             commands.append(cmd)
             diags.append((st.t_s,) + tuple(out.diagnostics) + (float("nan"),))
