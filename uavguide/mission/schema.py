@@ -1,0 +1,401 @@
+"""The mission file format, as pydantic v2 models.
+
+A mission is one YAML mapping (see ``missions/*.yaml`` for examples).  All
+lengths are metres, speeds m/s, rates Hz, NED (x North, y East, z Down).  Angles
+are degrees *only* in fields whose names end in ``_deg`` (or ``_deg_s``); every
+such field has a radians property (``heading_rad``, ``roll_limit_rad``, ...) so
+the rest of the package never converts.
+
+Every model forbids unknown fields and is frozen.  Numbers are validated
+strictly (``true`` or ``"12"`` is not a number; NaN and infinity are rejected).
+Build a :class:`Mission` from a mapping with ``Mission.model_validate(data)``;
+:mod:`uavguide.mission.loader` does that for files and turns validation errors
+into one readable line per problem.
+
+Cross-field checks (physics rate a multiple of the guidance rate, the metrics
+window inside the flight, exactly one of ``initial_state``/``initial_states``)
+raise :class:`FieldProblems`, a ``ValueError`` that carries the field location
+relative to the model it was raised in, so the loader can name the exact field.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, StringConstraints, ValidationInfo, field_validator,
+                      model_validator)
+
+from uavguide.errors import PathError
+
+__all__ = [
+    "Airframe", "CassiniPath", "CirclePath", "EllipsePath", "ExpressionPath", "FieldProblems",
+    "Figure8Path", "Frame", "Guidance", "Home", "InitialState", "LinePath", "Metrics", "Mission",
+    "Noise", "PATH_MODELS", "PATH_TYPE_NAMES", "PathModel", "Sim", "Wind", "DISCRIMINATED_LOCS",
+]
+
+# --------------------------------------------------------------------------- types
+
+#: A finite number; ints are accepted, bools and strings are not.
+Num = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+Positive = Annotated[Num, Field(gt=0)]
+NonNegative = Annotated[Num, Field(ge=0)]
+#: A 2-vector [north, east] (or [x, y] in the path frame).
+Pair = tuple[Num, Num]
+
+
+def _plus_minus_one(v: int) -> int:
+    if v not in (1, -1):
+        raise ValueError(f"must be 1 or -1 (got {v})")
+    return v
+
+
+#: Travel sense: +1 or -1 (an integer; ``true`` is not accepted).
+Direction = Annotated[int, Field(strict=True), AfterValidator(_plus_minus_one)]
+
+MISSION_NAME_PATTERN = r"^[A-Za-z0-9_.-]+$"
+RUN_NAME_PATTERN = r"^[A-Za-z0-9_-]+$"
+MissionName = Annotated[str, StringConstraints(pattern=MISSION_NAME_PATTERN, strict=True)]
+RunName = Annotated[str, StringConstraints(pattern=RUN_NAME_PATTERN, strict=True)]
+
+#: Run name used by :meth:`Mission.initial_states_map` for a single ``initial_state``.
+MAIN_RUN = "main"
+
+
+class FieldProblems(ValueError):
+    """Raised by cross-field validators: ``problems`` is a list of (sub_loc, message).
+
+    ``sub_loc`` is relative to the model whose validator raised it, e.g.
+    ``("sim", "physics_rate_hz")`` from a validator of :class:`Mission`.
+    """
+
+    def __init__(self, problems: list[tuple[tuple[str | int, ...], str]]):
+        self.problems = list(problems)
+        super().__init__("; ".join(".".join(map(str, loc)) + ": " + msg for loc, msg in self.problems))
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# ------------------------------------------------------------------------ blocks
+
+
+class Airframe(_Model):
+    """Aircraft limits and reduced-order model gains (defaults: Paparazzi-class
+    0.85 kg, 1.2 m span, 11.5 m/s nominal)."""
+
+    airspeed_m_s: Positive = 11.5
+    roll_limit_deg: Annotated[Num, Field(gt=0, le=80)] = 45.0
+    roll_rate_limit_deg_s: Positive = 180.0
+    flight_path_limit_deg: Annotated[Num, Field(gt=0, le=45)] = 15.0
+    thrust_trim: Annotated[Num, Field(ge=0, le=1)] = 0.5
+    airspeed_per_thrust_m_s: Positive = 20.0
+    thrust_mode: Literal["direct", "autopilot"] = "direct"
+    roll_kp: Positive = 36.0
+    roll_kd: Positive = 10.8
+    flight_path_gain_1_s: Positive = 2.0
+    airspeed_gain_1_s: Positive = 4.2
+
+    @property
+    def roll_limit_rad(self) -> float:
+        return math.radians(self.roll_limit_deg)
+
+    @property
+    def roll_rate_limit_rad_s(self) -> float:
+        return math.radians(self.roll_rate_limit_deg_s)
+
+    @property
+    def flight_path_limit_rad(self) -> float:
+        return math.radians(self.flight_path_limit_deg)
+
+
+class InitialState(_Model):
+    """Where a run starts.  ``airspeed_m_s`` None means the airframe's nominal
+    airspeed (:meth:`Mission.initial_states_map` fills it in)."""
+
+    north_m: Num
+    east_m: Num
+    altitude_m: Num
+    heading_deg: Num
+    airspeed_m_s: Positive | None = None
+
+    @property
+    def heading_rad(self) -> float:
+        return math.radians(self.heading_deg)
+
+    @property
+    def down_m(self) -> float:
+        return -self.altitude_m
+
+
+class Wind(_Model):
+    """Constant wind, the velocity of the air (NED, m/s)."""
+
+    north_m_s: Num = 0.0
+    east_m_s: Num = 0.0
+    down_m_s: Num = 0.0
+
+    @property
+    def ned_m_s(self) -> tuple[float, float, float]:
+        return (self.north_m_s, self.east_m_s, self.down_m_s)
+
+    @property
+    def horizontal_speed_m_s(self) -> float:
+        return math.hypot(self.north_m_s, self.east_m_s)
+
+
+class Noise(_Model):
+    """Standard deviations of the measurement noise on the state guidance sees."""
+
+    position_m: NonNegative = 0.0
+    velocity_m_s: NonNegative = 0.0
+    heading_deg: NonNegative = 0.0
+
+    @property
+    def heading_rad(self) -> float:
+        return math.radians(self.heading_deg)
+
+
+class Frame(_Model):
+    """The frame the path rides on: origin [north, east] at t = 0, constant
+    velocity, fixed rotation (clockwise from North)."""
+
+    origin_m: Pair = (0.0, 0.0)
+    velocity_m_s: Pair = (0.0, 0.0)
+    rotation_deg: Num = 0.0
+
+    @property
+    def rotation_rad(self) -> float:
+        return math.radians(self.rotation_deg)
+
+
+# ------------------------------------------------------------------------- paths
+
+
+class _PathBase(_Model):
+    direction: Direction = 1
+    altitude_m: Num = 0.0
+    frame: Frame = Field(default_factory=Frame)
+
+
+class LinePath(_PathBase):
+    type: Literal["line"]
+    point_m: Pair = (0.0, 0.0)
+    angle_deg: Num = 0.0
+
+    @property
+    def angle_rad(self) -> float:
+        return math.radians(self.angle_deg)
+
+
+class CirclePath(_PathBase):
+    type: Literal["circle"]
+    center_m: Pair = (0.0, 0.0)
+    radius_m: Positive
+
+
+class EllipsePath(_PathBase):
+    type: Literal["ellipse"]
+    center_m: Pair = (0.0, 0.0)
+    semi_major_m: Positive
+    semi_minor_m: Positive
+    rotation_deg: Num = 0.0
+
+    @property
+    def rotation_rad(self) -> float:
+        return math.radians(self.rotation_deg)
+
+
+class SinusoidPath(_PathBase):
+    type: Literal["sinusoid"]
+    amplitude_m: Num
+    omega_rad_m: Positive
+
+
+class CassiniPath(_PathBase):
+    type: Literal["cassini"]
+    a_m: Positive
+    c_m: NonNegative
+
+
+class Figure8Path(_PathBase):
+    type: Literal["figure8"]
+    half_length_m: Positive
+    half_width_m: Positive
+
+
+class ExpressionPath(_PathBase):
+    type: Literal["expression"]
+    expression: Annotated[str, StringConstraints(strict=True)]
+
+    @field_validator("expression")
+    @classmethod
+    def _parses(cls, text: str) -> str:
+        from uavguide.paths.implicit2d import Expression
+
+        try:
+            Expression(text)
+        except PathError as exc:
+            raise ValueError(str(exc)) from None
+        except Exception as exc:  # sympy on hostile or absurd text: never a traceback
+            raise ValueError(f"cannot use expression {text[:60]!r}: {type(exc).__name__}: {exc}") from None
+        return text
+
+
+PATH_MODELS: dict[str, type[_PathBase]] = {
+    "line": LinePath, "circle": CirclePath, "ellipse": EllipsePath, "sinusoid": SinusoidPath,
+    "cassini": CassiniPath, "figure8": Figure8Path, "expression": ExpressionPath,
+}
+PATH_TYPE_NAMES: tuple[str, ...] = tuple(PATH_MODELS)
+
+PathModel = Annotated[
+    Union[LinePath, CirclePath, EllipsePath, SinusoidPath, CassiniPath, Figure8Path, ExpressionPath],
+    Field(discriminator="type"),
+]
+
+#: Locations of discriminated unions -> discriminator field.  Pydantic puts the
+#: tag into error locations (``path.circle.radius_m``); the loader drops it.
+DISCRIMINATED_LOCS: dict[tuple[str, ...], str] = {("path",): "type"}
+
+
+# ---------------------------------------------------------------- the rest
+
+
+class Guidance(_Model):
+    law: Literal["gvf"] = "gvf"
+    k_n: Positive
+    k_delta: Positive
+    psi: Literal["identity", "atan"] = "identity"
+    psi_scale: Positive = 1.0
+    rate_hz: Annotated[Num, Field(gt=0, le=1000)] = 60.0
+    altitude_gain_1_s: Positive = 0.3
+    airspeed_gain: NonNegative = 0.05
+
+    @property
+    def dt_s(self) -> float:
+        return 1.0 / self.rate_hz
+
+
+class Sim(_Model):
+    duration_s: Annotated[Num, Field(gt=0, le=86400)]
+    physics_rate_hz: Positive = 240.0
+    seed: Annotated[int, Field(strict=True, ge=0)] = 0
+
+    @property
+    def physics_dt_s(self) -> float:
+        return 1.0 / self.physics_rate_hz
+
+
+class Metrics(_Model):
+    steady_after_s: NonNegative | None = None
+
+
+class Home(_Model):
+    lat_deg: Annotated[Num, Field(ge=-90, le=90)] = 53.2194
+    lon_deg: Annotated[Num, Field(ge=-180, le=180)] = 6.5665
+    alt_msl_m: Num = 10.0
+
+    @property
+    def lat_rad(self) -> float:
+        return math.radians(self.lat_deg)
+
+    @property
+    def lon_rad(self) -> float:
+        return math.radians(self.lon_deg)
+
+
+class Mission(_Model):
+    """A whole mission file."""
+
+    name: MissionName
+    description: Annotated[str, StringConstraints(strict=True)] = ""
+    model: Literal["reduced", "unicycle", "jsbsim"] = "reduced"
+    airframe: Airframe = Field(default_factory=Airframe)
+    initial_state: InitialState | None = None
+    initial_states: Annotated[dict[RunName, InitialState], Field(min_length=1)] | None = None
+    wind: Wind = Field(default_factory=Wind)
+    noise: Noise = Field(default_factory=Noise)
+    path: PathModel
+    guidance: Guidance
+    sim: Sim
+    metrics: Metrics = Field(default_factory=Metrics)
+    home: Home = Field(default_factory=Home)
+
+    # Field validators see the fields declared before them that validated, so
+    # these run (and report) even when unrelated fields are wrong.
+    @field_validator("sim")
+    @classmethod
+    def _physics_multiple_of_guidance(cls, sim: Sim, info: ValidationInfo) -> Sim:
+        guidance = info.data.get("guidance")
+        if guidance is not None:
+            ratio = sim.physics_rate_hz / guidance.rate_hz
+            if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+                raise FieldProblems([(("physics_rate_hz",),
+                                      f"must be an integer multiple of guidance.rate_hz "
+                                      f"({_num(guidance.rate_hz)} Hz), got {_num(sim.physics_rate_hz)} Hz")])
+        return sim
+
+    @field_validator("metrics")
+    @classmethod
+    def _window_inside_flight(cls, metrics: Metrics, info: ValidationInfo) -> Metrics:
+        sim = info.data.get("sim")
+        if sim is not None and metrics.steady_after_s is not None \
+                and metrics.steady_after_s >= sim.duration_s:
+            raise FieldProblems([(("steady_after_s",),
+                                  f"must be < sim.duration_s ({_num(sim.duration_s)} s), "
+                                  f"got {_num(metrics.steady_after_s)}")])
+        return metrics
+
+    @model_validator(mode="after")
+    def _one_kind_of_initial_state(self) -> "Mission":
+        problems = initial_state_problems(self.initial_state is not None, self.initial_states is not None)
+        if problems:
+            raise FieldProblems(problems)
+        return self
+
+    # -------------------------------------------------------------- accessors
+
+    def path_spec(self) -> dict[str, Any]:
+        """The JSON-able path spec for :func:`uavguide.paths.spec.path_from_spec`:
+        the mission's ``path`` mapping with every default filled in."""
+        spec = self.path.model_dump(mode="json")
+        return {"type": spec.pop("type"), **spec}
+
+    def initial_states_map(self) -> dict[str, InitialState]:
+        """Run name -> initial state, airspeed filled in (a single ``initial_state``
+        is the run ``"main"``)."""
+        states = {MAIN_RUN: self.initial_state} if self.initial_state is not None else dict(self.initial_states or {})
+        va = self.airframe.airspeed_m_s
+        return {name: s if s.airspeed_m_s is not None else s.model_copy(update={"airspeed_m_s": va})
+                for name, s in states.items()}
+
+    @property
+    def steady_after_s(self) -> float:
+        """Start of the metrics window: ``metrics.steady_after_s`` or half the flight."""
+        if self.metrics.steady_after_s is not None:
+            return self.metrics.steady_after_s
+        return 0.5 * self.sim.duration_s
+
+    @property
+    def physics_steps_per_guidance(self) -> int:
+        return int(round(self.sim.physics_rate_hz / self.guidance.rate_hz))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able dict of the whole mission (defaults included), for logs."""
+        data = self.model_dump(mode="json")
+        data["path"] = self.path_spec()
+        return data
+
+
+def initial_state_problems(has_single: bool, has_map: bool) -> list[tuple[tuple[str, ...], str]]:
+    """The 'exactly one of initial_state / initial_states' rule, as problems."""
+    if has_single and has_map:
+        return [(("initial_states",), "give either initial_state or initial_states, not both")]
+    if not has_single and not has_map:
+        return [(("initial_state",), "field required (or give initial_states, a mapping run-name -> state)")]
+    return []
+
+
+def _num(v: float) -> str:
+    return f"{v:g}"
