@@ -1,0 +1,275 @@
+"""Static plots of a flight: the top-view track and the error time histories.
+
+Conventions: the top view puts East (m) on the horizontal axis and North (m) on
+the vertical axis with equal aspect, i.e. a map seen from above with North up.
+Angles are stored in radians and shown in degrees where labelled so.
+
+matplotlib is imported and the non-interactive Agg backend selected only when a
+plot function is called, never at import of uavguide.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavguide.log.record import FlightLog
+
+QUIVER_N = 15            # arrows per side of the guiding-field quiver
+MARGIN_FRACTION = 0.12   # empty border around the data in the track plot
+DPI = 120
+
+
+def _pyplot():
+    """pyplot with the Agg backend (selected here, at call time)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _text(value: Any) -> str | None:
+    """A short label from a meta entry (a string, or a dict with a name/type)."""
+    if value is None:
+        return None
+    if isinstance(value, dict):
+        for key in ("name", "type", "law", "kind"):
+            if isinstance(value.get(key), str):
+                return value[key]
+        return None
+    return str(value)
+
+
+def _labels(meta: dict[str, Any]) -> tuple[str, str, str]:
+    """(mission name, law, model) from the log's meta, '?' when absent."""
+    mission = None
+    for key in ("mission", "mission_name", "name"):
+        mission = _text(meta.get(key))
+        if mission:
+            break
+    guidance = meta.get("guidance") if isinstance(meta.get("guidance"), dict) else {}
+    law = _text(guidance.get("law")) or _text(meta.get("law"))
+    model = _text(meta.get("model")) or _text(meta.get("vehicle_model"))
+    return mission or "?", law or "?", model or "?"
+
+
+def _final_time_s(flight: FlightLog) -> float:
+    """Largest finite state time over all runs (s), 0 if there is none."""
+    t_end = 0.0
+    for run in flight.runs:
+        st = run.channels.get("state")
+        if st is not None and len(st["t_s"]):
+            t = np.asarray(st["t_s"], float)
+            t = t[np.isfinite(t)]
+            if t.size:
+                t_end = max(t_end, float(t.max()))
+    return t_end
+
+
+def _curve_extent_ne(path2d, t_s: float) -> tuple[float, float, float, float] | None:
+    """World (north_min, north_max, east_min, east_max) of the curve's extent hint at t_s."""
+    hint = path2d.curve.extent_hint()
+    if hint is None:
+        return None
+    xs = np.array([hint[0], hint[0], hint[1], hint[1]])
+    ys = np.array([hint[2], hint[3], hint[2], hint[3]])
+    n, e = path2d.frame.to_world(xs, ys, t_s)
+    return float(n.min()), float(n.max()), float(e.min()), float(e.max())
+
+
+def _track_bounds(flight: FlightLog, path2d, t_end: float, moving: bool
+                  ) -> tuple[float, float, float, float]:
+    """Plot box (north_min, north_max, east_min, east_max) holding tracks and curve."""
+    ns, es = [], []
+    for run in flight.runs:
+        st = run.channels.get("state")
+        if st is None:
+            continue
+        n, e = np.asarray(st["north_m"], float), np.asarray(st["east_m"], float)
+        ok = np.isfinite(n) & np.isfinite(e)
+        ns.append(n[ok])
+        es.append(e[ok])
+    for t in ((0.0, t_end) if moving else (t_end,)):
+        ext = _curve_extent_ne(path2d, t)
+        if ext is not None:
+            ns.append(np.array(ext[:2]))
+            es.append(np.array(ext[2:]))
+    n_all = np.concatenate(ns) if ns else np.zeros(0)
+    e_all = np.concatenate(es) if es else np.zeros(0)
+    if n_all.size == 0:
+        return -100.0, 100.0, -100.0, 100.0
+    nmin, nmax = float(n_all.min()), float(n_all.max())
+    emin, emax = float(e_all.min()), float(e_all.max())
+    span = max(nmax - nmin, emax - emin, 20.0)
+    m = MARGIN_FRACTION * span
+    # centre a box at least `span` wide on each axis, so unbounded curves show too
+    nc, ec = 0.5 * (nmin + nmax), 0.5 * (emin + emax)
+    hn = max(0.5 * (nmax - nmin), 0.25 * span) + m
+    he = max(0.5 * (emax - emin), 0.25 * span) + m
+    return nc - hn, nc + hn, ec - he, ec + he
+
+
+def plot_track(flight: FlightLog, out_png) -> Path:
+    """Top view (East right, North up, metres): path curve, runs, guiding field.
+
+    The curve is drawn at the final time; for a moving frame also faintly at
+    t = 0.  Each run's start is a circle and its end a square, labelled with the
+    run name.  For the GVF law a sparse quiver shows the unit guiding direction
+    at the final time.  Returns the PNG path.
+    """
+    from uavguide.metrics import curve_polyline_ne
+    from uavguide.paths.spec import path_from_spec
+
+    plt = _pyplot()
+    out_png = Path(out_png)
+    path2d = path_from_spec(flight.path)
+    fr = path2d.frame
+    moving = fr.velocity_north_m_s != 0.0 or fr.velocity_east_m_s != 0.0
+    t_end = _final_time_s(flight)
+    bounds = _track_bounds(flight, path2d, t_end, moving)
+    nmin, nmax, emin, emax = bounds
+    mission, law, model = _labels(flight.meta)
+
+    fig, ax = plt.subplots(figsize=(8.0, 8.0))
+    try:
+        if moving:
+            for i, pl in enumerate(curve_polyline_ne(path2d, 0.0, bounds)):
+                ax.plot(pl[:, 1], pl[:, 0], color="0.3", lw=1.0, alpha=0.3, ls="--",
+                        label="path at t = 0 s" if i == 0 else None)
+        for i, pl in enumerate(curve_polyline_ne(path2d, t_end, bounds)):
+            ax.plot(pl[:, 1], pl[:, 0], color="k", lw=1.8,
+                    label=f"path at t = {t_end:.1f} s" if i == 0 else None)
+
+        guidance = flight.meta.get("guidance")
+        if isinstance(guidance, dict) and guidance.get("law") == "gvf":
+            from uavguide.guidance.gvf import field_direction_ne
+
+            gn, ge = np.meshgrid(np.linspace(nmin, nmax, QUIVER_N),
+                                 np.linspace(emin, emax, QUIVER_N), indexing="ij")
+            kwargs = {}
+            if "psi_scale" in guidance:
+                kwargs["psi_scale"] = float(guidance["psi_scale"])
+            dn, de = field_direction_ne(path2d, float(guidance.get("k_n", 0.0)), gn, ge, t_end,
+                                        psi=str(guidance.get("psi", "identity")), **kwargs)
+            ax.quiver(ge, gn, de, dn, color="tab:gray", alpha=0.55, pivot="mid",
+                      angles="xy", scale_units="xy",
+                      scale=QUIVER_N / (0.6 * max(nmax - nmin, emax - emin)),
+                      width=0.0025, label="guiding field")
+
+        colors = plt.rcParams["axes.prop_cycle"].by_key().get("color", ["C0"])
+        for k, run in enumerate(flight.runs):
+            st = run.channels.get("state")
+            if st is None or len(st["t_s"]) == 0:
+                continue
+            n, e = np.asarray(st["north_m"], float), np.asarray(st["east_m"], float)
+            ok = np.isfinite(n) & np.isfinite(e)
+            if not ok.any():
+                continue
+            n, e = n[ok], e[ok]
+            c = colors[k % len(colors)]
+            ax.plot(e, n, color=c, lw=1.3, label=f"{run.name} ({run.status})")
+            ax.plot(e[0], n[0], "o", color=c, ms=7, mfc="white", mew=2)
+            ax.plot(e[-1], n[-1], "s", color=c, ms=7)
+            ax.annotate(run.name, (e[0], n[0]), textcoords="offset points", xytext=(6, 6),
+                        color=c, fontsize=8)
+        ax.plot([], [], "o", color="0.4", mfc="white", mew=2, label="start")
+        ax.plot([], [], "s", color="0.4", label="end")
+
+        ax.set_xlim(emin, emax)
+        ax.set_ylim(nmin, nmax)
+        ax.set_aspect("equal", adjustable="box")
+        ax.set_xlabel("East [m]")
+        ax.set_ylabel("North [m]")
+        ax.set_title(f"{mission}: law {law}, model {model}")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8, framealpha=0.85)
+        fig.tight_layout()
+        fig.savefig(out_png, dpi=DPI)
+    finally:
+        plt.close(fig)
+    return out_png
+
+
+def plot_errors(flight: FlightLog, out_png) -> Path:
+    """Three stacked panels against t (s): the law's tracking error, the Euclidean
+    cross-track error (m) and the roll command (deg) with the roll limit dashed.
+
+    One line per run; the time before ``meta["steady_after_s"]`` (if given) is
+    shaded as the transient.  Returns the PNG path.
+    """
+    from uavguide.metrics import cross_track_m
+    from uavguide.paths.spec import path_from_spec
+
+    plt = _pyplot()
+    out_png = Path(out_png)
+    path2d = path_from_spec(flight.path)
+    mission, law, model = _labels(flight.meta)
+    limits = flight.meta.get("limits") if isinstance(flight.meta.get("limits"), dict) else {}
+    roll_limit_rad = limits.get("roll_limit_rad")
+    steady_s = flight.meta.get("steady_after_s")
+
+    fig, axes = plt.subplots(3, 1, figsize=(9.0, 8.0), sharex=True)
+    ax_e, ax_x, ax_r = axes
+    try:
+        colors = plt.rcParams["axes.prop_cycle"].by_key().get("color", ["C0"])
+        t_min = math.inf
+        for k, run in enumerate(flight.runs):
+            c = colors[k % len(colors)]
+            diag = run.channels.get("diagnostics")
+            if diag is not None and "tracking_error" in diag:
+                ax_e.plot(diag["t_s"], diag["tracking_error"], color=c, lw=1.0, label=run.name)
+                if len(diag["t_s"]):
+                    t_min = min(t_min, float(np.nanmin(diag["t_s"])))
+            st = run.channels.get("state")
+            if st is not None and len(st["t_s"]):
+                t = np.asarray(st["t_s"], float)
+                n, e = np.asarray(st["north_m"], float), np.asarray(st["east_m"], float)
+                ok = np.isfinite(t) & np.isfinite(n) & np.isfinite(e)
+                if ok.any():
+                    xt = cross_track_m(path2d, t[ok], n[ok], e[ok])
+                    ax_x.plot(t[ok], xt, color=c, lw=1.0, label=run.name)
+                    t_min = min(t_min, float(t[ok].min()))
+            cmd = run.channels.get("command")
+            if cmd is not None and "roll_rad" in cmd:
+                ax_r.plot(cmd["t_s"], np.degrees(np.asarray(cmd["roll_rad"], float)), color=c,
+                          lw=1.0, label=run.name)
+        if roll_limit_rad is not None:
+            lim_deg = math.degrees(float(roll_limit_rad))
+            ax_r.axhline(lim_deg, color="k", ls="--", lw=1.0, label=f"limit ±{lim_deg:.0f}°")
+            ax_r.axhline(-lim_deg, color="k", ls="--", lw=1.0)
+        if steady_s is not None:
+            t0 = 0.0 if not math.isfinite(t_min) else min(0.0, t_min)
+            for i, ax in enumerate(axes):
+                ax.axvspan(t0, float(steady_s), color="0.85", alpha=0.5, lw=0,
+                           label="transient" if i == 0 else None)
+
+        ax_e.set_ylabel("tracking error e\n[unit of phi]")
+        ax_x.set_ylabel("cross-track [m]")
+        ax_r.set_ylabel("roll command [deg]")
+        ax_r.set_xlabel("t [s]")
+        ax_e.set_title(f"{mission}: law {law}, model {model}")
+        for ax in axes:
+            ax.grid(True, alpha=0.3)
+        for ax in (ax_e, ax_r):
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(loc="upper right", fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out_png, dpi=DPI)
+    finally:
+        plt.close(fig)
+    return out_png
+
+
+def plot_all(flight: FlightLog, out_dir) -> list[Path]:
+    """Write ``track.png`` and ``errors.png`` into ``out_dir`` (created if needed)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return [plot_track(flight, out_dir / "track.png"), plot_errors(flight, out_dir / "errors.png")]
+
+
+__all__ = ["plot_track", "plot_errors", "plot_all"]
