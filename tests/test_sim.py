@@ -1,0 +1,91 @@
+"""End-to-end: missions fly, meet the foundation targets, and are deterministic."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from uavguide.cli.main import main
+from uavguide.mission.loader import load_mission, load_mission_text
+from uavguide.sim.runner import SimOptions, fly_mission
+from uavguide.summary import flight_summary, without_timing
+
+
+def test_seed000_sinusoid_meets_the_foundation_target():
+    """Reduced-order model, 4 m/s wind: steady cross-track RMS < 1 m, no roll saturation."""
+    mission = load_mission("seed000_sinusoid")
+    assert mission.wind.east_m_s == 4.0 and mission.guidance.k_n == 0.006
+    s = flight_summary(fly_mission(mission, SimOptions()))
+    assert s["status"] == "completed"
+    assert s["steady_cross_track_rms_m"] < 1.0
+    assert s["steady_roll_cmd_saturated_fraction"] == 0.0
+    assert s["cross_track_max_m"] > 20.0, "the mission should start well off the path"
+
+
+def test_same_mission_and_seed_give_identical_summaries():
+    text = load_mission("circle_wind").model_dump_json()
+    data = json.loads(text)
+    data["noise"] = {"position_m": 0.5, "velocity_m_s": 0.2, "heading_deg": 1.0}
+    data["sim"]["duration_s"] = 40.0
+    import yaml
+    mission = load_mission_text(yaml.safe_dump(data), "noisy.yaml")
+    a = without_timing(flight_summary(fly_mission(mission, SimOptions(seed=7))))
+    b = without_timing(flight_summary(fly_mission(mission, SimOptions(seed=7))))
+    c = without_timing(flight_summary(fly_mission(mission, SimOptions(seed=8))))
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    assert json.dumps(a, sort_keys=True) != json.dumps(c, sort_keys=True), "the seed must matter"
+
+
+def test_cli_sim_writes_the_four_outputs(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    rc = main(["sim", "line_wind", "--out", "out", "--duration", "30", "--no-progress"])
+    assert rc == 0
+    out = tmp_path / "out"
+    for name in ("flight.mcap", "track.png", "errors.png", "summary.json"):
+        assert (out / name).stat().st_size > 1000, name
+    s = json.loads((out / "summary.json").read_text())
+    for key in ("mission", "law", "model", "duration_s", "status", "cross_track_rms_m", "cross_track_max_m",
+                "steady_cross_track_rms_m", "steady_cross_track_max_m", "altitude_rms_m", "roll_cmd_rms_rad",
+                "roll_cmd_saturated_fraction", "realtime_factor", "guidance_step_us_p50",
+                "guidance_step_us_p99"):
+        assert key in s, key
+    assert s["duration_s"] == 30.0
+    assert "steady" in capsys.readouterr().out
+    # the plots can be redrawn from the log alone
+    (out / "track.png").unlink()
+    assert main(["plot", str(out / "flight.mcap")]) == 0
+    assert (out / "track.png").exists()
+
+
+@pytest.mark.parametrize("content, needle", [
+    ("name: x\npath: {type: spline}\n", "path.type"),
+    ("[unclosed\n", "YAML"),
+])
+def test_cli_bad_mission_exits_2_and_flies_nothing(tmp_path, capsys, content, needle):
+    f = tmp_path / "bad.yaml"
+    f.write_text(content)
+    rc = main(["sim", str(f), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert "bad.yaml" in err and needle in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_non_finite_commands_are_never_applied(monkeypatch):
+    """A law that returns NaN: the runner holds the last good command and counts it."""
+    from uavguide.guidance import gvf
+
+    real_step = gvf.GvfLaw.step
+
+    def broken(self, st):
+        out = real_step(self, st)
+        if 5.0 <= st.t_s < 6.0:
+            out = out._replace(command=out.command._replace(roll_rad=float("nan")))
+        return out
+
+    monkeypatch.setattr(gvf.GvfLaw, "step", broken)
+    res = fly_mission(load_mission("circle_wind"), SimOptions(duration_s=10.0))
+    rec = res.log.runs[0].channels["command"]["roll_rad"]
+    assert np.all(np.isfinite(rec))
+    assert res.results[0].rejected_commands == 60
