@@ -65,18 +65,6 @@ class ReducedOrderModel:
     def status(self) -> FlightStatus | None:
         return self._status
 
-    def _deriv(self, psi, phi, pr, gamma, va, phi_c, gamma_c, va_eq):
-        """Time derivatives of (n, e, h, psi, phi, p, gamma, va); position-independent."""
-        p = self.p
-        vg = va * math.cos(gamma)
-        return (vg * math.cos(psi) + self._wn, vg * math.sin(psi) + self._we,
-                va * math.sin(gamma) - self._wd,
-                G_M_S2 * math.tan(phi) / (va if va > p.min_airspeed_m_s else p.min_airspeed_m_s),
-                pr,
-                p.roll_kp * (phi_c - phi) - p.roll_kd * pr,
-                p.flight_path_gain_1_s * (gamma_c - gamma),
-                p.airspeed_gain_1_s * (va_eq - va))
-
     def step(self, cmd: AttitudeCommand, dt_s: float) -> None:
         p = self.p
         phi_c = max(-p.roll_limit_rad, min(p.roll_limit_rad, cmd.roll_rad))
@@ -86,15 +74,26 @@ class ReducedOrderModel:
         else:
             va_eq = cmd.airspeed_cmd_m_s
         n, e, h, psi, phi, pr, gamma, va = self.x
-        f = self._deriv
+        # Classical RK4 of the module docstring's equations.  Position does not feed
+        # back into the derivatives, so only attitude/speed need stage values.
+        g = G_M_S2
+        kp, kd, kg, kv = p.roll_kp, p.roll_kd, p.flight_path_gain_1_s, p.airspeed_gain_1_s
+        vmin = p.min_airspeed_m_s
+        wn, we, wd = self._wn, self._we, self._wd
+        cos, sin, tan = math.cos, math.sin, math.tan
         h2 = 0.5 * dt_s
-        k1 = f(psi, phi, pr, gamma, va, phi_c, gamma_c, va_eq)
-        k2 = f(psi + h2 * k1[3], phi + h2 * k1[4], pr + h2 * k1[5], gamma + h2 * k1[6],
-               va + h2 * k1[7], phi_c, gamma_c, va_eq)
-        k3 = f(psi + h2 * k2[3], phi + h2 * k2[4], pr + h2 * k2[5], gamma + h2 * k2[6],
-               va + h2 * k2[7], phi_c, gamma_c, va_eq)
-        k4 = f(psi + dt_s * k3[3], phi + dt_s * k3[4], pr + dt_s * k3[5], gamma + dt_s * k3[6],
-               va + dt_s * k3[7], phi_c, gamma_c, va_eq)
+
+        def stage(psi_, phi_, pr_, gam_, va_):
+            vg = va_ * cos(gam_)
+            return (vg * cos(psi_) + wn, vg * sin(psi_) + we, va_ * sin(gam_) - wd,
+                    g * tan(phi_) / (va_ if va_ > vmin else vmin), pr_,
+                    kp * (phi_c - phi_) - kd * pr_, kg * (gamma_c - gam_), kv * (va_eq - va_))
+
+        k1 = stage(psi, phi, pr, gamma, va)
+        k2 = stage(psi + h2 * k1[3], phi + h2 * k1[4], pr + h2 * k1[5], gamma + h2 * k1[6], va + h2 * k1[7])
+        k3 = stage(psi + h2 * k2[3], phi + h2 * k2[4], pr + h2 * k2[5], gamma + h2 * k2[6], va + h2 * k2[7])
+        k4 = stage(psi + dt_s * k3[3], phi + dt_s * k3[4], pr + dt_s * k3[5], gamma + dt_s * k3[6],
+                   va + dt_s * k3[7])
         h6 = dt_s / 6.0
         xn = [a + h6 * (b + 2.0 * c + 2.0 * d + q) for a, b, c, d, q in zip(self.x, k1, k2, k3, k4)]
         # state limits: roll rate, roll, flight-path angle
@@ -116,7 +115,9 @@ class ReducedOrderModel:
 
     def state(self) -> VehicleState:
         n, e, h, psi, phi, pr, gamma, va = self.x
-        d = self._deriv(psi, phi, pr, gamma, va, *self._cmd)
+        p = self.p
+        yaw_rate = G_M_S2 * math.tan(phi) / (va if va > p.min_airspeed_m_s else p.min_airspeed_m_s)
+        gamma_rate = p.flight_path_gain_1_s * (self._cmd[1] - gamma)
         cg = math.cos(gamma)
         w = self.wind
         return VehicleState(
@@ -125,5 +126,5 @@ class ReducedOrderModel:
             v_down_m_s=-va * math.sin(gamma) + w[2],
             roll_rad=phi, pitch_rad=gamma, yaw_rad=psi,
             # Euler-angle rates stand in for body rates (the model has no body axes)
-            roll_rate_rad_s=pr, pitch_rate_rad_s=d[6], yaw_rate_rad_s=d[3],
+            roll_rate_rad_s=pr, pitch_rate_rad_s=gamma_rate, yaw_rate_rad_s=yaw_rate,
             airspeed_m_s=va, wind_north_m_s=w[0], wind_east_m_s=w[1], wind_down_m_s=w[2])
