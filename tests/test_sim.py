@@ -58,8 +58,20 @@ def test_cli_sim_writes_the_four_outputs(tmp_path, monkeypatch, capsys):
     assert (out / "track.png").exists()
 
 
+GOOD = ("name: x\ninitial_state: {north_m: 0, east_m: 0, altitude_m: 50, heading_deg: 0}\n"
+        "path: {type: circle, radius_m: 80}\nguidance: {k_n: 0.02, k_delta: 1.0}\nsim: {duration_s: 5}\n")
+
+
+def test_cli_good_minimal_mission_flies(tmp_path):
+    f = tmp_path / "good.yaml"
+    f.write_text(GOOD)
+    assert main(["sim", str(f), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
+
+
 @pytest.mark.parametrize("content, needle", [
-    ("name: x\npath: {type: spline}\n", "path.type"),
+    (GOOD.replace("type: circle", "type: spline"), "path.type"),
+    (GOOD + "airframe: {airspeed_m_s: -3}\n", "airframe.airspeed_m_s"),
+    (GOOD.replace("k_n: 0.02, ", ""), "guidance.k_n"),
     ("[unclosed\n", "YAML"),
 ])
 def test_cli_bad_mission_exits_2_and_flies_nothing(tmp_path, capsys, content, needle):

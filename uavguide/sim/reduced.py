@@ -38,8 +38,8 @@ class ReducedParams:
     roll_limit_rad: float = math.radians(45.0)
     roll_rate_limit_rad_s: float = math.radians(180.0)
     flight_path_limit_rad: float = math.radians(15.0)
-    roll_kp: float = 8.0
-    roll_kd: float = 5.0
+    roll_kp: float = 36.0
+    roll_kd: float = 10.8
     flight_path_gain_1_s: float = 2.0
     airspeed_gain_1_s: float = 4.2
     airspeed_trim_m_s: float = 11.5
