@@ -1,6 +1,6 @@
 name: circle_wind
 description: >-
-  Circle of radius 80 m centred on home, flown clockwise (direction 1) at 50 m and 11.5 m/s
+  Circle of radius 80 m centred on home, flown counter-clockwise seen from above (direction 1) at 50 m and 11.5 m/s
   in a 4 m/s wind from the west (east_m_s = 4) on the reduced-order model.  phi is scaled to
   the signed distance near the circle, so k_n = 0.025 1/m (k_delta = 1.0).  Starts 200 m
   south of the centre heading East; GVF at 60 Hz, physics (RK4) at 60 Hz, 240 s (about 5 laps).

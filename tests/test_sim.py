@@ -68,6 +68,22 @@ def test_cli_good_minimal_mission_flies(tmp_path):
     assert main(["sim", str(f), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
 
 
+def test_altitude_and_airspeed_are_captured_and_held():
+    text = (GOOD.replace("altitude_m: 50", "altitude_m: 30").replace("duration_s: 5", "duration_s: 90")
+            .replace("radius_m: 80}", "radius_m: 80, altitude_m: 50}")
+            + "airframe: {airspeed_m_s: 12.0}\n")
+    mission = load_mission_text(text, "climb.yaml")
+    init = mission.initial_states_map()["main"]
+    assert init.altitude_m == 30.0
+    res = fly_mission(mission, SimOptions())
+    st = res.log.runs[0].channels["state"]
+    cmd = res.log.runs[0].channels["command"]
+    alt = -st["down_m"]
+    assert np.max(cmd["flight_path_rad"]) == pytest.approx(math.radians(15))   # climbs at the limit
+    assert np.all(np.abs(alt[st["t_s"] > 60] - 50.0) < 0.05)
+    assert np.all(np.abs(st["airspeed_m_s"][st["t_s"] > 60] - 12.0) < 0.2)
+
+
 @pytest.mark.parametrize("content, needle", [
     (GOOD.replace("type: circle", "type: spline"), "path.type"),
     (GOOD + "airframe: {airspeed_m_s: -3}\n", "airframe.airspeed_m_s"),

@@ -130,8 +130,11 @@ def cmd_missions(args) -> int:
 
     for name in list_shipped_missions():
         m = load_mission(name)
-        desc = (m.description or "").strip().splitlines()
-        print(f"{name:<28} {m.model:<9} {m.path_spec()['type']:<11} {desc[0] if desc else ''}")
+        desc = " ".join((m.description or "").split())
+        first = desc
+        if len(first) > 90:
+            first = first[:87] + "..."
+        print(f"{name:<24} {m.model:<9} {m.path_spec()['type']:<11} {first}")
     return EXIT_OK
 
 
