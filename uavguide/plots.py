@@ -197,7 +197,8 @@ def plot_track(flight: FlightLog, out_png) -> Path:
 
 def plot_errors(flight: FlightLog, out_png) -> Path:
     """Three stacked panels against t (s): the law's tracking error, the Euclidean
-    cross-track error (m) and the roll command (deg) with the roll limit dashed.
+    cross-track error (m) and the roll command (deg) with the roll limit dashed (for the
+    kinematic unicycle, which has no roll, the law's turn-rate command in deg/s instead).
 
     One line per run; the time before ``meta["steady_after_s"]`` (if given) is
     shaded as the transient.  Returns the PNG path.
@@ -213,6 +214,8 @@ def plot_errors(flight: FlightLog, out_png) -> Path:
     roll_limit_rad = limits.get("roll_limit_rad")
     steady_s = flight.meta.get("steady_after_s")
 
+    # the kinematic unicycle flies the law's turn rate directly (it has no roll): show that
+    turn_rate_panel = flight.meta.get("model") == "unicycle"
     fig, axes = plt.subplots(3, 1, figsize=(9.0, 8.0), sharex=True)
     ax_e, ax_x, ax_r = axes
     try:
@@ -235,10 +238,13 @@ def plot_errors(flight: FlightLog, out_png) -> Path:
                     ax_x.plot(t[ok], xt, color=c, lw=1.0, label=run.name)
                     t_min = min(t_min, float(t[ok].min()))
             cmd = run.channels.get("command")
-            if cmd is not None and "roll_rad" in cmd:
+            if turn_rate_panel and cmd is not None and "heading_rate_cmd_rad_s" in cmd:
+                ax_r.plot(cmd["t_s"], np.degrees(np.asarray(cmd["heading_rate_cmd_rad_s"], float)),
+                          color=c, lw=1.0, label=run.name)
+            elif cmd is not None and "roll_rad" in cmd:
                 ax_r.plot(cmd["t_s"], np.degrees(np.asarray(cmd["roll_rad"], float)), color=c,
                           lw=1.0, label=run.name)
-        if roll_limit_rad is not None:
+        if roll_limit_rad is not None and not turn_rate_panel:
             lim_deg = math.degrees(float(roll_limit_rad))
             ax_r.axhline(lim_deg, color="k", ls="--", lw=1.0, label=f"limit ±{lim_deg:.0f}°")
             ax_r.axhline(-lim_deg, color="k", ls="--", lw=1.0)
@@ -250,7 +256,7 @@ def plot_errors(flight: FlightLog, out_png) -> Path:
 
         ax_e.set_ylabel("tracking error e\n[unit of phi]")
         ax_x.set_ylabel("cross-track [m]")
-        ax_r.set_ylabel("roll command [deg]")
+        ax_r.set_ylabel("turn-rate command u [deg/s]" if turn_rate_panel else "roll command [deg]")
         ax_r.set_xlabel("t [s]")
         ax_e.set_title(f"{mission}: law {law}, model {model}")
         for ax in axes:
