@@ -1,0 +1,36 @@
+<?xml version="1.0"?>
+<!-- uavguide Paparazzi-class airframe: fixed-pitch 6x4 propeller, two blades.
+     C_T: 0.078 at J = 0 falling linearly to 0 at J = 0.97 (REFERENCE.md section 7);
+     beyond that, windmilling values are an assumption.
+     C_P: 0.090 at J = 0 (REFERENCE.md section 7); the fall with J is an assumption
+     (see ../FIGURES.md). -->
+<propeller name="prop_6x4">
+  <ixx unit="KG*M2"> 2.5e-4 </ixx>
+  <diameter unit="M"> 0.1524 </diameter>
+  <numblades> 2 </numblades>
+  <gearratio> 1.0 </gearratio>
+  <table name="C_THRUST" type="internal">
+    <tableData>
+      0.00   0.0780
+      0.20   0.0619
+      0.40   0.0458
+      0.60   0.0298
+      0.80   0.0137
+      0.97   0.0000
+      1.20  -0.0200
+      1.50  -0.0500
+    </tableData>
+  </table>
+  <table name="C_POWER" type="internal">
+    <tableData>
+      0.00   0.0900
+      0.20   0.0880
+      0.40   0.0820
+      0.60   0.0700
+      0.80   0.0520
+      1.00   0.0300
+      1.20   0.0050
+      1.50  -0.0300
+    </tableData>
+  </table>
+</propeller>
