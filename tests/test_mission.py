@@ -186,7 +186,7 @@ def test_defaults():
     assert m.path.direction == 1 and m.path.altitude_m == 0.0
     assert m.wind.ned_m_s == (0.0, 0.0, 0.0)
     assert (m.sim.physics_rate_hz, m.sim.seed, m.guidance.rate_hz) == (240, 0, 60)
-    assert m.steady_after_s == 5.0
+    assert m.steady_after_for() == 5.0
     assert (m.home.lat_deg, m.home.lon_deg, m.home.alt_msl_m) == (53.2194, 6.5665, 10.0)
     states = m.initial_states_map()
     assert list(states) == ["main"] and states["main"].airspeed_m_s == 11.5
@@ -332,7 +332,7 @@ def test_nested_locations():
 def test_metrics_window_inside_flight():
     line = _only(BASE + "metrics: {steady_after_s: 10}\n")
     assert line.startswith("m.yaml: metrics.steady_after_s: must be < sim.duration_s")
-    assert load_mission_text(BASE + "metrics: {steady_after_s: 2}\n", "m.yaml").steady_after_s == 2.0
+    assert load_mission_text(BASE + "metrics: {steady_after_s: 2}\n", "m.yaml").steady_after_for() == 2.0
 
 
 def test_not_a_number_values():

@@ -112,6 +112,18 @@ def cross_track_m(path: Path2D, t_s, north_m, east_m) -> np.ndarray:
     return _distance_to_polylines(x, y, lines)
 
 
+def cross_track_by_run(log) -> dict[str, np.ndarray]:
+    """Cross-track error (m) at every state sample of every run of a FlightLog."""
+    from uavguide.paths.spec import path_from_spec
+
+    path = path_from_spec(log.path)
+    out = {}
+    for run in log.runs:
+        st = run.channels["state"]
+        out[run.name] = cross_track_m(path, st["t_s"], st["north_m"], st["east_m"])
+    return out
+
+
 def curve_polyline_ne(path: Path2D, t_s: float, bounds_ne: tuple[float, float, float, float]) -> list[np.ndarray]:
     """Polylines (N, 2) of (north_m, east_m) of the curve at time t_s, covering bounds_ne."""
     nmin, nmax, emin, emax = bounds_ne

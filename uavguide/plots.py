@@ -195,13 +195,14 @@ def plot_track(flight: FlightLog, out_png) -> Path:
     return out_png
 
 
-def plot_errors(flight: FlightLog, out_png) -> Path:
+def plot_errors(flight: FlightLog, out_png, cross_track: dict | None = None) -> Path:
     """Three stacked panels against t (s): the law's tracking error, the Euclidean
     cross-track error (m) and the roll command (deg) with the roll limit dashed (for the
     kinematic unicycle, which has no roll, the law's turn-rate command in deg/s instead).
 
     One line per run; the time before ``meta["steady_after_s"]`` (if given) is
-    shaded as the transient.  Returns the PNG path.
+    shaded as the transient.  ``cross_track`` (run name -> array, from
+    ``uavguide.metrics.cross_track_by_run``) skips recomputing the errors.  Returns the PNG path.
     """
     from uavguide.metrics import cross_track_m
     from uavguide.paths.spec import path_from_spec
@@ -234,7 +235,10 @@ def plot_errors(flight: FlightLog, out_png) -> Path:
                 n, e = np.asarray(st["north_m"], float), np.asarray(st["east_m"], float)
                 ok = np.isfinite(t) & np.isfinite(n) & np.isfinite(e)
                 if ok.any():
-                    xt = cross_track_m(path2d, t[ok], n[ok], e[ok])
+                    if cross_track is not None and run.name in cross_track and ok.all():
+                        xt = cross_track[run.name]
+                    else:
+                        xt = cross_track_m(path2d, t[ok], n[ok], e[ok])
                     ax_x.plot(t[ok], xt, color=c, lw=1.0, label=run.name)
                     t_min = min(t_min, float(t[ok].min()))
             cmd = run.channels.get("command")
@@ -271,11 +275,11 @@ def plot_errors(flight: FlightLog, out_png) -> Path:
     return out_png
 
 
-def plot_all(flight: FlightLog, out_dir) -> list[Path]:
+def plot_all(flight: FlightLog, out_dir, cross_track: dict | None = None) -> list[Path]:
     """Write ``track.png`` and ``errors.png`` into ``out_dir`` (created if needed)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    return [plot_track(flight, out_dir / "track.png"), plot_errors(flight, out_dir / "errors.png")]
+    return [plot_track(flight, out_dir / "track.png"), plot_errors(flight, out_dir / "errors.png", cross_track)]
 
 
 __all__ = ["plot_track", "plot_errors", "plot_all"]

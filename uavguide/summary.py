@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from uavguide.metrics import cross_track_m, rms
+from uavguide.metrics import cross_track_by_run, rms
 from uavguide.paths.spec import path_from_spec
 
 TIMING_FIELDS = ("realtime_factor", "guidance_step_us_p50", "guidance_step_us_p99", "wall_s")
@@ -31,10 +31,10 @@ def _f(x: float) -> float | None:
     return float(f"{x:.9g}")
 
 
-def run_summary(run, path, steady_after_s: float, wall_s: float) -> dict[str, Any]:
+def run_summary(run, path, steady_after_s: float, wall_s: float, xt: np.ndarray) -> dict[str, Any]:
+    """Figures of one run; ``xt`` is its cross-track error at each state sample (m)."""
     st, cmd, dg = run.channels["state"], run.channels["command"], run.channels["diagnostics"]
     t = st["t_s"]
-    xt = cross_track_m(path, t, st["north_m"], st["east_m"])
     steady = t >= steady_after_s
     if not np.any(steady):
         steady = np.ones_like(t, bool)
@@ -69,14 +69,21 @@ WORST_MAX = ("cross_track_rms_m", "cross_track_max_m", "steady_cross_track_rms_m
              "guidance_step_us_p50", "guidance_step_us_p99")
 
 
-def flight_summary(result) -> dict[str, Any]:
-    """Summary dict of a :class:`uavguide.sim.runner.FlightResult`."""
+def flight_summary(result, cross_track: dict[str, np.ndarray] | None = None) -> dict[str, Any]:
+    """Summary dict of a :class:`uavguide.sim.runner.FlightResult`.
+
+    ``cross_track`` (from :func:`uavguide.metrics.cross_track_by_run`) may be passed in
+    when the caller needs it too (the plots), so it is computed once.
+    """
     log = result.log
     path = path_from_spec(log.path)
     steady_after = float(log.meta["steady_after_s"])
+    if cross_track is None:
+        cross_track = cross_track_by_run(log)
     runs = {}
     for r in result.results:
-        runs[r.record.name] = run_summary(r.record, path, steady_after, r.wall_s)
+        name = r.record.name
+        runs[name] = run_summary(r.record, path, steady_after, r.wall_s, cross_track[name])
     vals = list(runs.values())
     statuses = sorted({v["status"] for v in vals})
     out: dict[str, Any] = {

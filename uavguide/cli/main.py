@@ -92,6 +92,7 @@ def _print_table(summary: dict) -> None:
 
 def cmd_sim(args) -> int:
     from uavguide.log.mcap_log import write_flight_log
+    from uavguide.metrics import cross_track_by_run
     from uavguide.mission.loader import load_mission
     from uavguide.plots import plot_all
     from uavguide.sim.runner import SimOptions, fly_mission
@@ -103,10 +104,11 @@ def cmd_sim(args) -> int:
     opts = SimOptions(model=args.model, duration_s=args.duration, wind_ned_m_s=args.wind, seed=args.seed)
     show = args.progress if args.progress is not None else sys.stderr.isatty()
     result = fly_mission(mission, opts, progress_factory=_progress_factory(show))
-    summary = flight_summary(result)
+    cross_track = cross_track_by_run(result.log)
+    summary = flight_summary(result, cross_track)
     summary["mission_file"] = str(args.mission)
     write_flight_log(result.log, out / "flight.mcap")
-    plot_all(result.log, out)
+    plot_all(result.log, out, cross_track)
     (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n")
     _print_table(summary)
     print(f"wrote {out / 'flight.mcap'}, {out / 'track.png'}, {out / 'errors.png'}, {out / 'summary.json'}")

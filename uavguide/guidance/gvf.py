@@ -89,11 +89,13 @@ class GvfLaw:
         self._c, self._s = math.cos(f.rotation_rad), math.sin(f.rotation_rad)
         self._last_course = 0.0
 
-    def field(self, state: VehicleState):
-        """Evaluate eqs. (8)-(24) at the state; returns a dict of the intermediate terms."""
-        return self._field(state)
+    def field(self, st: VehicleState):
+        """Evaluate eqs. (8)-(24) at the state.
 
-    def _field(self, st: VehicleState):
+        Returns ``(e, terms)``: ``terms`` is None at a singular point, else
+        ``(desired_course_rad, u_star, u, delta)`` with ``u`` None where eq. 18 is
+        ill-posed.
+        """
         f = self.path.frame
         c, s = self._c, self._s
         t = st.t_s
@@ -140,7 +142,7 @@ class GvfLaw:
         return e, (desired_course, u_star, u, delta)
 
     def step(self, state: VehicleState) -> GuidanceOutput:
-        e, terms = self._field(state)
+        e, terms = self.field(state)
         singular = terms is None or terms[2] is None
         if terms is None:
             desired, u_star, u, delta = self._last_course, 0.0, 0.0, 0.0

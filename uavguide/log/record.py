@@ -63,32 +63,3 @@ class FlightLog:
             if r.name == name:
                 return r
         raise KeyError(f"no run named {name!r}; runs: {[r.name for r in self.runs]}")
-
-
-class ChannelRecorder:
-    """Append rows to preallocated columns (cheap enough for the 60 Hz loop)."""
-
-    def __init__(self, names: tuple[str, ...], capacity: int):
-        self.names = names
-        self._cols = {n: np.empty(capacity, dtype=bool if n in BOOL_FIELDS else float) for n in names}
-        self._lists = [self._cols[n] for n in names]
-        self.n = 0
-
-    def append(self, values: tuple) -> None:
-        i = self.n
-        if i >= len(self._lists[0]):
-            self._grow()
-        for col, v in zip(self._lists, values):
-            col[i] = np.nan if v is None else v
-        self.n = i + 1
-
-    def _grow(self) -> None:
-        for n in self.names:
-            old = self._cols[n]
-            new = np.empty(max(16, 2 * len(old)), dtype=old.dtype)
-            new[: len(old)] = old
-            self._cols[n] = new
-        self._lists = [self._cols[n] for n in self.names]
-
-    def columns(self) -> dict[str, np.ndarray]:
-        return {n: self._cols[n][: self.n].copy() for n in self.names}

@@ -370,12 +370,12 @@ class Mission(_Model):
         return {name: s if s.airspeed_m_s is not None else s.model_copy(update={"airspeed_m_s": va})
                 for name, s in states.items()}
 
-    @property
-    def steady_after_s(self) -> float:
-        """Start of the metrics window: ``metrics.steady_after_s`` or half the flight."""
-        if self.metrics.steady_after_s is not None:
-            return self.metrics.steady_after_s
-        return 0.5 * self.sim.duration_s
+    def steady_after_for(self, duration_s: float | None = None) -> float:
+        """Start of the metrics window for a flight of ``duration_s`` (default the mission's):
+        ``metrics.steady_after_s`` when it lies inside the flight, else half the flight."""
+        duration = self.sim.duration_s if duration_s is None else duration_s
+        s = self.metrics.steady_after_s
+        return s if s is not None and s < duration else 0.5 * duration
 
     @property
     def physics_steps_per_guidance(self) -> int:

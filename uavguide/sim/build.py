@@ -33,7 +33,7 @@ def build_law(mission):
 
 def build_model(mission, initial, model: str, wind_ned_m_s):
     af = mission.airframe
-    airspeed = initial.airspeed_m_s if initial.airspeed_m_s is not None else af.airspeed_m_s
+    airspeed = initial.airspeed_m_s  # Mission.initial_states_map fills in the nominal airspeed
     if model == "reduced":
         params = ReducedParams(
             roll_limit_rad=af.roll_limit_rad, roll_rate_limit_rad_s=math.radians(af.roll_rate_limit_deg_s),

@@ -76,7 +76,7 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
     law = build_law(mission)
     aircraft = build_model(mission, initial, model, wind_ned_m_s)
     rate = mission.guidance.rate_hz
-    sub = int(round(mission.sim.physics_rate_hz / rate))
+    sub = mission.physics_steps_per_guidance
     dt_phys = 1.0 / (rate * sub)
     n_steps = int(round(duration_s * rate))
     nz = mission.noise
@@ -149,9 +149,7 @@ def fly_mission(mission, opts: SimOptions = SimOptions(), progress_factory=None)
     w = mission.wind
     wind = opts.wind_ned_m_s if opts.wind_ned_m_s is not None else (w.north_m_s, w.east_m_s, w.down_m_s)
     seed = opts.seed if opts.seed is not None else mission.sim.seed
-    steady_after = mission.metrics.steady_after_s
-    if steady_after is None or steady_after >= duration:
-        steady_after = 0.5 * duration
+    steady_after = mission.steady_after_for(duration)
     from uavguide import __version__
 
     meta = {
