@@ -91,11 +91,16 @@
     </engine>
   </propulsion>
 
+  <!-- uavguide inner-loop autopilot (Systems/autopilot.xml): runs before the FCS each step;
+       its ap/*-out-norm outputs are added to the channels below (all 0 while ap/engage = 0) -->
+  <system file="autopilot"/>
+
   <flight_control name="FCS">
     <channel name="Pitch">
       <summer name="fcs/pitch-trim-sum">
         <input> fcs/elevator-cmd-norm </input>
         <input> fcs/pitch-trim-cmd-norm </input>
+        <input> ap/elevator-out-norm </input>
         <clipto> <min> -1 </min> <max> 1 </max> </clipto>
       </summer>
       <!-- elevator -20 deg (trailing edge up) / +15 deg (trailing edge down) -->
@@ -110,6 +115,7 @@
       <summer name="fcs/roll-trim-sum">
         <input> fcs/aileron-cmd-norm </input>
         <input> fcs/roll-trim-cmd-norm </input>
+        <input> ap/aileron-out-norm </input>
         <clipto> <min> -1 </min> <max> 1 </max> </clipto>
       </summer>
       <!-- aileron +-20 deg -->
@@ -129,6 +135,7 @@
       <summer name="fcs/yaw-trim-sum">
         <input> fcs/rudder-cmd-norm </input>
         <input> fcs/yaw-trim-cmd-norm </input>
+        <input> ap/rudder-out-norm </input>
         <clipto> <min> -1 </min> <max> 1 </max> </clipto>
       </summer>
       <!-- rudder +-27 deg -->
@@ -140,8 +147,15 @@
     </channel>
 
     <channel name="Throttle">
+      <!-- the autopilot's throttle replaces the pilot's while ap/engage = 1 -->
+      <switch name="fcs/throttle-select">
+        <default value="fcs/throttle-cmd-norm"/>
+        <test logic="AND" value="ap/throttle-out-norm">
+          ap/engage GE 0.5
+        </test>
+      </switch>
       <pure_gain name="fcs/throttle-control">
-        <input> fcs/throttle-cmd-norm </input>
+        <input> fcs/throttle-select </input>
         <gain> 1.0 </gain>
         <clipto> <min> 0 </min> <max> 1 </max> </clipto>
         <output> fcs/throttle-pos-norm </output>
