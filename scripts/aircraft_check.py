@@ -4,8 +4,10 @@
 Usage: python scripts/aircraft_check.py [--speed 11.5] [--alt 100]
 
 Prints the trim (alpha, elevator, throttle), the static-stability signs measured on the
-loaded model (Cm_alpha < 0, Cn_beta > 0) and how many steps per second the model runs
-from Python (10 s of flight at 120 Hz). Exits non-zero if a check fails.
+loaded model (Cm_alpha < 0, Cn_beta > 0), how many steps per second the model runs
+from Python (10 s of flight at 120 Hz) and the linear modes near trim (JSBSim's
+FGLinearization; the plausibility notes are informational). Exits non-zero if a trim or
+static-stability check fails.
 """
 
 from __future__ import annotations
@@ -14,8 +16,38 @@ import argparse
 import sys
 import time
 
-from uavguide.sim.jsbsim_airframe import (FT, MODEL, RATE_HZ, aircraft_dir, init_level, load,
+from uavguide.sim.jsbsim_airframe import (FT, MODEL, RATE_HZ, aircraft_dir, bare_airframe,
+                                         format_modes, init_level, linear_modes, load,
                                          static_derivatives, trim)
+
+# Plausible figures for a ~1 kg fixed-wing (informational, printed next to the table).
+PLAUSIBLE = {
+    "short period": ("natural period 0.3-1 s, damping > 0.3",
+                     lambda m: 0.3 <= m["natural_period_s"] <= 1.0 and m["damping"] > 0.3),
+    "phugoid": ("period 5-15 s, lightly damped (0 < zeta < 0.4)",
+                lambda m: 5 <= m["period_s"] <= 15 and 0 < m["damping"] < 0.4),
+    "dutch roll": ("period 1-3 s, damped", lambda m: 1 <= m["period_s"] <= 3 and m["damping"] > 0),
+    "roll subsidence": ("time constant 0.05-0.3 s",
+                        lambda m: m["stable"] and 0.05 <= m["time_constant_s"] <= 0.3),
+    "spiral": ("slow: stable, or time to double > 10 s",
+               lambda m: m["stable"] or m["time_to_double_s"] > 10),
+}
+
+
+def print_modes(speed: float, alt: float) -> None:
+    fdm = load()
+    bare_airframe(fdm)
+    init_level(fdm, speed, alt)
+    trim(fdm)
+    modes = linear_modes(fdm)
+    print(f"linear modes near trim ({speed:g} m/s, {alt:g} m; JSBSim FGLinearization, "
+          f"lon = longitudinal share of the eigenvector):")
+    print(format_modes(modes))
+    found = {m["mode"]: m for m in modes}
+    for name, (text, ok) in PLAUSIBLE.items():
+        m = found.get(name)
+        verdict = "NOT FOUND" if m is None else ("ok" if ok(m) else "CHECK")
+        print(f"  {name}: {verdict} (expected {text})")
 
 
 def steps_per_second(fdm, seconds: float = 10.0, rate_hz: float = RATE_HZ) -> float:
@@ -33,6 +65,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     fdm = load()
+    bare_airframe(fdm)
     print(f"model: {aircraft_dir() / MODEL / (MODEL + '.xml')}")
     init_level(fdm, args.speed, args.alt)
     try:
@@ -61,6 +94,7 @@ def main(argv=None) -> int:
     ok_cm, ok_cn = d["Cm_alpha"] < 0, d["Cn_beta"] > 0
     print(f"Cm_alpha {d['Cm_alpha']:+.3f}/rad ({'ok, < 0' if ok_cm else 'WRONG SIGN'}), "
           f"Cn_beta {d['Cn_beta']:+.3f}/rad ({'ok, > 0' if ok_cn else 'WRONG SIGN'})")
+    print_modes(args.speed, args.alt)
     return 0 if (ok_cm and ok_cn) else 1
 
 
