@@ -75,7 +75,7 @@ def test_shipped_mission_loads(name):
 
 def test_seed_sinusoid_numbers():
     m = load_mission("seed000_sinusoid")
-    assert m.model == "reduced"
+    assert m.model == "jsbsim"
     assert m.path.type == "sinusoid"
     assert (m.path.amplitude_m, m.path.omega_rad_m) == (50.0, 0.0251)
     assert m.path.frame.origin_m == (37.53, 73.0)
@@ -182,7 +182,7 @@ def test_path_spec_round_trips(kind):
 
 def test_defaults():
     m = load_mission_text(BASE, "m.yaml")
-    assert m.model == "reduced" and m.guidance.law == "gvf" and m.guidance.psi == "identity"
+    assert m.model == "jsbsim" and m.guidance.law == "gvf" and m.guidance.psi == "identity"
     assert m.path.direction == 1 and m.path.altitude_m == 0.0
     assert m.wind.ned_m_s == (0.0, 0.0, 0.0)
     assert (m.sim.physics_rate_hz, m.sim.seed, m.guidance.rate_hz) == (240, 0, 60)
@@ -190,7 +190,7 @@ def test_defaults():
     assert (m.home.lat_deg, m.home.lon_deg, m.home.alt_msl_m) == (53.2194, 6.5665, 10.0)
     states = m.initial_states_map()
     assert list(states) == ["main"] and states["main"].airspeed_m_s == 11.5
-    assert m.airframe.thrust_mode == "direct"
+    assert m.airframe.thrust_mode == "autopilot"
 
 
 def test_scientific_notation_is_a_number():

@@ -91,7 +91,9 @@ class Airframe(_Model):
     flight_path_limit_deg: Annotated[Num, Field(gt=0, le=45)] = 15.0
     thrust_trim: Annotated[Num, Field(ge=0, le=1)] = 0.5
     airspeed_per_thrust_m_s: Positive = 20.0
-    thrust_mode: Literal["direct", "autopilot"] = "direct"
+    thrust_mode: Literal["direct", "autopilot"] = "autopilot"
+    #: JSBSim model: the name of a shipped model (aircraft/<name>/<name>.xml) or a path to one
+    jsbsim_model: Annotated[str, StringConstraints(strict=True, min_length=1)] = "paparazzi_class"
     roll_kp: Positive = 36.0
     roll_kd: Positive = 10.8
     flight_path_gain_1_s: Positive = 2.0
@@ -129,12 +131,54 @@ class InitialState(_Model):
         return -self.altitude_m
 
 
+#: MIL-F-8785C low-altitude turbulence: wind speed at 20 ft for each intensity
+#: (15, 30, 45 kt), and JSBSim's probability-of-exceedance index for high altitude.
+TURBULENCE_W20_M_S = {"light": 7.7167, "moderate": 15.4333, "severe": 23.15}
+TURBULENCE_SEVERITY_INDEX = {"light": 1, "moderate": 3, "severe": 4}
+
+
+class Turbulence(_Model):
+    """JSBSim's own turbulence model (used by ``model: jsbsim`` only).
+
+    ``type``: none, milspec (MIL-F-8785C Dryden) or tustin (MIL-F-8785C, Tustin
+    discretisation).  ``intensity`` sets the wind speed at 20 ft (light 15 kt,
+    moderate 30 kt, severe 45 kt) unless ``windspeed_at_20ft_m_s`` is given.
+    """
+
+    type: Literal["none", "milspec", "tustin"] = "none"
+    intensity: Literal["light", "moderate", "severe"] = "light"
+    windspeed_at_20ft_m_s: NonNegative | None = None
+
+    @property
+    def w20_m_s(self) -> float:
+        if self.windspeed_at_20ft_m_s is not None:
+            return self.windspeed_at_20ft_m_s
+        return TURBULENCE_W20_M_S[self.intensity]
+
+
+class Gust(_Model):
+    """One discrete (1 - cos) gust, JSBSim's cosine gust, in the local NED frame."""
+
+    start_s: NonNegative
+    velocity_ned_m_s: tuple[Num, Num, Num]
+    rise_s: Positive = 1.0
+    steady_s: NonNegative = 2.0
+    fall_s: Positive = 1.0
+
+
 class Wind(_Model):
-    """Constant wind, the velocity of the air (NED, m/s)."""
+    """Mean wind, the velocity of the air (NED, m/s), plus JSBSim turbulence and gust.
+
+    ``estimate_noise_m_s``: standard deviation of the noise on the wind estimate
+    handed to guidance (a flight controller reports the mean wind, not the gusts).
+    """
 
     north_m_s: Num = 0.0
     east_m_s: Num = 0.0
     down_m_s: Num = 0.0
+    turbulence: Turbulence = Field(default_factory=Turbulence)
+    gust: Gust | None = None
+    estimate_noise_m_s: NonNegative = 0.0
 
     @property
     def ned_m_s(self) -> tuple[float, float, float]:
@@ -280,6 +324,8 @@ class Guidance(_Model):
 class Sim(_Model):
     duration_s: Annotated[Num, Field(gt=0, le=86400)]
     physics_rate_hz: Positive = 240.0
+    #: JSBSim's step rate (its inner-loop autopilot runs at this rate too); >= 100 Hz
+    fdm_rate_hz: Annotated[Num, Field(ge=100, le=2000)] = 120.0
     seed: Annotated[int, Field(strict=True, ge=0)] = 0
 
     @property
@@ -310,7 +356,7 @@ class Mission(_Model):
 
     name: MissionName
     description: Annotated[str, StringConstraints(strict=True)] = ""
-    model: Literal["reduced", "unicycle", "jsbsim"] = "reduced"
+    model: Literal["reduced", "unicycle", "jsbsim"] = "jsbsim"
     airframe: Airframe = Field(default_factory=Airframe)
     initial_state: InitialState | None = None
     initial_states: Annotated[dict[RunName, InitialState], Field(min_length=1)] | None = None
@@ -329,11 +375,18 @@ class Mission(_Model):
     def _physics_multiple_of_guidance(cls, sim: Sim, info: ValidationInfo) -> Sim:
         guidance = info.data.get("guidance")
         if guidance is not None:
-            ratio = sim.physics_rate_hz / guidance.rate_hz
-            if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
-                raise FieldProblems([(("physics_rate_hz",),
-                                      f"must be an integer multiple of guidance.rate_hz "
-                                      f"({_num(guidance.rate_hz)} Hz), got {_num(sim.physics_rate_hz)} Hz")])
+            problems = []
+            # fdm_rate_hz matters only to JSBSim (the runner re-checks it for --model jsbsim)
+            names = ("physics_rate_hz", "fdm_rate_hz") if info.data.get("model") == "jsbsim" \
+                else ("physics_rate_hz",)
+            for name in names:
+                rate = getattr(sim, name)
+                ratio = rate / guidance.rate_hz
+                if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+                    problems.append(((name,), f"must be an integer multiple of guidance.rate_hz "
+                                              f"({_num(guidance.rate_hz)} Hz), got {_num(rate)} Hz"))
+            if problems:
+                raise FieldProblems(problems)
         return sim
 
     @field_validator("metrics")
@@ -380,6 +433,11 @@ class Mission(_Model):
     @property
     def physics_steps_per_guidance(self) -> int:
         return int(round(self.sim.physics_rate_hz / self.guidance.rate_hz))
+
+    def model_steps_per_guidance(self, model: str) -> int:
+        """Aircraft-model steps per guidance step: fdm_rate_hz for jsbsim, else physics_rate_hz."""
+        rate = self.sim.fdm_rate_hz if model == "jsbsim" else self.sim.physics_rate_hz
+        return int(round(rate / self.guidance.rate_hz))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able dict of the whole mission (defaults included), for logs."""
