@@ -2,10 +2,10 @@ name: ellipse_wind
 description: >-
   Ellipse centred on home with semi-axes 120 m and 60 m, major axis rotated 30 deg clockwise
   from North, flown at 50 m and 11.5 m/s in a 3 m/s wind from the north (north_m_s = -3) on
-  the reduced-order model.  phi is metre-scaled ((u^2/a^2 + v^2/b^2 - 1)(a + b)/4), so
+  the JSBSim Paparazzi-class model.  phi is metre-scaled ((u^2/a^2 + v^2/b^2 - 1)(a + b)/4), so
   k_n = 0.02 1/m, k_delta = 1.0; smallest radius of curvature b^2/a = 30 m.  Starts 200 m
-  west of the centre heading North; GVF at 60 Hz, physics (RK4) at 60 Hz, 240 s.
-model: reduced
+  west of the centre heading North; GVF at 60 Hz, JSBSim at 120 Hz (reduced-order RK4 at 60 Hz), 240 s.
+model: jsbsim
 initial_state: {north_m: 0, east_m: -200, altitude_m: 50, heading_deg: 0}
 wind: {north_m_s: -3, east_m_s: 0}
 path:

@@ -8,8 +8,8 @@ description: >-
   k_delta = 0.8, e = phi (psi identity).  The path then runs north-south,
   east = 73 - 50 sin(0.0251 (north - 37.53)); direction -1 travels it northwards.
   Starts at home (0, 0), heading North, 75 m west of the nearest point of the path,
-  at 50 m; reduced-order aircraft model, physics (RK4) at 60 Hz, 300 s.
-model: reduced
+  at 50 m, in light MIL-F-8785C turbulence (JSBSim; `--turbulence none` for steady wind); JSBSim Paparazzi-class model, JSBSim at 120 Hz (reduced-order RK4 at 60 Hz), 300 s.
+model: jsbsim
 airframe:
   airspeed_m_s: 11.5
 initial_state:
@@ -21,6 +21,7 @@ wind:
   north_m_s: 0
   east_m_s: 4
   down_m_s: 0
+  turbulence: {type: milspec, intensity: light}   # JSBSim's MIL-F-8785C model, W20 = 15 kt
 path:
   type: sinusoid
   amplitude_m: 50

@@ -16,7 +16,7 @@ def test_seed000_sinusoid_meets_the_foundation_target():
     """Reduced-order model, 4 m/s wind: steady cross-track RMS < 1 m, no roll saturation."""
     mission = load_mission("seed000_sinusoid")
     assert mission.wind.east_m_s == 4.0 and mission.guidance.k_n == 0.006
-    s = flight_summary(fly_mission(mission, SimOptions()))
+    s = flight_summary(fly_mission(mission, SimOptions(model="reduced")))
     assert s["status"] == "completed"
     assert s["steady_cross_track_rms_m"] < 1.0
     assert s["steady_roll_cmd_saturated_fraction"] == 0.0
@@ -30,9 +30,9 @@ def test_same_mission_and_seed_give_identical_summaries():
     data["sim"]["duration_s"] = 40.0
     import yaml
     mission = load_mission_text(yaml.safe_dump(data), "noisy.yaml")
-    a = without_timing(flight_summary(fly_mission(mission, SimOptions(seed=7))))
-    b = without_timing(flight_summary(fly_mission(mission, SimOptions(seed=7))))
-    c = without_timing(flight_summary(fly_mission(mission, SimOptions(seed=8))))
+    a = without_timing(flight_summary(fly_mission(mission, SimOptions(model="reduced", seed=7))))
+    b = without_timing(flight_summary(fly_mission(mission, SimOptions(model="reduced", seed=7))))
+    c = without_timing(flight_summary(fly_mission(mission, SimOptions(model="reduced", seed=8))))
     assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
     assert json.dumps(a, sort_keys=True) != json.dumps(c, sort_keys=True), "the seed must matter"
 
@@ -75,7 +75,7 @@ def test_altitude_and_airspeed_are_captured_and_held():
     mission = load_mission_text(text, "climb.yaml")
     init = mission.initial_states_map()["main"]
     assert init.altitude_m == 30.0
-    res = fly_mission(mission, SimOptions())
+    res = fly_mission(mission, SimOptions(model="reduced"))
     st = res.log.runs[0].channels["state"]
     cmd = res.log.runs[0].channels["command"]
     alt = -st["down_m"]
@@ -113,7 +113,7 @@ def test_non_finite_commands_are_never_applied(monkeypatch):
         return out
 
     monkeypatch.setattr(gvf.GvfLaw, "step", broken)
-    res = fly_mission(load_mission("circle_wind"), SimOptions(duration_s=10.0))
+    res = fly_mission(load_mission("circle_wind"), SimOptions(model="reduced", duration_s=10.0))
     rec = res.log.runs[0].channels["command"]["roll_rad"]
     assert np.all(np.isfinite(rec))
     assert res.results[0].rejected_commands == 60

@@ -275,11 +275,55 @@ def plot_errors(flight: FlightLog, out_png, cross_track: dict | None = None) -> 
     return out_png
 
 
+def plot_attitude(flight: FlightLog, out_png) -> Path:
+    """Commanded against actual roll and pitch (deg) against t (s), one colour per run
+    (commands dashed); for JSBSim flights also the surfaces (deg) and throttle.
+    Returns the PNG path."""
+    plt = _pyplot()
+    out_png = Path(out_png)
+    mission, law, model = _labels(flight.meta)
+    with_surfaces = any("surfaces" in r.channels for r in flight.runs)
+    rows = 4 if with_surfaces else 2
+    fig, axes = plt.subplots(rows, 1, figsize=(9.0, 2.6 * rows + 1.0), sharex=True)
+    try:
+        colors = plt.rcParams["axes.prop_cycle"].by_key().get("color", ["C0"])
+        for k, run in enumerate(flight.runs):
+            c = colors[k % len(colors)]
+            st, cmd = run.channels["state"], run.channels["command"]
+            for ax, actual, commanded in ((axes[0], "roll_rad", "roll_rad"), (axes[1], "pitch_rad", "pitch_rad")):
+                ax.plot(st["t_s"], np.degrees(st[actual]), color=c, lw=1.0, label=f"{run.name} actual")
+                ax.plot(cmd["t_s"], np.degrees(cmd[commanded]), color=c, lw=1.0, ls="--",
+                        label=f"{run.name} command")
+            srf = run.channels.get("surfaces")
+            if srf is not None:
+                for name, ls in (("aileron_rad", "-"), ("elevator_rad", "--"), ("rudder_rad", ":")):
+                    axes[2].plot(srf["t_s"], np.degrees(srf[name]), color=c, lw=0.9, ls=ls,
+                                 label=f"{run.name} {name[:-4]}")
+                axes[3].plot(srf["t_s"], srf["throttle"], color=c, lw=1.0, label=run.name)
+        axes[0].set_ylabel("roll [deg]")
+        axes[1].set_ylabel("pitch [deg]")
+        if with_surfaces:
+            axes[2].set_ylabel("surfaces [deg]")
+            axes[3].set_ylabel("throttle [0-1]")
+        axes[-1].set_xlabel("t [s]")
+        axes[0].set_title(f"{mission}: attitude, law {law}, model {model}")
+        for ax in axes:
+            ax.grid(True, alpha=0.3)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(loc="upper right", fontsize=7, ncol=2)
+        fig.tight_layout()
+        fig.savefig(out_png, dpi=DPI)
+    finally:
+        plt.close(fig)
+    return out_png
+
+
 def plot_all(flight: FlightLog, out_dir, cross_track: dict | None = None) -> list[Path]:
-    """Write ``track.png`` and ``errors.png`` into ``out_dir`` (created if needed)."""
+    """Write ``track.png``, ``errors.png`` and ``attitude.png`` into ``out_dir`` (created if needed)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    return [plot_track(flight, out_dir / "track.png"), plot_errors(flight, out_dir / "errors.png", cross_track)]
+    return [plot_track(flight, out_dir / "track.png"), plot_errors(flight, out_dir / "errors.png", cross_track),
+            plot_attitude(flight, out_dir / "attitude.png")]
 
 
-__all__ = ["plot_track", "plot_errors", "plot_all"]
+__all__ = ["plot_track", "plot_errors", "plot_attitude", "plot_all"]

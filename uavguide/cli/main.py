@@ -101,7 +101,8 @@ def cmd_sim(args) -> int:
     mission = load_mission(args.mission)
     out = Path(args.out) if args.out else Path("runs") / mission.name
     out.mkdir(parents=True, exist_ok=True)
-    opts = SimOptions(model=args.model, duration_s=args.duration, wind_ned_m_s=args.wind, seed=args.seed)
+    opts = SimOptions(model=args.model, duration_s=args.duration, wind_ned_m_s=args.wind, seed=args.seed,
+                      turbulence=args.turbulence)
     show = args.progress if args.progress is not None else sys.stderr.isatty()
     result = fly_mission(mission, opts, progress_factory=_progress_factory(show))
     cross_track = cross_track_by_run(result.log)
@@ -111,7 +112,8 @@ def cmd_sim(args) -> int:
     plot_all(result.log, out, cross_track)
     (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n")
     _print_table(summary)
-    print(f"wrote {out / 'flight.mcap'}, {out / 'track.png'}, {out / 'errors.png'}, {out / 'summary.json'}")
+    print(f"wrote {out / 'flight.mcap'}, {out / 'track.png'}, {out / 'errors.png'}, {out / 'attitude.png'}, "
+          f"{out / 'summary.json'}")
     return EXIT_OK if summary["status"] == "completed" else EXIT_FLIGHT_FAILED
 
 
@@ -157,7 +159,10 @@ def build_parser() -> argparse.ArgumentParser:
                                    "flight.mcap, track.png, errors.png and summary.json to --out.")
     s.add_argument("mission", help="mission YAML file, or the name of a shipped mission (see 'uavguide missions')")
     s.add_argument("--out", help="output folder (default runs/<mission name>)")
-    s.add_argument("--model", choices=["reduced", "unicycle"], help="aircraft model (default: the mission's)")
+    s.add_argument("--model", choices=["jsbsim", "reduced", "unicycle"],
+                   help="aircraft model (default: the mission's; missions default to jsbsim)")
+    s.add_argument("--turbulence", choices=["none", "light", "moderate", "severe"],
+                   help="JSBSim MIL-F-8785C turbulence intensity (default: the mission's)")
     s.add_argument("--duration", type=_positive, help="flight time in seconds (default: the mission's)")
     s.add_argument("--wind", type=_wind, help="mean wind N,E[,D] in m/s (default: the mission's)")
     s.add_argument("--seed", type=_seed, help="random seed for measurement noise (default: the mission's)")

@@ -12,8 +12,11 @@ class FlightStatus(str, Enum):
     """Why a flight ended (``summary.json`` ``status``)."""
 
     COMPLETED = "completed"
-    GROUND_IMPACT = "ground_impact"
-    NON_FINITE_STATE = "non_finite_state"
+    GROUND_IMPACT = "ground_impact"          # below the terrain (home altitude)
+    NON_FINITE_STATE = "non_finite_state"    # the physics produced NaN or inf
+    STALL = "stall"                          # angle of attack past stall, or airspeed far below it
+    INVERTED = "inverted"                    # bank beyond 90 deg or pitch beyond 60 deg: loss of control
+    ENVELOPE_EXCEEDED = "envelope_exceeded"  # left the air the mission flies in (too high or too fast)
 
 
 class AircraftModel(Protocol):
@@ -26,6 +29,12 @@ class AircraftModel(Protocol):
 
     name: str
     t_s: float   # the model's clock; the loop sets it to k / rate each step (no drift)
+    #: trim angle of attack the guidance adds to its flight-path command to get pitch (rad)
+    pitch_offset_rad: float
+    #: extra log channels: channel name -> field names (``t_s`` is added by the loop)
+    extra_channels: dict[str, tuple[str, ...]]
+
+    def extra_values(self) -> dict[str, tuple[float, ...]]: ...
 
     def state(self) -> VehicleState: ...
 

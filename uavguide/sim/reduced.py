@@ -50,6 +50,11 @@ class ReducedParams:
 
 class ReducedOrderModel:
     name = "reduced"
+    pitch_offset_rad = 0.0   # no angle of attack: pitch command = flight-path command
+    extra_channels: dict = {}
+
+    def extra_values(self) -> dict:
+        return {}
 
     def __init__(self, params: ReducedParams, *, north_m: float, east_m: float, altitude_m: float,
                  heading_rad: float, airspeed_m_s: float, wind_ned_m_s=(0.0, 0.0, 0.0), t0_s: float = 0.0):

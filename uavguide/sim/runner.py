@@ -21,6 +21,7 @@ import numpy as np
 
 from uavguide.log.record import COMMAND_FIELDS, DIAGNOSTIC_FIELDS, STATE_FIELDS, BOOL_FIELDS, FlightLog, \
     RunRecord
+from uavguide.errors import UavguideError
 from uavguide.sim.build import build_law, build_model
 from uavguide.sim.model import FlightStatus
 from uavguide.types import AttitudeCommand, VehicleState
@@ -44,6 +45,7 @@ class SimOptions:
     duration_s: float | None = None       # None: the mission's duration
     wind_ned_m_s: tuple[float, float, float] | None = None
     seed: int | None = None
+    turbulence: str | None = None          # None: the mission's; else none|light|moderate|severe
 
 
 def _columns(rows: list[tuple], names: tuple[str, ...]) -> dict[str, np.ndarray]:
@@ -73,10 +75,13 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
             wind_ned_m_s, seed: int, run_index: int = 0,
             progress: Callable[[int], None] | None = None) -> RunResult:
     """Fly one initial state; returns the record and its cost."""
-    law = build_law(mission)
-    aircraft = build_model(mission, initial, model, wind_ned_m_s)
+    aircraft = build_model(mission, initial, model, wind_ned_m_s, seed=(seed * 1009 + run_index) % 2147483647)
+    law = build_law(mission, aircraft.pitch_offset_rad)
     rate = mission.guidance.rate_hz
-    sub = mission.physics_steps_per_guidance
+    sub = mission.model_steps_per_guidance(model)
+    if abs(sub * rate - (mission.sim.fdm_rate_hz if model == "jsbsim" else mission.sim.physics_rate_hz)) > 1e-6:
+        raise UavguideError(f"the {model} model's rate must be an integer multiple of guidance.rate_hz "
+                            f"({rate:g} Hz)")
     dt_phys = 1.0 / (rate * sub)
     n_steps = int(round(duration_s * rate))
     nz = mission.noise
@@ -87,6 +92,7 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
     states: list[tuple] = []
     commands: list[tuple] = []
     diags: list[tuple] = []
+    extras = {name: [] for name in aircraft.extra_channels}
     last_cmd = None
     rejected = 0
     status = FlightStatus.COMPLETED
@@ -112,6 +118,9 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
         states.append(truth)
         commands.append(cmd)
         diags.append((truth.t_s,) + tuple(out.diagnostics) + ((t1 - t0) / 1000.0,))
+        if extras:
+            for name, vals in aircraft.extra_values().items():
+                extras[name].append((truth.t_s,) + vals)
         if k == n_steps:
             break
         for _ in range(sub):
@@ -123,6 +132,8 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
             states.append(st)
             commands.append(cmd)
             diags.append((st.t_s,) + tuple(out.diagnostics) + (float("nan"),))
+            for name, vals in aircraft.extra_values().items():
+                extras[name].append((st.t_s,) + vals)
             break
         if progress is not None and k % chunk == 0:
             progress(k)
@@ -132,6 +143,8 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
         "command": _columns(commands, COMMAND_FIELDS),
         "diagnostics": _columns(diags, DIAGNOSTIC_FIELDS),
     }
+    for name, fields_ in aircraft.extra_channels.items():
+        channels[name] = _columns(extras[name], ("t_s",) + fields_)
     sim_s = float(channels["state"]["t_s"][-1])
     return RunResult(RunRecord(run_name, channels, status.value), wall_s, sim_s, rejected)
 
@@ -149,6 +162,12 @@ def fly_mission(mission, opts: SimOptions = SimOptions(), progress_factory=None)
     w = mission.wind
     wind = opts.wind_ned_m_s if opts.wind_ned_m_s is not None else (w.north_m_s, w.east_m_s, w.down_m_s)
     seed = opts.seed if opts.seed is not None else mission.sim.seed
+    if opts.turbulence is not None:
+        turb = mission.wind.turbulence.model_copy(update=(
+            {"type": "none"} if opts.turbulence == "none" else
+            {"type": mission.wind.turbulence.type if mission.wind.turbulence.type != "none" else "milspec",
+             "intensity": opts.turbulence, "windspeed_at_20ft_m_s": None}))
+        mission = mission.model_copy(update={"wind": mission.wind.model_copy(update={"turbulence": turb})})
     steady_after = mission.steady_after_for(duration)
     from uavguide import __version__
 
