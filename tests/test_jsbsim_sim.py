@@ -103,3 +103,16 @@ def test_missing_and_malformed_models_are_clear_errors(tmp_path):
     with pytest.raises(UavguideError, match="not found"):
         fly_mission(load_mission_text(MINI + f"airframe: {{jsbsim_model: '{tmp_path}/x.xml'}}\n", "m.yaml"),
                     SimOptions(duration_s=1))
+
+
+def test_discrete_gust_and_wind_estimate_noise():
+    text = MINI.replace("east_m_s: 3}", "east_m_s: 3, estimate_noise_m_s: 0.3, gust: {start_s: 5, "
+                        "velocity_ned_m_s: [0, 0, -3], rise_s: 1, steady_s: 2, fall_s: 1}}")
+    res = fly_mission(load_mission_text(text, "gust.yaml"), SimOptions(duration_s=15))
+    ch = res.log.runs[0].channels
+    t, wd = ch["air"]["t_s"], ch["air"]["true_wind_down_m_s"]
+    assert np.max(np.abs(wd[t < 4.9])) < 1e-9
+    assert np.min(wd[(t > 6.2) & (t < 7.8)]) == pytest.approx(-3.0, abs=0.05)   # an updraft, 3 m/s
+    assert np.max(np.abs(wd[t > 9.5])) < 1e-6
+    est = ch["state"]["wind_east_m_s"]
+    assert 0.2 < np.std(est) < 0.4 and abs(np.mean(est) - 3.0) < 0.05

@@ -1,8 +1,9 @@
 """``uavguide bench-step``: guidance step cost per path type and simulation speed.
 
 Prints figures; asserts nothing (timing goals are read, not tested).
-Targets from the foundation issue: GVF step p99 <= 50 us; reduced-order
-simulation real-time factor >= 1000x.
+Targets: GVF step p99 <= 50 us and reduced-order simulation >= 1000x real time
+(foundation issue); JSBSim with its autopilot and GVF in the loop >= 100x (JSBSim
+issue).  The JSBSim line flies seed000_sinusoid as shipped (light turbulence).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from uavguide.types import VehicleState
 
 STEP_TARGET_P99_US = 50.0
 RTF_TARGET = 1000.0
+JSBSIM_RTF_TARGET = 100.0
 
 BENCH_PATHS = {
     "line": {"type": "line", "angle_deg": 45},
@@ -65,15 +67,18 @@ def bench_steps(samples: int = 20000, sim_seconds: float = 300.0) -> int:
     from uavguide.mission.loader import load_mission
     from uavguide.sim.runner import SimOptions, fly_mission
 
-    print(f"\nsimulation real-time factor, {sim_seconds:.0f} s simulated (target >= {RTF_TARGET:.0f}x, "
+    print(f"\nsimulation real-time factor, {sim_seconds:.0f} s simulated (targets: reduced >= "
+          f"{RTF_TARGET:.0f}x, JSBSim with autopilot and GVF >= {JSBSIM_RTF_TARGET:.0f}x; "
           "loop and recording only)")
-    for mission_name, model in (("seed000_sinusoid", "reduced"), ("seed000_cassini_moving", "unicycle")):
+    for mission_name, model in (("seed000_sinusoid", "reduced"), ("seed000_sinusoid", "jsbsim"),
+                                ("seed000_cassini_moving", "unicycle")):
         m = load_mission(mission_name)
         res = fly_mission(m, SimOptions(model=model, duration_s=sim_seconds))
         wall = sum(r.wall_s for r in res.results)
         sim = sum(r.sim_s for r in res.results)
         rate = m.guidance.rate_hz
         steps = sim * rate
-        print(f"{mission_name:<24} {model:<9} guidance {rate:g} Hz, physics {m.sim.physics_rate_hz:g} Hz: "
+        phys = m.sim.fdm_rate_hz if model == "jsbsim" else m.sim.physics_rate_hz
+        print(f"{mission_name:<24} {model:<9} guidance {rate:g} Hz, physics {phys:g} Hz: "
               f"{sim / wall:6.0f}x real time ({steps / wall:,.0f} guidance steps/s)")
     return 0
