@@ -15,3 +15,4 @@ path:
   altitude_m: 50
 guidance: {law: gvf, k_n: 0.02, k_delta: 1.0, rate_hz: 60}
 sim: {duration_s: 180, physics_rate_hz: 60, seed: 0}
+geofence: {radius_m: 3000, min_altitude_m: 10, max_altitude_m: 300}   # the line runs 2 km out

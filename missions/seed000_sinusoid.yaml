@@ -42,3 +42,4 @@ sim:
   duration_s: 300
   physics_rate_hz: 60
   seed: 0
+geofence: {radius_m: 4000, min_altitude_m: 10, max_altitude_m: 300}   # the path runs 2.5 km north

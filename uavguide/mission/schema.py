@@ -351,6 +351,22 @@ class Home(_Model):
         return math.radians(self.lon_deg)
 
 
+class Geofence(_Model):
+    """The companion's geofence (``uavguide fly``): a cylinder around home.  Leaving it
+    makes the daemon ask the autopilot for its return mode and stop commanding."""
+
+    radius_m: Positive = 1000.0
+    min_altitude_m: Num = 10.0      # above home
+    max_altitude_m: Num = 300.0
+
+    @model_validator(mode="after")
+    def _band(self) -> "Geofence":
+        if self.min_altitude_m >= self.max_altitude_m:
+            raise FieldProblems([(("max_altitude_m",), f"must be > min_altitude_m ({_num(self.min_altitude_m)}), "
+                                                      f"got {_num(self.max_altitude_m)}")])
+        return self
+
+
 class Mission(_Model):
     """A whole mission file."""
 
@@ -367,6 +383,7 @@ class Mission(_Model):
     sim: Sim
     metrics: Metrics = Field(default_factory=Metrics)
     home: Home = Field(default_factory=Home)
+    geofence: Geofence = Field(default_factory=Geofence)
 
     # Field validators see the fields declared before them that validated, so
     # these run (and report) even when unrelated fields are wrong.

@@ -1,0 +1,196 @@
+"""MAVLink facts both ends of uavguide's link share: modes, masks, quaternions, limits.
+
+Pure (math only, no pymavlink import): the daemon and the simulated vehicle turn these
+into messages.  Sources: the MAVLink common message set (SET_ATTITUDE_TARGET, id 82;
+HEARTBEAT base_mode flags), ArduPlane's documented custom modes and GUIDED attitude
+semantics, PX4's custom_mode layout (main mode in bits 16-23, sub mode in bits 24-31).
+
+Conventions: attitude quaternions are (w, x, y, z), the rotation from LOCAL_NED to
+BODY_FRD, built from Z-Y-X Euler angles (yaw, pitch, roll) in radians.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+from uavguide.types import AttitudeCommand
+
+# --- identity -----------------------------------------------------------------------------
+MAV_TYPE_FIXED_WING = 1
+MAV_TYPE_GCS = 6
+MAV_TYPE_ONBOARD_CONTROLLER = 18
+MAV_AUTOPILOT_ARDUPILOTMEGA = 3
+MAV_AUTOPILOT_INVALID = 8
+MAV_AUTOPILOT_PX4 = 12
+MAV_COMP_ID_AUTOPILOT1 = 1
+MAV_COMP_ID_ONBOARD_COMPUTER = 191
+MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
+MAV_MODE_FLAG_SAFETY_ARMED = 128
+MAV_STATE_STANDBY = 3
+MAV_STATE_ACTIVE = 4
+
+# --- commands -----------------------------------------------------------------------------
+MAV_CMD_DO_SET_MODE = 176
+MAV_CMD_COMPONENT_ARM_DISARM = 400
+MAV_CMD_SET_MESSAGE_INTERVAL = 511
+MAV_CMD_REQUEST_MESSAGE = 512
+MAV_RESULT_ACCEPTED = 0
+MAV_RESULT_DENIED = 2
+MAV_RESULT_UNSUPPORTED = 3
+MAV_RESULT_FAILED = 4
+
+# --- SET_ATTITUDE_TARGET type_mask: each bit means "ignore" ------------------------------
+MASK_IGNORE_ROLL_RATE = 1
+MASK_IGNORE_PITCH_RATE = 2
+MASK_IGNORE_YAW_RATE = 4
+MASK_USE_THRUST_BODY = 32
+MASK_IGNORE_THROTTLE = 64
+MASK_IGNORE_ATTITUDE = 128
+MASK_IGNORE_RATES = MASK_IGNORE_ROLL_RATE | MASK_IGNORE_PITCH_RATE | MASK_IGNORE_YAW_RATE
+
+# --- ArduPlane custom modes ------------------------------------------------------------------
+ARDUPLANE_MODES = {
+    "MANUAL": 0, "CIRCLE": 1, "STABILIZE": 2, "TRAINING": 3, "ACRO": 4, "FBWA": 5, "FBWB": 6,
+    "CRUISE": 7, "AUTOTUNE": 8, "AUTO": 10, "RTL": 11, "LOITER": 12, "TAKEOFF": 13, "GUIDED": 15,
+}
+ARDUPLANE_MODE_NAMES = {v: k for k, v in ARDUPLANE_MODES.items()}
+ARDUPLANE_GUIDED = ARDUPLANE_MODES["GUIDED"]
+ARDUPLANE_ATTITUDE_TIMEOUT_S = 3.0        # each axis of a GUIDED attitude target (GUIDED_TIMEOUT)
+
+# --- PX4 custom modes: custom_mode = main << 16 | sub << 24 ---------------------------------
+PX4_MAIN = {"MANUAL": 1, "ALTCTL": 2, "POSCTL": 3, "AUTO": 4, "ACRO": 5, "OFFBOARD": 6, "STABILIZED": 7}
+PX4_AUTO_SUB = {"READY": 1, "TAKEOFF": 2, "LOITER": 3, "MISSION": 4, "RTL": 5, "LAND": 6}
+PX4_OFFBOARD_LOSS_TIMEOUT_S = 1.0         # COM_OF_LOSS_T default
+
+
+def px4_custom_mode(main: str, sub: str | None = None) -> int:
+    return (PX4_MAIN[main] << 16) | ((PX4_AUTO_SUB[sub] if sub else 0) << 24)
+
+
+def px4_mode_name(custom_mode: int) -> str:
+    main = (custom_mode >> 16) & 0xFF
+    sub = (custom_mode >> 24) & 0xFF
+    names = {v: k for k, v in PX4_MAIN.items()}
+    name = names.get(main, f"MAIN{main}")
+    if name == "AUTO":
+        subs = {v: k for k, v in PX4_AUTO_SUB.items()}
+        return f"AUTO.{subs.get(sub, sub)}"
+    return name
+
+
+PX4_OFFBOARD = px4_custom_mode("OFFBOARD")
+PX4_LOITER = px4_custom_mode("AUTO", "LOITER")
+PX4_RTL = px4_custom_mode("AUTO", "RTL")
+
+
+class Profile(str, Enum):
+    """Which flight controller the daemon talks to (``--profile``)."""
+
+    ARDUPILOT = "ardupilot"
+    PX4 = "px4"
+
+
+@dataclass(frozen=True)
+class ProfileFacts:
+    guided_custom_mode: int          # the mode in which attitude targets are accepted
+    return_custom_mode: int          # what the geofence failsafe asks for
+    loiter_custom_mode: int
+    thrust_required: bool            # PX4: a target without thrust does not keep OFFBOARD alive
+    vehicle_autopilot: int
+
+
+PROFILES = {
+    Profile.ARDUPILOT: ProfileFacts(ARDUPLANE_GUIDED, ARDUPLANE_MODES["RTL"], ARDUPLANE_MODES["LOITER"],
+                                    False, MAV_AUTOPILOT_ARDUPILOTMEGA),
+    Profile.PX4: ProfileFacts(PX4_OFFBOARD, PX4_RTL, PX4_LOITER, True, MAV_AUTOPILOT_PX4),
+}
+
+
+def mode_name(profile: Profile, custom_mode: int) -> str:
+    if profile == Profile.PX4:
+        return px4_mode_name(custom_mode)
+    return ARDUPLANE_MODE_NAMES.get(custom_mode, f"MODE{custom_mode}")
+
+
+# --- quaternions ------------------------------------------------------------------------------
+
+def euler_to_quaternion(roll_rad: float, pitch_rad: float, yaw_rad: float) -> tuple[float, float, float, float]:
+    """(w, x, y, z) of the Z-Y-X rotation yaw, pitch, roll (NED -> body FRD)."""
+    cr, sr = math.cos(0.5 * roll_rad), math.sin(0.5 * roll_rad)
+    cp, sp = math.cos(0.5 * pitch_rad), math.sin(0.5 * pitch_rad)
+    cy, sy = math.cos(0.5 * yaw_rad), math.sin(0.5 * yaw_rad)
+    return (cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy)
+
+
+def quaternion_to_euler(q) -> tuple[float, float, float]:
+    """(roll, pitch, yaw) in radians of a (w, x, y, z) quaternion (normalised here)."""
+    w, x, y, z = (float(v) for v in q)
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if not n > 0 or not math.isfinite(n):
+        raise ValueError("quaternion has zero or non-finite norm")
+    w, x, y, z = w / n, x / n, y / n, z / n
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+# --- the attitude target ----------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class CommandLimits:
+    """What may be sent: anything else is refused before it reaches the aircraft."""
+
+    roll_limit_rad: float = math.radians(45.0)
+    pitch_min_rad: float = math.radians(-25.0)
+    pitch_max_rad: float = math.radians(25.0)
+
+
+def command_problem(cmd: AttitudeCommand, limits: CommandLimits) -> str | None:
+    """None if ``cmd`` may be sent, else why not (NaN, out of limit)."""
+    if not cmd.is_finite():
+        return "non-finite command"
+    if abs(cmd.roll_rad) > limits.roll_limit_rad + 1e-9:
+        return f"roll {math.degrees(cmd.roll_rad):.1f} deg beyond the {math.degrees(limits.roll_limit_rad):.0f} deg limit"
+    if not (limits.pitch_min_rad - 1e-9 <= cmd.pitch_rad <= limits.pitch_max_rad + 1e-9):
+        return f"pitch {math.degrees(cmd.pitch_rad):.1f} deg outside the pitch limits"
+    if cmd.thrust is not None and not (0.0 <= cmd.thrust <= 1.0):
+        return f"thrust {cmd.thrust} outside [0, 1]"
+    return None
+
+
+@dataclass(frozen=True)
+class AttitudeTarget:
+    """The fields of SET_ATTITUDE_TARGET (id 82), in MAVLink's own units."""
+
+    type_mask: int
+    q: tuple[float, float, float, float]
+    body_roll_rate: float
+    body_pitch_rate: float
+    body_yaw_rate: float
+    thrust: float
+    thrust_body: tuple[float, float, float]
+
+
+def encode_attitude_target(cmd: AttitudeCommand, profile: Profile, fallback_thrust: float) -> AttitudeTarget:
+    """The target for ``cmd`` under ``profile``.
+
+    * ardupilot: roll and pitch in the quaternion with yaw = 0 (ArduPlane uses the
+      yaw angle as a raw rudder command in GUIDED); rates ignored; throttle ignored
+      (TECS keeps it) when the command leaves thrust to the autopilot.
+    * px4: thrust is always set (a target without it does not keep OFFBOARD alive):
+      the command's thrust, else ``fallback_thrust``; also copied to thrust_body[0].
+    """
+    q = euler_to_quaternion(cmd.roll_rad, cmd.pitch_rad, 0.0)
+    mask = MASK_IGNORE_RATES
+    if profile == Profile.PX4:
+        thrust = cmd.thrust if cmd.thrust is not None else fallback_thrust
+        return AttitudeTarget(mask, q, 0.0, 0.0, 0.0, thrust, (thrust, 0.0, 0.0))
+    if cmd.thrust is None:
+        return AttitudeTarget(mask | MASK_IGNORE_THROTTLE, q, 0.0, 0.0, 0.0, 0.0, (0.0, 0.0, 0.0))
+    return AttitudeTarget(mask, q, 0.0, 0.0, 0.0, cmd.thrust, (0.0, 0.0, 0.0))
