@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -142,6 +143,36 @@ def cmd_missions(args) -> int:
     return EXIT_OK
 
 
+def cmd_fly(args) -> int:
+    from uavguide.link.connection import load_signing_key
+    from uavguide.link.daemon import fly
+    from uavguide.mission.loader import load_mission
+
+    mission = load_mission(args.mission)
+    key = load_signing_key(args.signing_key) if args.signing_key else None
+    out = Path(args.log) if args.log else Path("runs") / f"{mission.name}-fly"
+    kwargs = {}
+    if args.pitch_offset_deg is not None:
+        kwargs["pitch_offset_rad"] = math.radians(args.pitch_offset_deg)
+    summary = fly(mission, connect=args.connect, profile=args.profile, log_dir=out,
+                  take_control=args.take_control or args.connect is None, duration_s=args.duration,
+                  signing_key=key, speedup=args.speedup, sitl_model=args.sitl_model, **kwargs)
+    if summary is None:
+        return EXIT_FLIGHT_FAILED
+    if "runs" in summary:
+        _print_table(summary)
+    print(f"status {summary.get('status')}; wrote {out}")
+    return EXIT_OK if summary.get("status") == "completed" else EXIT_FLIGHT_FAILED
+
+
+def cmd_sitl(args) -> int:
+    from uavguide.link.sitl import run_sitl
+
+    return run_sitl(args.mission, model=args.model, listen=args.listen, speedup=args.speedup,
+                    autopilot=args.autopilot, duration_s=args.duration, signing_key_file=args.signing_key,
+                    initial_mode=args.mode)
+
+
 def cmd_bench_step(args) -> int:
     from uavguide.bench import bench_steps
 
@@ -175,6 +206,41 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("log", help="a flight.mcap written by uavguide")
     pl.add_argument("--out", help="output folder (default: beside the log)")
     pl.set_defaults(func=cmd_plot)
+
+    f = sub.add_parser("fly", help="fly a mission through a flight controller over MAVLink (the companion daemon)",
+                       description="Fly MISSION through a flight controller over MAVLink. With no --connect, "
+                                   "starts the built-in SITL vehicle on loopback and flies against it.")
+    f.add_argument("mission", help="mission YAML file, or the name of a shipped mission")
+    f.add_argument("--connect", help="pymavlink URL of the vehicle, e.g. udpin:0.0.0.0:14550, "
+                                     "tcp:127.0.0.1:5760, /dev/ttyUSB0 (default: the built-in SITL)")
+    f.add_argument("--profile", choices=["ardupilot", "px4"], default="ardupilot",
+                   help="flight controller: ardupilot (GUIDED) or px4 (OFFBOARD); default ardupilot")
+    f.add_argument("--log", help="output folder (default runs/<mission name>-fly)")
+    f.add_argument("--take-control", action="store_true",
+                   help="switch the vehicle into the guided mode ourselves (always on with the built-in SITL)")
+    f.add_argument("--duration", type=_positive, help="flight time in seconds (default: the mission's)")
+    f.add_argument("--signing-key", help="MAVLink 2 signing key file (a passphrase, or 64 hex digits)")
+    f.add_argument("--speedup", type=_positive, help="built-in SITL only: run the vehicle N times faster")
+    f.add_argument("--sitl-model", choices=["jsbsim", "reduced"], default="jsbsim",
+                   help="built-in SITL only: the aircraft model (default jsbsim)")
+    f.add_argument("--pitch-offset-deg", type=float,
+                   help="trim angle of attack added to the flight-path command (default 2.25, the "
+                        "Paparazzi-class airframe)")
+    f.set_defaults(func=cmd_fly)
+
+    v = sub.add_parser("sitl", help="a simulated vehicle that speaks MAVLink like ArduPlane (or PX4)")
+    v.add_argument("--mission", default="seed000_sinusoid",
+                   help="mission whose initial state, wind and airframe the vehicle starts from "
+                        "(default seed000_sinusoid)")
+    v.add_argument("--model", choices=["jsbsim", "reduced"], default="jsbsim", help="aircraft model")
+    v.add_argument("--listen", default="udpin:127.0.0.1:14550", help="pymavlink URL to serve on")
+    v.add_argument("--speedup", type=_positive, default=1.0, help="physics N times faster than the wall clock")
+    v.add_argument("--autopilot", choices=["ardupilot", "px4"], default="ardupilot",
+                   help="whose semantics to play (default ardupilot)")
+    v.add_argument("--mode", default="LOITER", help="initial flight mode (default LOITER)")
+    v.add_argument("--duration", type=_positive, help="stop after this many seconds of vehicle time")
+    v.add_argument("--signing-key", help="MAVLink 2 signing key file")
+    v.set_defaults(func=cmd_sitl)
 
     m = sub.add_parser("missions", help="list the shipped missions")
     m.set_defaults(func=cmd_missions)

@@ -1,0 +1,396 @@
+"""The companion daemon: telemetry decoding, hostile input, failsafes, signing, end to end.
+
+Everything runs on loopback with bounded waits; every vehicle thread/process started here is
+stopped by its test (fixtures join them).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import threading
+import time
+from types import SimpleNamespace
+
+import pytest
+
+os.environ["MAVLINK20"] = "1"
+from pymavlink.dialects.v20 import ardupilotmega as mav2  # noqa: E402
+
+from uavguide.link import protocol as P  # noqa: E402
+from uavguide.link.connection import open_connection  # noqa: E402
+from uavguide.link.daemon import Companion, Failsafe, fly, free_udp_port  # noqa: E402
+from uavguide.link.telemetry import TelemetryDecoder  # noqa: E402
+from uavguide.mission.loader import load_mission_text  # noqa: E402
+from uavguide.types import AttitudeCommand, GuidanceDiagnostics, GuidanceOutput  # noqa: E402
+
+HOME = (53.2194, 6.5665, 10.0)
+
+MISSION_YAML = """
+name: daemon_test
+model: reduced
+initial_state: {north_m: -120, east_m: 0, altitude_m: 50, heading_deg: 90}
+path: {type: circle, center_m: [0, 0], radius_m: 80, direction: 1, altitude_m: 50}
+guidance: {law: gvf, k_n: 0.025, k_delta: 1.0, rate_hz: 60}
+sim: {duration_s: 40, physics_rate_hz: 60, seed: 0}
+"""
+
+
+@pytest.fixture(scope="module")
+def mission():
+    return load_mission_text(MISSION_YAML, "<test>")
+
+
+# ------------------------------------------------------------------ decoder unit tests
+
+_ENC = mav2.MAVLink(None, srcSystem=1, srcComponent=1)
+
+
+def _msg(name, *args, sysid=1, comp=1):
+    """A pymavlink message object as if received from (sysid, comp)."""
+    m = getattr(_ENC, name.lower() + "_encode")(*args)
+    m._header = SimpleNamespace(srcSystem=sysid, srcComponent=comp)
+    return m
+
+
+def _att(t_ms, roll=0.1, pitch=0.05, yaw=0.5, p=0.0, q=0.0, r=0.2, **kw):
+    return _msg("ATTITUDE", t_ms, roll, pitch, yaw, p, q, r, **kw)
+
+
+def _lpos(t_ms, x=10.0, y=20.0, z=-50.0, vx=10.0, vy=5.0, vz=0.0, **kw):
+    return _msg("LOCAL_POSITION_NED", t_ms, x, y, z, vx, vy, vz, **kw)
+
+
+def _hb(mode=15, armed=True, typ=P.MAV_TYPE_FIXED_WING, ap=P.MAV_AUTOPILOT_ARDUPILOTMEGA, **kw):
+    base = P.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (P.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
+    return _msg("HEARTBEAT", typ, ap, base, mode, P.MAV_STATE_ACTIVE, **kw)
+
+
+def test_decoder_propagates_and_goes_stale():
+    d = TelemetryDecoder(1, HOME)
+    assert d.feed(_att(1000), 0.0) and d.feed(_lpos(1000), 0.0)
+    assert d.feed(_msg("VFR_HUD", 12.0, 11.0, 0, 50, 60.0, 0.0), 0.0)
+    st = d.state_at(1.2)
+    assert st is not None
+    assert st.north_m == pytest.approx(12.0) and st.east_m == pytest.approx(21.0) and st.down_m == -50.0
+    # constant body yaw rate r = 0.2 rad/s (roll 0.1, pitch 0.05): yaw advances ~ r cos(roll)/cos(pitch) * dt
+    assert st.yaw_rad == pytest.approx(0.5 + 0.2 * math.cos(0.1) / math.cos(0.05) * 0.2, abs=1e-6)
+    assert st.airspeed_m_s == 12.0
+    assert d.state_at(1.49) is not None and d.state_at(1.51) is None     # 0.5 s stale limit
+    assert d.vehicle_time_s == 1.0
+
+
+def test_decoder_wind_from_direction_and_global_fallback():
+    d = TelemetryDecoder(1, HOME)
+    d.feed(_att(1000), 0.0)
+    # wind FROM the west (270 deg) at 4 m/s: air mass moves east
+    assert d.feed(_msg("WIND", 270.0, 4.0, 0.0), 0.0)
+    # GLOBAL_POSITION_INT 100 m north of home, 50 m above it
+    lat = int(round((HOME[0] + 100.0 / 111_250.0) * 1e7))
+    assert d.feed(_msg("GLOBAL_POSITION_INT", 1000, lat, int(HOME[1] * 1e7), int((HOME[2] + 50) * 1000),
+                       50_000, 300, 400, 0, 9000), 0.0)
+    st = d.state_at(1.0)
+    assert st.wind_north_m_s == pytest.approx(0.0, abs=1e-9) and st.wind_east_m_s == pytest.approx(4.0)
+    assert st.north_m == pytest.approx(100.0, abs=1.0) and st.down_m == pytest.approx(-50.0, abs=0.01)
+    assert (st.v_north_m_s, st.v_east_m_s) == (3.0, 4.0)
+    # LOCAL_POSITION_NED is preferred while fresh
+    d.feed(_lpos(1010, x=5.0), 0.0)
+    assert d.state_at(1.01).north_m == pytest.approx(5.0)
+
+
+def test_decoder_rejects_and_counts():
+    d = TelemetryDecoder(1, HOME)
+    assert not d.feed(_att(1000, sysid=7), 0.0)
+    assert not d.feed(_att(1000, roll=float("nan")), 0.0)
+    assert not d.feed(_att(1000, roll=4.0), 0.0)
+    assert not d.feed(_lpos(1000, vx=float("inf")), 0.0)
+    assert not d.feed(_msg("VFR_HUD", -1.0, 11.0, 0, 50, 60.0, 0.0), 0.0)
+    assert not d.feed(_msg("VFR_HUD", 150.0, 11.0, 0, 50, 60.0, 0.0), 0.0)
+    assert not d.feed(_msg("GLOBAL_POSITION_INT", 1000, 950_000_000, 0, 0, 0, 0, 0, 0, 0), 0.0)
+    assert not d.feed(_msg("GLOBAL_POSITION_INT", 1000, 0, 0, 90_000_000, 0, 0, 0, 0, 0), 0.0)
+    assert not d.feed(_msg("SCALED_PRESSURE", 1000, 1013.0, 0.0, 2000), 0.0)
+    assert not d.feed(_hb(typ=P.MAV_TYPE_GCS, ap=P.MAV_AUTOPILOT_INVALID), 0.0)
+    assert d.feed(_hb(mode=15), 0.0) and d.armed and d.custom_mode == 15
+    assert d.feed(_att(2000), 0.0) and not d.feed(_att(1500), 0.0)
+    c = d.counters
+    assert c["other_system"] == 1 and c["non_finite"] == 2 and c["out_of_range"] == 5
+    assert c["unknown_type"] == 1 and c["not_autopilot"] == 1 and c["reordered"] == 1
+    assert d.attitude.values[0] == 0.1 and d.state_at(2.0) is None       # no position yet
+
+
+def test_decoder_vehicle_clock_rate():
+    d = TelemetryDecoder(1, HOME)
+    for k in range(40):                      # vehicle runs 4x faster than the wall clock
+        d.feed(_att(k * 100), k * 0.025)
+    assert d.clock_rate == pytest.approx(4.0, rel=1e-6)
+    assert d.vehicle_time_at(39 * 0.025 + 0.1) == pytest.approx(3.9 + 0.4)
+
+
+# ------------------------------------------------------------------ a tiny fake vehicle
+
+class FakeVehicle:
+    """Flies east at 11.5 m/s, 50 m up; streams telemetry at 50 Hz; obeys DO_SET_MODE."""
+
+    def __init__(self, port, *, mode=P.ARDUPLANE_MODES["FBWA"], speedup=1.0):
+        self.conn = open_connection(f"udpin:127.0.0.1:{port}", source_system=1, source_component=1)
+        self.mode, self.speedup, self.armed = mode, speedup, True
+        self.cut = threading.Event()
+        self.stop = threading.Event()
+        self.targets: list[float] = []         # wall arrival times of SET_ATTITUDE_TARGET
+        self.mode_requests: list[int] = []
+        self.peer = False
+        self.t0 = time.monotonic()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def vt(self):
+        return (time.monotonic() - self.t0) * self.speedup
+
+    def _run(self):
+        mav = self.conn.mav
+        next_hb = 0.0
+        while not self.stop.is_set():
+            self.conn.select(0.02)
+            while (m := self.conn.recv_msg()) is not None:
+                self.peer = True
+                t = m.get_type()
+                if t == "SET_ATTITUDE_TARGET":
+                    self.targets.append(time.monotonic())
+                elif t == "COMMAND_LONG":
+                    if m.command == P.MAV_CMD_DO_SET_MODE:
+                        self.mode = int(m.param2)
+                        self.mode_requests.append(self.mode)
+                    mav.command_ack_send(m.command, P.MAV_RESULT_ACCEPTED)
+            if not self.peer:
+                continue
+            vt = self.vt()
+            ms = int(vt * 1000)
+            if vt >= next_hb:
+                base = P.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (P.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
+                mav.heartbeat_send(P.MAV_TYPE_FIXED_WING, P.MAV_AUTOPILOT_ARDUPILOTMEGA, base, self.mode,
+                                   P.MAV_STATE_ACTIVE)
+                next_hb = vt + 1.0
+            if not self.cut.is_set():
+                mav.attitude_send(ms, 0.0, 0.05, math.pi / 2, 0.0, 0.0, 0.0)
+                mav.local_position_ned_send(ms, -120.0, -50.0 + 11.5 * vt, -50.0, 0.0, 11.5, 0.0)
+                mav.vfr_hud_send(11.5, 11.5, 90, 50, 60.0, 0.0)
+
+    def send_raw(self, data: bytes):
+        for addr in list(getattr(self.conn, "clients", ())) or [self.conn.last_address]:
+            if addr is not None:
+                self.conn.port.sendto(data, addr)
+
+    def close(self):
+        self.stop.set()
+        self.thread.join(2.0)
+        self.conn.close()
+
+
+@pytest.fixture
+def fake():
+    made = []
+
+    def make(**kw):
+        port = free_udp_port()
+        v = FakeVehicle(port, **kw)
+        made.append(v)
+        return v, f"udpout:127.0.0.1:{port}"
+
+    yield make
+    for v in made:
+        v.close()
+
+
+class DaemonThread:
+    def __init__(self, comp: Companion, duration_s=math.inf, wall_timeout_s=10.0):
+        self.comp, self.stop, self.error = comp, threading.Event(), None
+        self.thread = threading.Thread(target=self._run, args=(duration_s, wall_timeout_s), daemon=True)
+        self.thread.start()
+
+    def _run(self, d, w):
+        try:
+            self.comp.run(self.stop, duration_s=d, wall_timeout_s=w)
+        except BaseException as exc:  # reported by the test
+            self.error = exc
+
+    def join(self):
+        self.stop.set()
+        self.thread.join(10.0)
+        assert not self.thread.is_alive()
+        assert self.error is None, self.error
+
+
+def _until(cond, timeout_s):
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if cond():
+            return True
+        time.sleep(0.01)
+    return False
+
+
+def _companion(mission, url, tmp_path=None, **kw):
+    kw.setdefault("take_control", True)
+    return Companion(mission, connect=url, log_dir=tmp_path, console=None, write_outputs=False, **kw)
+
+
+def test_hostile_input_is_ignored_and_counted(mission, fake):
+    v, url = fake()
+    d = DaemonThread(_companion(mission, url))
+    try:
+        assert _until(lambda: len(v.targets) > 10, 5.0)
+        other = mav2.MAVLink(None, srcSystem=42, srcComponent=1)
+        good = mav2.MAVLink(None, srcSystem=1, srcComponent=1)
+        for _ in range(5):        # well-formed but hostile: another system, NaN, a foreign "MANUAL"
+            v.send_raw(_ENC.attitude_encode(int(v.vt() * 1000), 3.0, 0, 0, 0, 0, 0).pack(other))
+            v.send_raw(_ENC.attitude_encode(int(v.vt() * 1000), float("nan"), 0, 0, 0, 0, 0).pack(good))
+            v.send_raw(_ENC.heartbeat_encode(P.MAV_TYPE_FIXED_WING, P.MAV_AUTOPILOT_ARDUPILOTMEGA, 0,
+                                             P.ARDUPLANE_MODES["MANUAL"], 0).pack(other))
+            time.sleep(0.02)
+        for _ in range(5):        # garbage and truncated frames
+            v.send_raw(os.urandom(200))
+            v.send_raw(_ENC.attitude_encode(1, 0, 0, 0, 0, 0, 0).pack(good)[:15])
+            time.sleep(0.02)
+        n = len(v.targets)
+        assert _until(lambda: len(v.targets) > n + 30, 5.0), "daemon stopped commanding"
+        c = d.comp.decoder.counters
+        assert c.get("other_system", 0) >= 10 and c.get("non_finite", 0) >= 5 and c.get("bad_data", 0) >= 1
+        assert d.comp.passive_reason is None        # the foreign MANUAL heartbeat changed nothing
+    finally:
+        d.join()
+
+
+def test_telemetry_cut_stops_sending_then_resumes(mission, fake):
+    v, url = fake()
+    d = DaemonThread(_companion(mission, url))
+    try:
+        assert _until(lambda: len(v.targets) > 20, 5.0)
+        v.cut.set()
+        t_cut = time.monotonic()
+        time.sleep(1.0)
+        last = max(v.targets)
+        assert last - t_cut < 0.6, f"sent {last - t_cut:.2f} s after the telemetry cut"
+        assert d.comp.stale_active and d.comp.failsafe_counts.get("TELEMETRY_STALE") == 1
+        v.cut.clear()
+        assert _until(lambda: max(v.targets) > t_cut + 1.0, 2.0), "did not resume"
+        assert not d.comp.stale_active
+    finally:
+        d.join()
+
+
+def test_pilot_mode_change_stops_and_never_retakes(mission, fake):
+    v, url = fake()
+    d = DaemonThread(_companion(mission, url))
+    try:
+        assert _until(lambda: len(v.targets) > 20, 5.0)
+        assert v.mode_requests == [P.ARDUPLANE_GUIDED]
+        v.mode = P.ARDUPLANE_MODES["MANUAL"]      # the pilot takes over; seen with the next heartbeat
+        t_change = time.monotonic()
+        assert _until(lambda: d.comp.passive_reason == Failsafe.MODE_CHANGED, 2.0)
+        t_seen = time.monotonic()
+        n = len(v.targets)
+        time.sleep(1.5)
+        assert len(v.targets) - n <= 1, "kept sending after the mode change"
+        assert v.targets[-1] < t_seen + 0.05 and t_seen - t_change < 1.2
+        assert v.mode_requests == [P.ARDUPLANE_GUIDED], "asked for GUIDED again"
+    finally:
+        d.join()
+
+
+def test_broken_law_is_not_sent(mission, fake):
+    class NanLaw:
+        def step(self, st):
+            cmd = AttitudeCommand(st.t_s, float("nan"), 0.0, 0.0, None, 11.5, 0.0)
+            return GuidanceOutput(cmd, GuidanceDiagnostics(0.0, 0.0, 0.0, 0.0, 0.0))
+
+    v, url = fake(mode=P.ARDUPLANE_GUIDED)
+    d = DaemonThread(_companion(mission, url, law=NanLaw()))
+    try:
+        assert _until(lambda: d.comp.commands_refused.get("non-finite", 0) > 30, 5.0)
+        assert v.targets == [] and d.comp.commands_sent == 0
+        assert d.comp.failsafe_counts["COMMAND_INVALID"] > 30
+    finally:
+        d.join()
+
+
+# ------------------------------------------------------------------ against the real SITL vehicle
+
+@pytest.fixture
+def sitl(mission):
+    from uavguide.link.sitl import SitlVehicle
+
+    made = []
+
+    def make(**kw):
+        port = free_udp_port()
+        kw.setdefault("model", "reduced")
+        kw.setdefault("speedup", 8.0)
+        veh = SitlVehicle(mission, listen=f"udpin:127.0.0.1:{port}", **kw)
+        stop = threading.Event()
+        th = threading.Thread(target=veh.run, args=(stop, 600.0), daemon=True)
+        th.start()
+        made.append((veh, stop, th))
+        return veh, f"udpout:127.0.0.1:{port}"
+
+    yield make
+    for veh, stop, th in made:
+        stop.set()
+        th.join(5.0)
+        veh.close()
+
+
+def test_geofence_requests_rtl(mission, sitl):
+    veh, url = sitl(initial_mode="FBWA")
+    comp = _companion(mission, url, geofence_radius_m=100.0)    # starts 120 m from home
+    comp.run(duration_s=math.inf, wall_timeout_s=4.0)
+    assert comp.failsafe_counts.get("GEOFENCE") == 1 and comp.passive_reason == Failsafe.GEOFENCE
+    assert veh.mode_name == "RTL" and comp.commands_sent == 0
+
+
+def test_signed_link_flies_and_refuses_unsigned(mission, sitl, tmp_path):
+    key = bytes(range(32))
+    veh, url = sitl(initial_mode="FBWA", signing_key=key)
+    comp = _companion(mission, url, signing_key=key)
+    d = DaemonThread(comp, wall_timeout_s=8.0)
+    try:
+        assert _until(lambda: comp.in_control and veh.stats()["targets_accepted"] > 50, 6.0)
+        # an unsigned GCS saying "MANUAL" to the vehicle is refused
+        gcs = open_connection(url, source_system=255, source_component=190)
+        try:
+            for _ in range(5):
+                gcs.mav.heartbeat_send(P.MAV_TYPE_GCS, P.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+                gcs.mav.command_long_send(1, 1, P.MAV_CMD_DO_SET_MODE, 0, 1, P.ARDUPLANE_MODES["MANUAL"],
+                                          0, 0, 0, 0, 0)
+                time.sleep(0.05)
+            time.sleep(0.3)
+        finally:
+            gcs.close()
+        assert veh.mode_name == "GUIDED" and comp.passive_reason is None
+    finally:
+        d.join()
+    # an unsigned companion cannot take control of a signed vehicle
+    veh2, url2 = sitl(initial_mode="FBWA", signing_key=key)
+    comp2 = _companion(mission, url2)
+    comp2.run(duration_s=math.inf, wall_timeout_s=2.5)
+    assert veh2.mode_name == "FBWA" and veh2.stats()["targets_accepted"] == 0
+
+
+def test_fly_builtin_sitl_end_to_end(mission, tmp_path):
+    from uavguide.log.mcap_log import read_flight_log
+
+    t0 = time.monotonic()
+    summary = fly(mission, log_dir=tmp_path, duration_s=40.0, speedup=8.0, sitl_model="reduced",
+                  console=None, wall_timeout_s=30.0)
+    assert time.monotonic() - t0 < 30.0
+    assert summary["status"] == "completed" and summary["model"] == "mavlink:ardupilot"
+    assert summary["steady_cross_track_rms_m"] < 5.0
+    link = summary["link"]
+    assert link["commands_sent"] > 1500 and link["commands_refused"] == 0
+    # at 8x a 60 ms hiccup of either process is 0.5 s of vehicle time: a stale blip is tolerated
+    assert set(link["failsafes"]) <= {"TELEMETRY_STALE"} and link["failsafes"].get("TELEMETRY_STALE", 0) <= 2
+    for name in ("flight.mcap", "track.png", "errors.png", "attitude.png", "summary.json"):
+        assert (tmp_path / name).stat().st_size > 0
+    log = read_flight_log(tmp_path / "flight.mcap")
+    ch = log.run("main").channels
+    assert {"state", "command", "diagnostics", "link", "mavlink_in", "mavlink_out"} <= set(ch)
+    assert len(ch["state"]["t_s"]) == len(ch["command"]["t_s"]) > 2000

@@ -1,0 +1,389 @@
+"""The simulated vehicle over loopback UDP, driven by a plain pymavlink client.
+
+Every test picks a free port, runs the vehicle in a thread with a vehicle-time bound,
+and stops the thread and closes both ends in a ``finally``.  Vehicle time runs
+``speedup`` times faster than the wall clock, so wall-clock waits are short.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import socket
+import threading
+import time
+
+import pytest
+
+from uavguide.link import protocol as P
+from uavguide.link.connection import open_connection
+from uavguide.link.sitl import SitlVehicle, run_sitl
+from uavguide.mission.loader import load_mission, load_mission_text
+
+CALM = ("name: calm\nmodel: reduced\n"
+        "initial_state: {north_m: 0, east_m: 0, altitude_m: 50, heading_deg: 90}\n"
+        "wind: {north_m_s: 0, east_m_s: 0}\n"
+        "path: {type: circle, radius_m: 80, altitude_m: 50}\n"
+        "guidance: {k_n: 0.025, k_delta: 1.0, rate_hz: 60}\n"
+        "sim: {duration_s: 60, physics_rate_hz: 60}\n")
+G = 9.80665
+MASK_ATT_ONLY = P.MASK_IGNORE_RATES | P.MASK_IGNORE_THROTTLE     # q only, TECS keeps throttle
+
+
+def free_udp_port() -> int:
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+    finally:
+        s.close()
+
+
+@pytest.fixture(scope="module")
+def calm():
+    return load_mission_text(CALM, "calm.yaml")
+
+
+class Client:
+    """A GCS/companion-like pymavlink client (udpout to the vehicle)."""
+
+    def __init__(self, port: int, key: bytes | None = None, sysid: int = 255, compid: int = 190):
+        self.conn = open_connection(f"udpout:127.0.0.1:{port}", source_system=sysid, source_component=compid,
+                                    signing_key=key)
+        self.mav = self.conn.mav
+
+    def close(self):
+        self.conn.close()
+
+    def hello(self, timeout_s: float = 5.0):
+        """Introduce ourselves (udpin answers only peers it has heard) and wait for a HEARTBEAT."""
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            self.mav.heartbeat_send(P.MAV_TYPE_GCS, P.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+            hb = self.conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.2)
+            if hb is not None:
+                return hb
+        raise AssertionError("no HEARTBEAT from the vehicle")
+
+    def heartbeat(self, timeout_s: float = 3.0, condition=None):
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            hb = self.conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.1)
+            if hb is not None and (condition is None or condition(hb)):
+                return hb
+        return None
+
+    def command(self, cmd: int, *params, timeout_s: float = 2.0, target=1):
+        p = (list(params) + [0.0] * 7)[:7]
+        self.mav.command_long_send(target, 1, cmd, 0, *p)
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            ack = self.conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.1)
+            if ack is not None and ack.command == cmd:
+                return ack.result
+        return None
+
+    def collect(self, wall_s: float, types=("ATTITUDE",)) -> list:
+        out = []
+        end = time.monotonic() + wall_s
+        while time.monotonic() < end:
+            m = self.conn.recv_match(type=list(types), blocking=True, timeout=0.05)
+            if m is not None:
+                out.append(m)
+        return out
+
+    def drain(self):
+        while self.conn.recv_match(blocking=False) is not None:
+            pass
+
+    def target(self, roll_deg: float, pitch_deg: float = 0.0, yaw_deg: float = 0.0, mask: int = MASK_ATT_ONLY,
+               thrust: float = 0.0, target_system: int = 1):
+        q = P.euler_to_quaternion(math.radians(roll_deg), math.radians(pitch_deg), math.radians(yaw_deg))
+        self.mav.set_attitude_target_send(0, target_system, 1, mask, q, 0.0, 0.0, 0.0, thrust)
+
+    def stream_targets(self, wall_s: float, hz: float = 50.0, **kw) -> list:
+        """Send targets at ``hz`` (wall) for ``wall_s``; returns the ATTITUDE messages seen meanwhile."""
+        seen = []
+        end = time.monotonic() + wall_s
+        while time.monotonic() < end:
+            self.target(**kw)
+            t_next = time.monotonic() + 1.0 / hz
+            while True:
+                left = t_next - time.monotonic()
+                if left <= 0:
+                    break
+                m = self.conn.recv_match(type="ATTITUDE", blocking=True, timeout=left)
+                if m is not None:
+                    seen.append(m)
+        return seen
+
+
+@contextlib.contextmanager
+def vehicle_and_client(mission, key: bytes | None = None, client_key: bytes | None = "same", **kw):
+    port = free_udp_port()
+    kw.setdefault("model", "reduced")
+    kw.setdefault("speedup", 10.0)
+    vehicle = SitlVehicle(mission, listen=f"udpin:127.0.0.1:{port}", signing_key=key, **kw)
+    stop = threading.Event()
+    thread = threading.Thread(target=vehicle.run, kwargs={"stop_event": stop, "duration_s": 3600.0},
+                              name="sitl", daemon=True)
+    client = None
+    thread.start()
+    try:
+        client = Client(port, key if client_key == "same" else client_key)
+        yield vehicle, client, port
+    finally:
+        stop.set()
+        thread.join(timeout=5.0)
+        vehicle.close()
+        if client is not None:
+            client.close()
+        assert not thread.is_alive(), "the vehicle thread did not stop"
+
+
+def roll_deg(msgs) -> list[float]:
+    return [math.degrees(m.roll) for m in msgs]
+
+
+def loiter_bank_deg(mission) -> float:
+    va = mission.airframe.airspeed_m_s
+    return math.degrees(math.atan(va * va / (G * 60.0)))
+
+
+# ---------------------------------------------------------------------------------- tests
+
+
+def test_heartbeat_identity_arm_and_unknown_command(calm):
+    with vehicle_and_client(calm) as (vehicle, c, _):
+        hb = c.hello()
+        assert hb.get_srcSystem() == 1 and hb.get_srcComponent() == 1
+        assert hb.type == P.MAV_TYPE_FIXED_WING and hb.autopilot == P.MAV_AUTOPILOT_ARDUPILOTMEGA
+        assert hb.base_mode & P.MAV_MODE_FLAG_SAFETY_ARMED and hb.base_mode & P.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+        assert hb.custom_mode == 12 and hb.system_status == P.MAV_STATE_ACTIVE
+        # nothing but HEARTBEAT until asked
+        assert not c.collect(0.3, types=("ATTITUDE", "GLOBAL_POSITION_INT", "VFR_HUD", "SYS_STATUS"))
+        # heartbeats come at 1 Hz of vehicle time (10 Hz wall at speedup 10)
+        hbs = c.collect(1.0, types=("HEARTBEAT",))
+        assert 6 <= len(hbs) <= 14
+        assert c.command(P.MAV_CMD_COMPONENT_ARM_DISARM, 0) == P.MAV_RESULT_ACCEPTED
+        hb = c.heartbeat(condition=lambda h: not h.base_mode & P.MAV_MODE_FLAG_SAFETY_ARMED)
+        assert hb is not None and hb.system_status == P.MAV_STATE_STANDBY
+        assert c.command(P.MAV_CMD_COMPONENT_ARM_DISARM, 1) == P.MAV_RESULT_ACCEPTED
+        assert c.heartbeat(condition=lambda h: h.base_mode & P.MAV_MODE_FLAG_SAFETY_ARMED) is not None
+        assert c.command(31000, 1, 2, 3) == P.MAV_RESULT_UNSUPPORTED       # an unknown command
+        assert c.command(P.MAV_CMD_DO_SET_MODE, 1, 99) == P.MAV_RESULT_FAILED   # no such mode
+        assert c.command(P.MAV_CMD_COMPONENT_ARM_DISARM, 0, target=7, timeout_s=0.5) is None   # not for us: no answer
+        s = vehicle.stats()
+        assert s["commands"] >= 4 and s["commands_unsupported"] == 1 and s["bytes_received"] > 0
+
+
+def test_set_message_interval_rate_and_request_message(calm):
+    with vehicle_and_client(calm, speedup=5.0) as (vehicle, c, _):
+        c.hello()
+        assert c.command(P.MAV_CMD_SET_MESSAGE_INTERVAL, 30, 100_000) == P.MAV_RESULT_ACCEPTED
+        msgs = c.collect(1.2)
+        assert len(msgs) >= 30
+        span_s = (msgs[-1].time_boot_ms - msgs[0].time_boot_ms) / 1000.0
+        rate = (len(msgs) - 1) / span_s
+        assert 9.0 <= rate <= 11.0, rate                              # 10 Hz of vehicle time
+        assert 4.0 <= span_s / 1.2 <= 6.0                            # vehicle time runs ~5x the wall
+        assert c.command(P.MAV_CMD_SET_MESSAGE_INTERVAL, 30, -1) == P.MAV_RESULT_ACCEPTED
+        time.sleep(0.1)
+        c.drain()
+        assert not c.collect(0.3)                                     # stopped
+        assert c.command(P.MAV_CMD_SET_MESSAGE_INTERVAL, 4242, 100_000) == P.MAV_RESULT_FAILED
+        assert c.command(P.MAV_CMD_REQUEST_MESSAGE, 242) == P.MAV_RESULT_ACCEPTED
+        home = c.conn.recv_match(type="HOME_POSITION", blocking=True, timeout=2.0)
+        assert home is not None
+        assert home.latitude == round(calm.home.lat_deg * 1e7) and home.longitude == round(calm.home.lon_deg * 1e7)
+        assert home.altitude == round(calm.home.alt_msl_m * 1000)
+
+
+def test_request_data_stream_groups_and_wind():
+    mission = load_mission("circle_wind")          # 4 m/s from the west
+    with vehicle_and_client(mission, speedup=10.0) as (vehicle, c, _):
+        c.hello()
+        for stream in (6, 11, 12):                 # POSITION, EXTRA2, EXTRA3 at 2 Hz
+            c.mav.request_data_stream_send(1, 1, stream, 2, 1)
+        got = c.collect(1.0, types=("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "VFR_HUD", "WIND", "SYS_STATUS",
+                                    "ATTITUDE"))
+        kinds = {m.get_type() for m in got}
+        assert kinds == {"GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "VFR_HUD", "WIND", "SYS_STATUS"}
+        gpi = [m for m in got if m.get_type() == "GLOBAL_POSITION_INT"][-1]
+        lpn = [m for m in got if m.get_type() == "LOCAL_POSITION_NED"][-1]
+        assert abs(gpi.relative_alt / 1000.0 - 50.0) < 5.0
+        assert abs(gpi.alt / 1000.0 - 60.0) < 5.0                    # home is 10 m MSL
+        lat0, lon0 = mission.home.lat_deg, mission.home.lon_deg
+        assert abs(gpi.lat / 1e7 - lat0) < 0.01 and abs(gpi.lon / 1e7 - lon0) < 0.01
+        assert abs(math.hypot(lpn.vx, lpn.vy) - math.hypot(gpi.vx, gpi.vy) / 100.0) < 3.0
+        wind = [m for m in got if m.get_type() == "WIND"][-1]
+        assert abs(wind.direction - 270.0) < 1e-3 and abs(wind.speed - 4.0) < 1e-3
+        hud = [m for m in got if m.get_type() == "VFR_HUD"][-1]
+        assert 9.0 < hud.airspeed < 14.0 and 0 <= hud.throttle <= 100
+        # stop everything: start_stop = 0 on ALL
+        c.mav.request_data_stream_send(1, 1, 0, 0, 0)
+        time.sleep(0.1)
+        c.drain()
+        assert not c.collect(0.3, types=("GLOBAL_POSITION_INT", "WIND", "VFR_HUD"))
+
+
+def test_guided_target_is_flown_then_times_out_to_a_loiter(calm):
+    with vehicle_and_client(calm, speedup=10.0) as (vehicle, c, _):
+        c.hello()
+        assert c.command(P.MAV_CMD_SET_MESSAGE_INTERVAL, 30, 50_000) == P.MAV_RESULT_ACCEPTED
+        assert c.command(P.MAV_CMD_DO_SET_MODE, P.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 15) == P.MAV_RESULT_ACCEPTED
+        assert c.heartbeat(condition=lambda h: h.custom_mode == 15) is not None
+        seen = c.stream_targets(0.6, hz=50.0, roll_deg=30.0)        # 6 s of vehicle time
+        assert abs(roll_deg(seen[-5:])[-1] - 30.0) < 1.5
+        t_stop = seen[-1].time_boot_ms
+        after = c.collect(3.5)                                        # 35 s of vehicle time
+        t = [(m.time_boot_ms - t_stop) / 1000.0 for m in after]
+        r = roll_deg(after)
+        held = [ri for ti, ri in zip(t, r) if 0.5 < ti < 2.5]
+        assert held and min(held) > 28.0, "each axis holds its target for 3 s"
+        late = [ri for ti, ri in zip(t, r) if ti > 25.0]
+        bank = loiter_bank_deg(calm)
+        assert late and abs(sum(late) / len(late) - bank) < 2.0, (sum(late) / len(late), bank)
+        assert max(late) - min(late) < 3.0
+        hb = c.heartbeat()
+        assert hb is not None and hb.custom_mode == 15, "still GUIDED"
+        s = vehicle.stats()
+        assert s["targets_accepted"] >= 20 and s["targets_dropped"] == 0 and s["guided_timeouts"] == 1
+
+
+def test_targets_are_dropped_outside_guided_and_for_other_systems(calm):
+    with vehicle_and_client(calm, speedup=10.0) as (vehicle, c, _):
+        c.hello()
+        assert c.command(P.MAV_CMD_SET_MESSAGE_INTERVAL, 30, 50_000) == P.MAV_RESULT_ACCEPTED
+        seen = c.stream_targets(0.6, hz=50.0, roll_deg=-30.0)       # LOITER: a right-hand circle
+        assert not [r for r in roll_deg(seen) if r < -15.0], "the target must not be flown in LOITER"
+        s = vehicle.stats()
+        assert s["targets_accepted"] == 0 and s["targets_dropped_not_guided"] >= 20
+        # in GUIDED, a target addressed to another system is still dropped; ours is flown
+        assert c.command(P.MAV_CMD_DO_SET_MODE, 1, 15) == P.MAV_RESULT_ACCEPTED
+        seen = c.stream_targets(0.3, hz=50.0, roll_deg=-30.0, target_system=9)
+        assert vehicle.stats()["targets_dropped_other_target"] >= 10
+        assert not [r for r in roll_deg(seen) if r < -15.0]
+        seen = c.stream_targets(0.5, hz=50.0, roll_deg=-30.0)
+        assert abs(roll_deg(seen)[-1] + 30.0) < 1.5
+
+
+def test_set_mode_message_and_roll_limit(calm):
+    with vehicle_and_client(calm, speedup=10.0) as (vehicle, c, _):
+        c.hello()
+        c.mav.set_mode_send(1, P.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 15)
+        ack = c.conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=2.0)
+        assert ack is not None and ack.command == 11 and ack.result == P.MAV_RESULT_ACCEPTED
+        assert c.command(P.MAV_CMD_SET_MESSAGE_INTERVAL, 30, 50_000) == P.MAV_RESULT_ACCEPTED
+        seen = c.stream_targets(0.6, hz=50.0, roll_deg=70.0)        # beyond the 45 deg roll limit
+        assert abs(roll_deg(seen)[-1] - math.degrees(calm.airframe.roll_limit_rad)) < 1.5
+
+
+def test_px4_offboard_entry_and_loss(calm):
+    with vehicle_and_client(calm, speedup=4.0, autopilot="px4") as (vehicle, c, _):
+        hb = c.hello()
+        assert hb.autopilot == P.MAV_AUTOPILOT_PX4 and hb.custom_mode == P.PX4_LOITER
+        assert c.command(P.MAV_CMD_SET_MESSAGE_INTERVAL, 0, 100_000) == P.MAV_RESULT_ACCEPTED  # 10 Hz heartbeat
+        assert c.command(P.MAV_CMD_SET_MESSAGE_INTERVAL, 30, 50_000) == P.MAV_RESULT_ACCEPTED
+        offboard = (P.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, P.PX4_MAIN["OFFBOARD"], 0)
+        assert c.command(P.MAV_CMD_DO_SET_MODE, *offboard) == P.MAV_RESULT_DENIED       # no setpoints yet
+        c.stream_targets(0.3, hz=50.0, roll_deg=25.0)                  # attitude without thrust
+        assert c.command(P.MAV_CMD_DO_SET_MODE, *offboard) == P.MAV_RESULT_DENIED
+        thrusty = dict(roll_deg=25.0, mask=P.MASK_IGNORE_RATES, thrust=0.5)
+        c.stream_targets(0.2, hz=50.0, **thrusty)
+        c.target(**thrusty)
+        assert c.command(P.MAV_CMD_DO_SET_MODE, *offboard) == P.MAV_RESULT_ACCEPTED
+        seen = c.stream_targets(0.8, hz=50.0, **thrusty)
+        assert abs(roll_deg(seen)[-1] - 25.0) < 1.5
+        c.drain()
+        hb = c.heartbeat()
+        assert hb is not None and hb.custom_mode == P.PX4_OFFBOARD
+        t_last = seen[-1].time_boot_ms
+        # setpoints without thrust do not keep OFFBOARD alive: back to AUTO.LOITER after 1 s
+        c.stream_targets(1.0, hz=50.0, roll_deg=25.0)                  # 4 s of vehicle time
+        s = vehicle.stats()
+        assert s["offboard_lost"] == 1 and s["mode"] == "AUTO.LOITER"
+        c.drain()
+        hbs = c.collect(0.3, types=("HEARTBEAT",))
+        assert hbs and all(h.custom_mode == P.PX4_LOITER for h in hbs)
+        # the switch happened about 1 s (vehicle time) after the last thrust setpoint
+        lost_after_s = vehicle.offboard_lost_at_s - t_last / 1000.0
+        assert 0.9 <= lost_after_s <= 1.8, lost_after_s
+        # and OFFBOARD is refused again until setpoints stream
+        assert c.command(P.MAV_CMD_DO_SET_MODE, *offboard) == P.MAV_RESULT_DENIED
+
+
+def test_garbage_and_truncated_frames_do_not_stop_it(calm):
+    with vehicle_and_client(calm, speedup=10.0) as (vehicle, c, _):
+        c.hello()
+        rng = __import__("random").Random(1)
+        for _ in range(20):
+            c.conn.write(bytes(rng.randrange(256) for _ in range(rng.randrange(1, 300))))
+        frame = c.mav.command_long_encode(1, 1, P.MAV_CMD_COMPONENT_ARM_DISARM, 0, 0, 0, 0, 0, 0, 0, 0).pack(c.mav)
+        c.conn.write(frame[: len(frame) // 2])                                      # truncated
+        c.conn.write(b"\xfd\x09\x00\x00\x07\x01\x01\x00\x00")                      # a header with nothing after
+        c.mav.param_request_list_send(1, 1)                                          # a message it ignores
+        c.conn.write(bytes(rng.randrange(256) for _ in range(64)) + frame)          # garbage then a whole frame
+        hbs = c.collect(0.8, types=("HEARTBEAT",))
+        assert len(hbs) >= 4, "heartbeats keep coming"
+        # a parser waiting for the rest of a garbage "frame" eats what follows until its declared
+        # length is reached (as on a serial link); 300 zero bytes complete any such frame
+        c.conn.write(bytes(300))
+        for _ in range(3):
+            result = c.command(P.MAV_CMD_COMPONENT_ARM_DISARM, 1, timeout_s=1.0)
+            if result is not None:
+                break
+        assert result == P.MAV_RESULT_ACCEPTED
+        s = vehicle.stats()
+        assert s["bad_data"] > 0 and s["handler_errors"] == 0
+
+
+def test_signing_refuses_unsigned_and_accepts_signed(calm):
+    key = bytes(range(32))
+    with vehicle_and_client(calm, key=key, client_key=None, speedup=10.0) as (vehicle, c, port):
+        hb = c.hello()                             # signed heartbeats are readable without a key
+        assert hb.custom_mode == 12
+        assert c.command(P.MAV_CMD_COMPONENT_ARM_DISARM, 0, timeout_s=0.5) is None     # unsigned: ignored
+        wrong = Client(port, key=bytes(32))
+        signed = Client(port, key=key, sysid=254)
+        try:
+            wrong.mav.heartbeat_send(P.MAV_TYPE_GCS, P.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+            assert wrong.heartbeat(timeout_s=0.3) is None          # cannot read the vehicle either
+            assert wrong.command(P.MAV_CMD_COMPONENT_ARM_DISARM, 0, timeout_s=0.5) is None
+            signed.hello()
+            assert signed.command(P.MAV_CMD_COMPONENT_ARM_DISARM, 0) == P.MAV_RESULT_ACCEPTED
+            hb = signed.heartbeat(condition=lambda h: not h.base_mode & P.MAV_MODE_FLAG_SAFETY_ARMED)
+            assert hb is not None
+        finally:
+            wrong.close()
+            signed.close()
+        s = vehicle.stats()
+        assert s["commands"] == 1 and s["bad_data"] >= 2
+
+
+def test_jsbsim_guided_roll_and_rudder_trap(calm):
+    mission = calm.model_copy(update={"model": "jsbsim"})
+    with vehicle_and_client(mission, model="jsbsim", speedup=5.0) as (vehicle, c, _):
+        c.hello()
+        assert c.command(P.MAV_CMD_SET_MESSAGE_INTERVAL, 30, 50_000) == P.MAV_RESULT_ACCEPTED
+        assert c.command(P.MAV_CMD_DO_SET_MODE, 1, 15) == P.MAV_RESULT_ACCEPTED
+        pitch = math.degrees(vehicle.model.pitch_offset_rad) + 2.0
+        seen = c.stream_targets(1.0, hz=50.0, roll_deg=30.0, pitch_deg=pitch)   # 5 s of vehicle time
+        r = roll_deg(seen)
+        assert abs(r[-1] - 30.0) < 3.0, r[-10:]
+        assert vehicle.stats()["status"] is None
+        trim = vehicle._rudder_trim
+        assert abs(vehicle._rudder_set - trim) < 1e-6        # yaw 0: rudder at its trim
+        c.stream_targets(0.1, hz=50.0, roll_deg=30.0, pitch_deg=pitch, yaw_deg=18.0)
+        time.sleep(0.05)
+        assert abs(vehicle._rudder_set - (trim + 0.1)) < 1e-6    # 18 deg = pi / 10: rudder + 0.1
+
+
+def test_run_sitl_serves_for_a_duration(capsys):
+    port = free_udp_port()
+    t0 = time.monotonic()
+    rc = run_sitl("circle_wind", model="reduced", listen=f"udpin:127.0.0.1:{port}", speedup=20.0,
+                  duration_s=4.0)
+    assert rc == 0 and time.monotonic() - t0 < 3.0
+    line = capsys.readouterr().out.strip()
+    assert f"udpin:127.0.0.1:{port}" in line and "ardupilot" in line and "reduced" in line

@@ -1,0 +1,808 @@
+"""The companion daemon: fly a mission's guidance law on a real (or simulated) autopilot over MAVLink.
+
+:class:`Companion` connects to a vehicle, identifies itself as an onboard controller
+(MAV_TYPE_ONBOARD_CONTROLLER, MAV_AUTOPILOT_INVALID, component 191, heartbeat 1 Hz),
+asks for telemetry (MAV_CMD_SET_MESSAGE_INTERVAL; REQUEST_DATA_STREAM when no
+COMMAND_ACK comes within 1 s), and runs the mission's law at ``guidance.rate_hz`` on a
+schedule in *vehicle time* (estimated from ``time_boot_ms``, so a sped-up SITL flies the
+same flight), sending SET_ATTITUDE_TARGET only while the vehicle is armed and in the
+profile's guided mode (ArduPlane GUIDED; PX4 OFFBOARD).
+
+With ``take_control=True`` it asks for that mode (MAV_CMD_DO_SET_MODE; for PX4 after
+streaming setpoints for ``PX4_PRESTREAM_S``); otherwise it waits and says why.
+
+Failsafes (:class:`Failsafe`; each one a row on the ``failsafe`` channel and a console line):
+
+* ``TELEMETRY_STALE``: position or attitude older than 0.5 s -> no target is sent (the
+  autopilot's own timeout takes over: ArduPlane's 3 s GUIDED attitude timeout, PX4's
+  COM_OF_LOSS_T); sending resumes once telemetry is fresh.
+* ``MODE_CHANGED``: the vehicle left the guided mode (or was disarmed) while we were in
+  control -> stop at once; the daemon stays passive for the rest of the run (it never
+  asks for the mode again and sends no more targets, even if the mode comes back).
+* ``GEOFENCE``: the aircraft is farther than ``geofence_radius_m`` from home or outside
+  ``geofence_alt_band_m`` -> request the profile's return mode (RTL / AUTO.RTL) and stay passive.
+* ``COMMAND_INVALID``: the law produced a non-finite or out-of-limit command (or raised):
+  that command is not sent; counted and logged with the reason.
+
+Log (``<log_dir>/flight.mcap``, :class:`uavguide.log.mcap_log.McapFlightWriter`, run ``main``;
+``t_s`` is *mission time* = vehicle time minus the vehicle time of the first guidance cycle,
+0 before it):
+
+* ``state`` (the propagated state the law used), ``command`` (the command computed; a
+  refused command is logged as the last good one, as in ``uavguide sim``), ``diagnostics``
+  (with ``guidance_step_us``) - the schema of ``uavguide sim``, so ``uavguide plot`` and
+  :func:`read_flight_log` work;
+* ``link``: one row per guidance cycle: ``vehicle_t_s``, ``sent`` (0/1), ``armed``,
+  ``custom_mode``, ``pos_age_s``, ``att_age_s``, ``cycle_to_send_us``;
+* ``mavlink_in``: one row per received message: ``wall_s`` (since start), ``msg_id``,
+  ``type``, ``src_system``, ``src_component``, ``accepted`` (0/1), ``reason`` (why ignored,
+  or null) and ``fields`` (JSON text of the message's fields);
+* ``mavlink_out``: one row per sent message: ``wall_s``, ``msg_id``, ``type``, ``fields``;
+* ``failsafe``: ``reason`` (a :class:`Failsafe` name), ``active`` (1 raised / 0 cleared), ``detail``;
+* ``event``: ``kind`` (waiting, mode_request, streams, ...) and ``detail``;
+* ``location`` (foxglove.LocationFix) at 5 Hz, ``status`` at the end.
+
+At the end ``summary.json`` (:func:`uavguide.summary.flight_summary` plus a ``link`` block
+with :meth:`Companion.stats`) and the plots of ``uavguide sim`` are written to ``log_dir``.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import math
+import os
+import signal
+import socket
+import sys
+import threading
+import time
+from enum import Enum
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from uavguide.link import protocol as P
+from uavguide.link.connection import LinkError, open_connection
+from uavguide.link.telemetry import STALE_AFTER_S, TelemetryDecoder
+from uavguide.types import AttitudeCommand
+
+DEFAULT_PITCH_OFFSET_RAD = math.radians(2.25)   # trim alpha of the Paparazzi-class airframe
+PX4_PRESTREAM_S = 0.5                           # setpoints streamed before asking for OFFBOARD
+MODE_RETRY_S = 1.0
+STREAM_ACK_WAIT_S = 1.0
+RUN_NAME = "main"
+
+#: message id -> rate (Hz) asked for with MAV_CMD_SET_MESSAGE_INTERVAL
+STREAM_RATES_HZ = {30: 50.0,      # ATTITUDE
+                   33: 20.0,      # GLOBAL_POSITION_INT
+                   32: 20.0,      # LOCAL_POSITION_NED
+                   74: 10.0,      # VFR_HUD
+                   168: 2.0,      # WIND (ardupilotmega)
+                   242: 1.0}      # HOME_POSITION
+#: MAV_DATA_STREAM id -> rate (Hz) for the REQUEST_DATA_STREAM fallback
+#: (POSITION 6, EXTRA1 10 = ATTITUDE, EXTRA2 11 = VFR_HUD, EXTRA3 12 = WIND)
+DATA_STREAM_RATES_HZ = {6: 20, 10: 50, 11: 10, 12: 2}
+
+
+class Failsafe(str, Enum):
+    TELEMETRY_STALE = "TELEMETRY_STALE"
+    MODE_CHANGED = "MODE_CHANGED"
+    GEOFENCE = "GEOFENCE"
+    COMMAND_INVALID = "COMMAND_INVALID"
+
+
+def free_udp_port() -> int:
+    """A UDP port on 127.0.0.1 that was free a moment ago."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _pct(xs, q) -> float | None:
+    return float(np.percentile(np.asarray(xs, float), q)) if len(xs) else None
+
+
+def _fields_text(msg) -> str:
+    try:
+        d = msg.to_dict()
+    except Exception:
+        return "{}"
+    d.pop("mavpackettype", None)
+    for k, v in list(d.items()):
+        if isinstance(v, (bytes, bytearray)):
+            d[k] = v.hex()
+        elif isinstance(v, float) and not math.isfinite(v):
+            d[k] = repr(v)
+    try:
+        return json.dumps(d, separators=(",", ":"), default=str)
+    except (TypeError, ValueError):
+        return "{}"
+
+
+class Companion:
+    """The guidance daemon for one mission on one vehicle (see the module docstring).
+
+    ``law``: a law object with ``step(state) -> GuidanceOutput`` (default
+    ``build_law(mission, pitch_offset_rad)``).  ``limits``: :class:`protocol.CommandLimits`
+    (default: the airframe's roll limit, pitch within +-25 deg).  ``console``: where
+    status lines go (default print; None for silence).
+    """
+
+    def __init__(self, mission, *, connect: str, profile: str | P.Profile = "ardupilot",
+                 log_dir: str | os.PathLike | None = None, take_control: bool = False,
+                 signing_key: bytes | None = None, pitch_offset_rad: float = DEFAULT_PITCH_OFFSET_RAD,
+                 geofence_radius_m: float | None = None,
+                 geofence_alt_band_m: tuple[float, float] | None = None,
+                 limits: P.CommandLimits | None = None, law=None, connect_timeout_s: float = 30.0,
+                 source_system: int = 1, console: Callable[[str], None] | None = print,
+                 log_mavlink_in: bool = True, write_outputs: bool = True):
+        from uavguide.sim.build import build_law
+
+        self.mission = mission
+        self.url = connect
+        self.profile = P.Profile(profile)
+        self.facts = P.PROFILES[self.profile]
+        self.take_control = bool(take_control)
+        self.signing_key = signing_key
+        self.pitch_offset_rad = float(pitch_offset_rad)
+        fence = getattr(mission, "geofence", None)      # the mission's, unless given here
+        if geofence_radius_m is None and fence is not None:
+            geofence_radius_m = fence.radius_m
+        if geofence_alt_band_m is None and fence is not None:
+            geofence_alt_band_m = (fence.min_altitude_m, fence.max_altitude_m)
+        self.geofence_radius_m = geofence_radius_m
+        self.geofence_alt_band_m = tuple(geofence_alt_band_m) if geofence_alt_band_m else None
+        self.limits = limits or P.CommandLimits(roll_limit_rad=mission.airframe.roll_limit_rad)
+        self.law = law if law is not None else build_law(mission, self.pitch_offset_rad)
+        self.rate_hz = float(mission.guidance.rate_hz)
+        self.connect_timeout_s = connect_timeout_s
+        self.source_system = source_system
+        self.console = console
+        self.log_mavlink_in = log_mavlink_in
+        self.write_outputs = write_outputs
+        self.log_dir = Path(log_dir) if log_dir is not None else None
+        h = mission.home
+        self.decoder = TelemetryDecoder(None, (h.lat_deg, h.lon_deg, h.alt_msl_m))
+        self.fallback_thrust = float(mission.airframe.thrust_trim)
+        self.conn = None
+        self.writer = None
+        self.summary: dict[str, Any] | None = None
+        # counters
+        self.msgs_in = 0
+        self.msgs_in_by_type: dict[str, int] = {}
+        self.msgs_out = 0
+        self.msgs_out_by_type: dict[str, int] = {}
+        self.commands_sent = 0
+        self.commands_refused: dict[str, int] = {}
+        self.failsafe_counts: dict[str, int] = {}
+        self.cycles = 0
+        self.cycles_skipped = 0
+        self._cycle_to_send_us: list[float] = []
+        self._telemetry_to_send_ms: list[float] = []
+        self._cycle_walls: list[float] = []
+        self._cycle_vts: list[float] = []
+        self.step_us: list[float] = []
+        # control state
+        self.vehicle_component = P.MAV_COMP_ID_AUTOPILOT1
+        self.vehicle_found = False
+        self.in_control = False         # armed + guided mode + we have sent targets
+        self.passive_reason: Failsafe | None = None   # MODE_CHANGED/GEOFENCE: never command again
+        self.stale_active = False
+        self.status = "completed"
+        self._t0_vehicle: float | None = None
+        self._last_cmd: AttitudeCommand | None = None
+        self._waiting: str | None = None
+        self._mode_request_wall = -math.inf
+        self._mode_requests = 0
+        self._return_requests = 0
+        self._return_request_wall = -math.inf
+        self._prestream_start_vt: float | None = None
+        self._stream_request_wall: float | None = None
+        self._stream_acks: dict[int, int] = {}
+        self._fallback_streams_sent = False
+        self.acks: list[tuple[int, int]] = []
+        self._start_wall = time.monotonic()
+        self._boot_perf = time.perf_counter()
+        self._attitude_has_thrust_body = False
+        self._duration_s = float(mission.sim.duration_s)
+        #: optional callable: a reason (str) to stop now, or None (fly() uses it to watch the SITL)
+        self.abort_check: Callable[[], str | None] | None = None
+
+    # ---------------------------------------------------------------- console / log helpers
+    def _say(self, text: str) -> None:
+        if self.console is not None:
+            self.console(f"uavguide fly: {text}")
+
+    def _mission_t(self, vt: float | None) -> float:
+        if vt is None or self._t0_vehicle is None:
+            return 0.0
+        return max(0.0, vt - self._t0_vehicle)
+
+    def _now_t(self, wall: float | None = None) -> float:
+        return self._mission_t(self.decoder.vehicle_time_at(time.monotonic() if wall is None else wall))
+
+    def _row(self, channel: str, values: dict[str, Any]) -> None:
+        if self.writer is not None:
+            self.writer.write_row(RUN_NAME, channel, values)
+
+    def _event(self, kind: str, detail: str, say: bool = True) -> None:
+        self._row("event", {"t_s": self._now_t(), "kind": kind, "detail": detail})
+        if say:
+            self._say(detail)
+
+    def _failsafe(self, reason: Failsafe, detail: str, active: bool = True, say: bool = True) -> None:
+        if active:
+            self.failsafe_counts[reason.value] = self.failsafe_counts.get(reason.value, 0) + 1
+        self._row("failsafe", {"t_s": self._now_t(), "reason": reason.value, "active": int(active),
+                               "detail": detail})
+        if say:
+            self._say(f"{'FAILSAFE' if active else 'cleared'} {reason.value}: {detail}")
+
+    # ---------------------------------------------------------------- sending
+    def _send(self, msg) -> None:
+        self.conn.mav.send(msg)
+        self._last_send_perf = time.perf_counter()
+        self.msgs_out += 1
+        t = msg.get_type()
+        self.msgs_out_by_type[t] = self.msgs_out_by_type.get(t, 0) + 1
+        if self.writer is not None:
+            self.writer.write_row(RUN_NAME, "mavlink_out", {
+                "t_s": self._now_t(), "wall_s": time.monotonic() - self._start_wall,
+                "msg_id": msg.get_msgId(), "type": t, "fields": _fields_text(msg)})
+
+    def _boot_ms(self) -> int:
+        return int((time.perf_counter() - self._boot_perf) * 1000) & 0xFFFFFFFF
+
+    def _heartbeat(self) -> None:
+        self._send(self.conn.mav.heartbeat_encode(P.MAV_TYPE_ONBOARD_CONTROLLER, P.MAV_AUTOPILOT_INVALID,
+                                                  0, 0, P.MAV_STATE_ACTIVE))
+
+    def _command_long(self, command: int, *params: float) -> None:
+        p = list(params) + [0.0] * (7 - len(params))
+        self._send(self.conn.mav.command_long_encode(self.decoder.vehicle_system_id, self.vehicle_component,
+                                                     command, 0, *p))
+
+    def _request_mode(self, custom_mode: int) -> None:
+        if self.profile == P.Profile.PX4:
+            main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
+            self._command_long(P.MAV_CMD_DO_SET_MODE, P.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub)
+        else:
+            self._command_long(P.MAV_CMD_DO_SET_MODE, P.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom_mode)
+
+    def _request_streams(self) -> None:
+        for msg_id, hz in STREAM_RATES_HZ.items():
+            self._command_long(P.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz)
+        self._stream_request_wall = time.monotonic()
+        self._event("streams", "asked for telemetry with SET_MESSAGE_INTERVAL", say=False)
+
+    def _request_data_streams(self) -> None:
+        for sid, hz in DATA_STREAM_RATES_HZ.items():
+            self._send(self.conn.mav.request_data_stream_encode(self.decoder.vehicle_system_id,
+                                                                self.vehicle_component, sid, hz, 1))
+        self._fallback_streams_sent = True
+        self._event("streams", "no COMMAND_ACK to SET_MESSAGE_INTERVAL within 1 s: "
+                               "asked with REQUEST_DATA_STREAM")
+
+    def _send_target(self, cmd: AttitudeCommand) -> None:
+        tgt = P.encode_attitude_target(cmd, self.profile, self.fallback_thrust)
+        kw = {"thrust_body": list(tgt.thrust_body)} if self._attitude_has_thrust_body else {}
+        self._send(self.conn.mav.set_attitude_target_encode(
+            self._boot_ms(), self.decoder.vehicle_system_id, self.vehicle_component, tgt.type_mask,
+            list(tgt.q), tgt.body_roll_rate, tgt.body_pitch_rate, tgt.body_yaw_rate, tgt.thrust, **kw))
+        self.commands_sent += 1
+
+    # ---------------------------------------------------------------- receiving
+    def _drain(self, limit: int = 500) -> None:
+        conn = self.conn
+        for _ in range(limit):
+            try:
+                msg = conn.recv_msg()
+            except Exception:          # a parser error on hostile input: counted, keep going
+                self.decoder.counters["parse_error"] = self.decoder.counters.get("parse_error", 0) + 1
+                continue
+            if msg is None:
+                return
+            self._on_message(msg, time.monotonic())
+
+    def _on_message(self, msg, wall: float) -> None:
+        self.msgs_in += 1
+        mtype = msg.get_type()
+        self.msgs_in_by_type[mtype] = self.msgs_in_by_type.get(mtype, 0) + 1
+        dec = self.decoder
+        if mtype == "COMMAND_ACK" and self.vehicle_found and msg.get_srcSystem() == dec.vehicle_system_id:
+            accepted, reason = True, None
+            self.acks.append((msg.command, msg.result))
+            if msg.command == P.MAV_CMD_SET_MESSAGE_INTERVAL:
+                self._stream_acks[msg.command] = msg.result
+            elif msg.command == P.MAV_CMD_DO_SET_MODE and msg.result != P.MAV_RESULT_ACCEPTED:
+                self._event("mode_request", f"mode change refused (MAV_RESULT {msg.result})")
+        else:
+            before = dec.vehicle_system_id
+            accepted = dec.feed(msg, wall)
+            reason = None if accepted else dec.last_reject_reason
+            if accepted and mtype == "HEARTBEAT" and not self.vehicle_found:
+                self._found_vehicle(msg, before)
+        if self.log_mavlink_in and self.writer is not None:
+            try:
+                src_s, src_c, mid = msg.get_srcSystem(), msg.get_srcComponent(), msg.get_msgId()
+            except Exception:
+                src_s = src_c = mid = -1
+            self.writer.write_row(RUN_NAME, "mavlink_in", {
+                "t_s": self._now_t(wall), "wall_s": wall - self._start_wall, "msg_id": mid, "type": mtype,
+                "src_system": src_s, "src_component": src_c, "accepted": int(bool(accepted)),
+                "reason": reason, "fields": _fields_text(msg)})
+
+    def _found_vehicle(self, msg, before) -> None:
+        self.vehicle_found = True
+        self.vehicle_component = msg.get_srcComponent()
+        sysid = self.decoder.vehicle_system_id
+        self.conn.mav.srcSystem = sysid          # a companion shares its vehicle's system id
+        self.conn.target_system, self.conn.target_component = sysid, self.vehicle_component
+        self._event("vehicle", f"vehicle system {sysid} component {self.vehicle_component} "
+                               f"(type {msg.type}, autopilot {msg.autopilot}), mode "
+                               f"{P.mode_name(self.profile, msg.custom_mode)}")
+        if msg.autopilot != self.facts.vehicle_autopilot:
+            self._event("vehicle", f"warning: autopilot {msg.autopilot} is not the {self.profile.value} "
+                                   f"profile's ({self.facts.vehicle_autopilot})")
+        self._request_streams()
+
+    # ---------------------------------------------------------------- the guidance cycle
+    def _in_guided(self) -> bool:
+        mode = self.decoder.custom_mode
+        if mode is None:
+            return False
+        if self.profile == P.Profile.PX4:
+            return (mode >> 16) & 0xFF == (self.facts.guided_custom_mode >> 16) & 0xFF
+        return mode == self.facts.guided_custom_mode
+
+    def _wait(self, why: str) -> None:
+        if why != self._waiting:
+            self._waiting = why
+            self._event("waiting", f"not commanding: {why}")
+
+    def _geofence_problem(self, st) -> str | None:
+        r = self.geofence_radius_m
+        if r is not None:
+            d = math.hypot(st.north_m, st.east_m)
+            if d > r:
+                return f"{d:.0f} m from home, beyond the {r:g} m geofence"
+        band = self.geofence_alt_band_m
+        if band is not None and not (band[0] <= st.altitude_m <= band[1]):
+            return f"altitude {st.altitude_m:.1f} m outside the band [{band[0]:g}, {band[1]:g}] m"
+        return None
+
+    def _cycle(self, vt: float, wall_start: float, perf_start: float) -> None:
+        dec = self.decoder
+        self.cycles += 1
+        self._cycle_walls.append(wall_start)
+        self._cycle_vts.append(vt)
+        armed, guided = bool(dec.armed), self._in_guided()
+        # the pilot (or the autopilot) took over: stop at once, for good
+        if self.in_control and (not armed or not guided) and self.passive_reason is None:
+            self.in_control = False
+            self.passive_reason = Failsafe.MODE_CHANGED
+            self.status = "mode_changed"
+            self._failsafe(Failsafe.MODE_CHANGED,
+                           "disarmed" if not armed else
+                           f"vehicle now in {P.mode_name(self.profile, dec.custom_mode)}: not commanding any more")
+        raw = dec.state_at(vt)
+        pos_age, att_age = dec.ages_s(vt)
+        sent = False
+        link = {"t_s": 0.0, "vehicle_t_s": vt, "sent": 0, "armed": int(armed),
+                "custom_mode": dec.custom_mode if dec.custom_mode is not None else -1,
+                "pos_age_s": pos_age, "att_age_s": att_age, "cycle_to_send_us": None}
+        if raw is None:
+            if not self.stale_active and (self.in_control or self._t0_vehicle is not None):
+                self.stale_active = True
+                self._failsafe(Failsafe.TELEMETRY_STALE,
+                               f"position {pos_age:.2f} s / attitude {att_age:.2f} s old: not sending")
+            link["t_s"] = self._mission_t(vt)
+            self._row("link", link)
+            self._retry_return_mode()
+            return
+        if self.stale_active:
+            self.stale_active = False
+            self._failsafe(Failsafe.TELEMETRY_STALE, "telemetry fresh again", active=False)
+        if self._t0_vehicle is None:
+            self._t0_vehicle = vt
+            self._event("start", f"guidance started at vehicle time {vt:.3f} s")
+        t = vt - self._t0_vehicle
+        st = raw._replace(t_s=t)
+        # the law
+        t0 = time.perf_counter_ns()
+        problem = None
+        try:
+            out = self.law.step(st)
+            cmd, diag = out.command, tuple(out.diagnostics)
+            problem = P.command_problem(cmd, self.limits)
+        except Exception as exc:      # a broken law must not stop the daemon
+            cmd, diag = None, (math.nan, math.nan, math.nan, math.nan, math.nan, False)
+            problem = f"law raised {type(exc).__name__}: {exc}"
+        step_us = (time.perf_counter_ns() - t0) / 1000.0
+        self.step_us.append(step_us)
+        if problem is not None:
+            self.commands_refused[problem.split(" ")[0]] = self.commands_refused.get(problem.split(" ")[0], 0) + 1
+            n = sum(self.commands_refused.values())
+            self._failsafe(Failsafe.COMMAND_INVALID, f"not sent: {problem}", say=n <= 3 or n % 100 == 0)
+            logged = self._last_cmd if self._last_cmd is not None else AttitudeCommand(
+                t, 0.0, 0.0, 0.0, None, st.airspeed_m_s, 0.0)
+            logged = logged._replace(t_s=t)
+        else:
+            logged = cmd._replace(t_s=t)
+            self._last_cmd = logged
+        # decide whether to send
+        fence = self._geofence_problem(st) if (self.passive_reason is None and armed) else None
+        if fence is not None and (self.in_control or self.take_control):
+            self.in_control = False
+            self.passive_reason = Failsafe.GEOFENCE
+            self.status = "geofence"
+            self._failsafe(Failsafe.GEOFENCE, f"{fence}: requesting "
+                           f"{P.mode_name(self.profile, self.facts.return_custom_mode)}")
+            self._retry_return_mode(force=True)
+        elif self.passive_reason is not None:
+            self._retry_return_mode()
+        elif not armed:
+            self._wait("vehicle not armed" if dec.armed is not None else "no heartbeat yet")
+        elif guided:
+            if problem is None:
+                self._send_target(cmd)
+                sent = True
+                if not self.in_control:
+                    self.in_control = True
+                    self._waiting = None
+                    self._event("control", f"in control: sending attitude targets in "
+                                           f"{P.mode_name(self.profile, dec.custom_mode)}")
+        elif self.take_control:
+            now = time.monotonic()
+            if self.profile == P.Profile.PX4:
+                # PX4 accepts OFFBOARD only while setpoints already stream
+                if problem is None:
+                    self._send_target(cmd)
+                    sent = True
+                if self._prestream_start_vt is None:
+                    self._prestream_start_vt = vt
+                ready = vt - self._prestream_start_vt >= PX4_PRESTREAM_S
+            else:
+                ready = True
+            if ready and now - self._mode_request_wall >= MODE_RETRY_S:
+                self._mode_request_wall = now
+                self._mode_requests += 1
+                self._request_mode(self.facts.guided_custom_mode)
+                self._event("mode_request", f"requesting {P.mode_name(self.profile, self.facts.guided_custom_mode)} "
+                                            f"(vehicle in {P.mode_name(self.profile, dec.custom_mode)})",
+                            say=self._mode_requests <= 3)
+        else:
+            self._wait(f"vehicle in mode {P.mode_name(self.profile, dec.custom_mode)}, not "
+                       f"{P.mode_name(self.profile, self.facts.guided_custom_mode)} (no --take-control)")
+        if sent:
+            c2s = (self._last_send_perf - perf_start) * 1e6
+            self._cycle_to_send_us.append(c2s)
+            link["cycle_to_send_us"] = c2s
+            link["sent"] = 1
+            att = dec.attitude
+            if att is not None:
+                self._telemetry_to_send_ms.append((time.monotonic() - att.wall_s) * 1e3)
+        link["t_s"] = t
+        self._row("state", st._asdict())
+        self._row("command", logged._asdict())
+        self._row("diagnostics", {"t_s": t, **dict(zip(("tracking_error", "desired_course_rad",
+                                                        "course_rate_cmd_rad_s", "heading_rate_cmd_rad_s",
+                                                        "course_error_rad", "singular"), diag)),
+                                  "guidance_step_us": step_us})
+        self._row("link", link)
+        if self.cycles % 12 == 0 and self.writer is not None:
+            from uavguide.geometry.geodesy import ned_to_geodetic
+
+            h = self.mission.home
+            lat, lon, alt = ned_to_geodetic(st.north_m, st.east_m, st.down_m, h.lat_deg, h.lon_deg, h.alt_msl_m)
+            self.writer.write_location(RUN_NAME, t, float(lat), float(lon), float(alt))
+
+    def _retry_return_mode(self, force: bool = False) -> None:
+        if self.passive_reason != Failsafe.GEOFENCE:
+            return
+        mode = self.decoder.custom_mode
+        if mode is not None and not force and (
+                mode == self.facts.return_custom_mode
+                or (self.profile == P.Profile.PX4 and P.px4_mode_name(mode) == "AUTO.RTL")):
+            return
+        now = time.monotonic()
+        if force or (now - self._return_request_wall >= MODE_RETRY_S and self._return_requests < 10):
+            self._return_request_wall = now
+            self._return_requests += 1
+            self._request_mode(self.facts.return_custom_mode)
+
+    # ---------------------------------------------------------------- running
+    def _open(self) -> None:
+        self.conn = open_connection(self.url, source_system=self.source_system,
+                                    source_component=P.MAV_COMP_ID_ONBOARD_COMPUTER,
+                                    signing_key=self.signing_key)
+        try:
+            sig = inspect.signature(self.conn.mav.set_attitude_target_encode)
+            self._attitude_has_thrust_body = "thrust_body" in sig.parameters
+        except (TypeError, ValueError):
+            pass
+        if self.log_dir is not None:
+            from uavguide.log.mcap_log import McapFlightWriter
+
+            self.log_dir.mkdir(parents=True, exist_ok=True)
+            self.writer = McapFlightWriter(self.log_dir / "flight.mcap")
+            self.writer.write_meta(self._meta(), self.mission.path_spec())
+
+    def _meta(self) -> dict[str, Any]:
+        from uavguide import __version__
+
+        m = self.mission
+        return {
+            "mission": m.name, "law": m.guidance.law, "model": f"mavlink:{self.profile.value}",
+            "uavguide_version": __version__, "guidance_rate_hz": m.guidance.rate_hz,
+            "physics_rate_hz": None, "duration_s": self._duration_s, "seed": m.sim.seed,
+            "wind_ned_m_s": list(m.wind.ned_m_s), "steady_after_s": m.steady_after_for(self._duration_s),
+            "home": {"lat_deg": m.home.lat_deg, "lon_deg": m.home.lon_deg, "alt_msl_m": m.home.alt_msl_m},
+            "limits": {"roll_limit_rad": self.limits.roll_limit_rad,
+                       "pitch_min_rad": self.limits.pitch_min_rad, "pitch_max_rad": self.limits.pitch_max_rad,
+                       "flight_path_limit_rad": m.airframe.flight_path_limit_rad},
+            "guidance": {"law": m.guidance.law, "k_n": m.guidance.k_n, "k_delta": m.guidance.k_delta,
+                         "psi": m.guidance.psi, "psi_scale": m.guidance.psi_scale},
+            "link": {"url": self.url, "profile": self.profile.value, "take_control": self.take_control,
+                     "signed": self.signing_key is not None, "pitch_offset_rad": self.pitch_offset_rad,
+                     "geofence_radius_m": self.geofence_radius_m,
+                     "geofence_alt_band_m": list(self.geofence_alt_band_m) if self.geofence_alt_band_m else None},
+            "mission_spec": m.to_dict(),
+        }
+
+    def run(self, stop_event: threading.Event | None = None, duration_s: float | None = None,
+            wall_timeout_s: float | None = None) -> dict[str, Any] | None:
+        """Fly until ``stop_event`` is set, ``duration_s`` of vehicle time have passed since the
+        first guidance cycle (default: the mission's ``sim.duration_s``; pass ``math.inf`` to
+        fly until stopped), or ``wall_timeout_s`` of wall time.  Returns the summary (None
+        when ``write_outputs`` is False or no guidance cycle ran)."""
+        stop_event = stop_event or threading.Event()
+        self._duration_s = float(duration_s) if duration_s is not None else float(self.mission.sim.duration_s)
+        self._open()
+        import gc
+
+        gc.collect()
+        gc.freeze()      # long-lived objects out of the collector's way: shorter pauses in the 60 Hz loop
+        try:
+            self._loop(stop_event, wall_timeout_s)
+        finally:
+            gc.unfreeze()
+            self._finish()
+        return self.summary
+
+    def _loop(self, stop: threading.Event, wall_timeout_s: float | None) -> None:
+        dec = self.decoder
+        dt = 1.0 / self.rate_hz
+        start = time.monotonic()
+        deadline = start + wall_timeout_s if wall_timeout_s is not None else math.inf
+        next_hb = start
+        next_flush = start + 1.0
+        next_vt: float | None = None
+        found_deadline = start + self.connect_timeout_s
+        while not stop.is_set():
+            now = time.monotonic()
+            if now >= deadline:
+                self.status = "timeout" if self.status == "completed" else self.status
+                self._event("stop", "wall-clock timeout")
+                return
+            if self.abort_check is not None:
+                why = self.abort_check()
+                if why:
+                    self.status = "link_lost"
+                    self._event("stop", why)
+                    return
+            if now >= next_hb:
+                self._heartbeat()
+                next_hb += 1.0
+                if next_hb < now:
+                    next_hb = now + 1.0
+            if now >= next_flush and self.writer is not None:
+                self.writer.flush()
+                next_flush = now + 1.0
+            if not self.vehicle_found and now >= found_deadline:
+                self.status = "no_vehicle"
+                self._event("stop", f"no vehicle heartbeat within {self.connect_timeout_s:g} s on {self.url}")
+                raise LinkError(f"no vehicle heartbeat within {self.connect_timeout_s:g} s on {self.url}")
+            if (self._stream_request_wall is not None and not self._stream_acks
+                    and not self._fallback_streams_sent and now - self._stream_request_wall >= STREAM_ACK_WAIT_S):
+                self._request_data_streams()
+            # wait for the next cycle instant (in vehicle time) or the next message
+            wait = min(next_hb, next_flush) - now
+            if next_vt is not None:
+                w = dec.wall_time_of(next_vt)
+                wait = min(wait, (w - now) if w is not None else 0.02)
+            else:
+                wait = min(wait, 0.02)
+            if wait > 0.0005:
+                self.conn.select(min(wait, 0.05))
+            self._drain()
+            if dec.vehicle_time_s is None or not self.vehicle_found:
+                continue
+            if next_vt is None:
+                vt_now = dec.vehicle_time_at(time.monotonic())
+                next_vt = math.ceil(vt_now * self.rate_hz) / self.rate_hz
+                continue
+            perf_start = time.perf_counter()
+            wall = time.monotonic()
+            vt_now = dec.vehicle_time_at(wall)
+            if vt_now + 1e-6 < next_vt:
+                continue
+            if vt_now - next_vt > 5 * dt:        # fell behind (stall, or the vehicle outruns us): skip ahead
+                skipped = int((vt_now - next_vt) / dt)
+                self.cycles_skipped += skipped
+                next_vt += skipped * dt
+            self._cycle(next_vt, wall, perf_start)
+            next_vt += dt
+            if self._t0_vehicle is not None and next_vt - self._t0_vehicle > self._duration_s + 1e-9:
+                self._event("stop", f"flew {self._duration_s:g} s", say=False)
+                return
+        self.status = "stopped" if self.status == "completed" else self.status
+        self._event("stop", "stop requested")
+
+    def stats(self) -> dict[str, Any]:
+        """Counters and timing figures of the run so far (JSON-able)."""
+        walls, vts = np.asarray(self._cycle_walls), np.asarray(self._cycle_vts)
+        jitter = []
+        if len(walls) > 2:
+            dw, dv = np.diff(walls), np.diff(vts)
+            rate = self.decoder.clock_rate
+            jitter = np.abs(dw - dv / rate) * 1e3
+        sig = getattr(self.conn.mav, "signing", None) if self.conn is not None else None
+        ignored = {k: v for k, v in self.decoder.counters.items() if k != "accepted"}
+        return {
+            "messages_in": self.msgs_in, "messages_in_by_type": dict(self.msgs_in_by_type),
+            "messages_accepted": self.decoder.counters.get("accepted", 0),
+            "messages_ignored": ignored, "messages_out": self.msgs_out,
+            "messages_out_by_type": dict(self.msgs_out_by_type),
+            "commands_sent": self.commands_sent, "commands_refused": sum(self.commands_refused.values()),
+            "commands_refused_by_reason": dict(self.commands_refused),
+            "failsafes": dict(self.failsafe_counts), "cycles": self.cycles, "cycles_skipped": self.cycles_skipped,
+            "mode_requests": self._mode_requests, "return_mode_requests": self._return_requests,
+            "cycle_to_send_us_p50": _pct(self._cycle_to_send_us, 50),
+            "cycle_to_send_us_p99": _pct(self._cycle_to_send_us, 99),
+            "telemetry_to_send_ms_p50": _pct(self._telemetry_to_send_ms, 50),
+            "telemetry_to_send_ms_p99": _pct(self._telemetry_to_send_ms, 99),
+            "cycle_jitter_ms_p99": _pct(jitter, 99),
+            "vehicle_clock_rate": self.decoder.clock_rate,
+            "signing": None if sig is None or sig.secret_key is None else {
+                "good": sig.goodsig_count, "bad": sig.badsig_count, "unsigned": sig.unsigned_count,
+                "rejected": sig.reject_count},
+            "status": self.status,
+        }
+
+    def _finish(self) -> None:
+        t_end = self._now_t()
+        if self.writer is not None:
+            try:
+                self._row("link_stats", {"t_s": t_end, "stats": json.dumps(self.stats(), default=str)})
+                self.writer.write_status(RUN_NAME, self.status, t_end)
+            finally:
+                self.writer.close()
+        if self.conn is not None:
+            try:
+                self.conn.close()
+            except Exception:
+                pass
+        if self.write_outputs and self.log_dir is not None and self._t0_vehicle is not None:
+            self.summary = self._write_outputs(time.monotonic() - self._start_wall)
+
+    def _write_outputs(self, wall_s: float) -> dict[str, Any]:
+        from uavguide.log.mcap_log import read_flight_log
+        from uavguide.metrics import cross_track_by_run
+        from uavguide.plots import plot_all
+        from uavguide.sim.runner import FlightResult, RunResult
+        from uavguide.summary import flight_summary
+
+        log = read_flight_log(self.log_dir / "flight.mcap")
+        rec = log.run(RUN_NAME)
+        rec.status = self.status
+        t = rec.channels["state"]["t_s"]
+        sim_s = float(t[-1] - t[0]) if len(t) else 0.0
+        result = FlightResult(log, [RunResult(rec, wall_s, sim_s, sum(self.commands_refused.values()))])
+        cross_track = cross_track_by_run(log)
+        summary = flight_summary(result, cross_track)
+        summary["link"] = self.stats()
+        plot_all(log, self.log_dir, cross_track)
+        (self.log_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+        return summary
+
+
+# ------------------------------------------------------------------------ fly()
+
+def _sitl_child_main() -> None:
+    """Entry point of the SITL process: reads its arguments as JSON from stdin."""
+    args = json.loads(sys.stdin.readline())
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)     # the parent stops us with SIGTERM
+    signal.signal(signal.SIGTERM, lambda signum, frame: stop.set())
+    from uavguide.link.sitl import SitlVehicle
+    from uavguide.mission.loader import mission_from_data
+
+    mission = mission_from_data(args["mission"], "<fly>")
+    key = bytes.fromhex(args["signing_key"]) if args["signing_key"] else None
+    initial_mode = "FBWA" if args["profile"] == "ardupilot" else "AUTO.LOITER"
+    vehicle = SitlVehicle(mission, model=args["model"], listen=args["listen"], speedup=args["speedup"],
+                          autopilot=args["profile"], initial_mode=initial_mode, armed=True, signing_key=key)
+    try:
+        vehicle.run(stop, args["duration_s"])
+    finally:
+        vehicle.close()
+
+
+def start_sitl(mission, *, port: int, profile: str, speedup: float, model: str,
+               signing_key: bytes | None, duration_s: float):
+    """Start the built-in SITL vehicle (``uavguide.link.sitl.SitlVehicle``) in its own process,
+    listening on udpin:127.0.0.1:``port``, armed, in FBWA (PX4: AUTO.LOITER).  Arguments
+    (the key too) go through stdin, not the command line.  Returns the ``subprocess.Popen``."""
+    import subprocess
+
+    proc = subprocess.Popen([sys.executable, "-c", "from uavguide.link.daemon import _sitl_child_main as m; m()"],
+                            stdin=subprocess.PIPE, text=True)
+    args = {"mission": mission.to_dict(), "listen": f"udpin:127.0.0.1:{port}", "profile": profile,
+            "speedup": float(speedup), "model": model, "duration_s": float(duration_s),
+            "signing_key": signing_key.hex() if signing_key else None}
+    proc.stdin.write(json.dumps(args) + "\n")
+    proc.stdin.close()
+    return proc
+
+
+def stop_sitl(proc, timeout_s: float = 5.0) -> None:
+    """Stop a process from :func:`start_sitl` (SIGTERM, then SIGKILL) and reap it."""
+    import subprocess
+
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(2.0)
+
+
+def fly(mission, *, connect: str | None = None, profile: str = "ardupilot", log_dir,
+        take_control: bool = False, duration_s: float | None = None, signing_key: bytes | None = None,
+        speedup: float | None = None, sitl_model: str = "jsbsim",
+        pitch_offset_rad: float = DEFAULT_PITCH_OFFSET_RAD, geofence_radius_m: float | None = None,
+        geofence_alt_band_m: tuple[float, float] | None = None, wall_timeout_s: float | None = None,
+        console: Callable[[str], None] | None = print) -> dict[str, Any] | None:
+    """Fly ``mission`` over MAVLink; returns the summary dict (also in ``log_dir/summary.json``).
+
+    ``connect`` None: start the built-in SITL vehicle (``uavguide.link.sitl``) in a separate
+    process on a free loopback UDP port, armed, take control of it and fly the mission's
+    duration (or ``duration_s``) at ``speedup`` (default 1), then stop it.  SIGINT/SIGTERM
+    stop the flight cleanly (handlers installed only when called from the main thread).
+    """
+    duration = float(duration_s) if duration_s is not None else float(mission.sim.duration_s)
+    stop = threading.Event()
+    old_handlers = {}
+    if threading.current_thread() is threading.main_thread():
+        def _handler(signum, frame):
+            stop.set()
+        for s in (signal.SIGINT, signal.SIGTERM):
+            old_handlers[s] = signal.signal(s, _handler)
+    proc = None
+    try:
+        if connect is None:
+            sp = float(speedup) if speedup else 1.0
+            port = free_udp_port()
+            proc = start_sitl(mission, port=port, profile=profile, speedup=sp, model=sitl_model,
+                                         signing_key=signing_key, duration_s=duration + 60.0)
+            connect = f"udpout:127.0.0.1:{port}"
+            take_control = True
+            if wall_timeout_s is None:
+                wall_timeout_s = 60.0 + 3.0 * duration / sp
+        comp = Companion(mission, connect=connect, profile=profile, log_dir=log_dir, take_control=take_control,
+                         signing_key=signing_key, pitch_offset_rad=pitch_offset_rad,
+                         geofence_radius_m=geofence_radius_m, geofence_alt_band_m=geofence_alt_band_m,
+                         console=console, connect_timeout_s=60.0 if proc is not None else 30.0)
+        if proc is not None:
+            comp.abort_check = lambda: None if proc.poll() is None else \
+                f"the SITL vehicle process exited (code {proc.returncode})"
+        return comp.run(stop, duration_s=duration, wall_timeout_s=wall_timeout_s)
+    finally:
+        if proc is not None:
+            stop_sitl(proc)
+        for s, h in old_handlers.items():
+            signal.signal(s, h)
