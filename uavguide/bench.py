@@ -82,3 +82,37 @@ def bench_steps(samples: int = 20000, sim_seconds: float = 300.0) -> int:
         print(f"{mission_name:<24} {model:<9} guidance {rate:g} Hz, physics {phys:g} Hz: "
               f"{sim / wall:6.0f}x real time ({steps / wall:,.0f} guidance steps/s)")
     return 0
+
+
+LATENCY_TARGET_P99_MS = 2.0
+JITTER_TARGET_P99_MS = 2.0
+
+
+def bench_link(seconds: float = 30.0, model: str = "jsbsim", mission_name: str = "circle_wind") -> int:
+    """Fly ``mission_name`` for ``seconds`` against the built-in SITL vehicle (a separate
+    process, real time) and print the daemon's latency and loop-jitter figures."""
+    import tempfile
+
+    from uavguide.link.daemon import fly
+    from uavguide.mission.loader import load_mission
+
+    mission = load_mission(mission_name)
+    with tempfile.TemporaryDirectory() as tmp:
+        summary = fly(mission, log_dir=tmp, take_control=True, duration_s=seconds, speedup=1.0,
+                      sitl_model=model, console=None)
+    link = (summary or {}).get("link", {})
+
+    def f(key, unit_scale=1.0):
+        v = link.get(key)
+        return float("nan") if v is None else float(v) * unit_scale
+
+    print(f"companion daemon vs SITL vehicle ({model}, separate process, UDP loopback, real time), "
+          f"{mission_name}, {seconds:.0f} s, status {summary.get('status') if summary else None}")
+    print(f"  cycle start -> SET_ATTITUDE_TARGET sent: p50 {f('cycle_to_send_us_p50') / 1000:.3f} ms, "
+          f"p99 {f('cycle_to_send_us_p99') / 1000:.3f} ms (target p99 <= {LATENCY_TARGET_P99_MS} ms)")
+    print(f"  telemetry arrival -> next target sent (includes the wait for the 60 Hz cycle): "
+          f"p50 {f('telemetry_to_send_ms_p50'):.2f} ms, p99 {f('telemetry_to_send_ms_p99'):.2f} ms")
+    print(f"  loop period jitter at 60 Hz: p99 {f('cycle_jitter_ms_p99'):.3f} ms "
+          f"(target <= {JITTER_TARGET_P99_MS} ms); cycles {link.get('cycles')}, "
+          f"targets sent {link.get('commands_sent')}")
+    return 0

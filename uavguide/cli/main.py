@@ -173,6 +173,12 @@ def cmd_sitl(args) -> int:
                     initial_mode=args.mode)
 
 
+def cmd_bench_link(args) -> int:
+    from uavguide.bench import bench_link
+
+    return bench_link(seconds=args.seconds, model=args.model)
+
+
 def cmd_bench_step(args) -> int:
     from uavguide.bench import bench_steps
 
@@ -249,6 +255,11 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--samples", type=int, default=20000, help="guidance steps timed per path type")
     b.add_argument("--sim-seconds", type=float, default=300.0, help="simulated seconds for the real-time factor")
     b.set_defaults(func=cmd_bench_step)
+
+    bl = sub.add_parser("bench-link", help="benchmark the daemon's latency and loop jitter against the SITL vehicle")
+    bl.add_argument("--seconds", type=_positive, default=30.0, help="flight time (real time), default 30")
+    bl.add_argument("--model", choices=["jsbsim", "reduced"], default="jsbsim", help="the SITL's model")
+    bl.set_defaults(func=cmd_bench_link)
     return p
 
 
