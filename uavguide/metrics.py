@@ -63,45 +63,67 @@ def _box_around(x: np.ndarray, y: np.ndarray, path: Path2D) -> tuple[float, floa
     return xmin - m, xmax + m, ymin - m, ymax + m
 
 
-def _distance_to_polylines(px: np.ndarray, py: np.ndarray, lines: list[np.ndarray]) -> np.ndarray:
+def _nearest_on_polylines(pts: np.ndarray, lines: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """(distance, nearest point) from each row of ``pts`` (N, D) to polylines (K_i, D), any D."""
     from scipy.spatial import cKDTree
 
     if not lines:
-        return np.full(px.shape, np.inf)
+        return np.full(len(pts), np.inf), np.full(pts.shape, np.nan)
     a = np.concatenate([ln[:-1] for ln in lines])
     b = np.concatenate([ln[1:] for ln in lines])
     mid = 0.5 * (a + b)
-    seg_len = np.hypot(*(b - a).T)
+    half = 0.5 * float(np.max(np.linalg.norm(b - a, axis=1)))
     tree = cKDTree(mid)
-    pts = np.column_stack([px, py])
+
+    def best_of(p, cand):
+        A, AB = a[cand], b[cand] - a[cand]
+        t = np.clip(np.einsum("kc,kc->k", p - A, AB) / np.maximum(np.einsum("kc,kc->k", AB, AB), 1e-300), 0, 1)
+        c = A + t[:, None] * AB
+        d = np.linalg.norm(p - c, axis=1)
+        j = int(np.argmin(d))
+        return d[j], c[j]
+
     k = min(8, len(mid))
-    # the nearest segment's midpoint is within (d + L/2) of the point: search enough neighbours
     dist_mid, idx = tree.query(pts, k=k)
-    idx = np.atleast_2d(idx.T).T if k == 1 else idx
-    A, B = a[idx], b[idx]                         # (N, k, 2)
+    idx = np.asarray(idx).reshape(len(pts), -1)
+    dist_mid = np.asarray(dist_mid).reshape(len(pts), -1)
+    A, B = a[idx], b[idx]                                          # (N, k, D)
     AB = B - A
-    AP = pts[:, None, :] - A
-    denom = np.maximum(np.einsum("nkc,nkc->nk", AB, AB), 1e-300)
-    t = np.clip(np.einsum("nkc,nkc->nk", AP, AB) / denom, 0.0, 1.0)
+    t = np.clip(np.einsum("nkc,nkc->nk", pts[:, None, :] - A, AB)
+                / np.maximum(np.einsum("nkc,nkc->nk", AB, AB), 1e-300), 0.0, 1.0)
     closest = A + t[..., None] * AB
-    d = np.hypot(*(pts[:, None, :] - closest).transpose(2, 0, 1))
-    best = d.min(axis=1)
-    # exactness guard: if the k-th midpoint is closer than best + half the longest segment,
-    # a farther segment could still win; fall back to a wider search for those points.
-    far = np.atleast_2d(dist_mid)[:, -1] if k > 1 else dist_mid
-    need = far < best + 0.5 * float(seg_len.max()) if len(mid) > k else np.zeros(len(best), bool)
-    if np.any(need):
-        r = best[need] + 0.5 * float(seg_len.max())
-        for j, (p, rad) in zip(np.flatnonzero(need), zip(pts[need], r)):
-            cand = np.asarray(tree.query_ball_point(p, rad), int)
-            if len(cand) == 0:
-                continue
-            A1, B1 = a[cand], b[cand]
-            AB1 = B1 - A1
-            t1 = np.clip(np.einsum("kc,kc->k", p - A1, AB1) / np.maximum(np.einsum("kc,kc->k", AB1, AB1), 1e-300), 0, 1)
-            c1 = A1 + t1[:, None] * AB1
-            best[j] = min(best[j], float(np.min(np.hypot(*(p - c1).T))))
-    return best
+    d = np.linalg.norm(pts[:, None, :] - closest, axis=2)
+    j = np.argmin(d, axis=1)
+    best = d[np.arange(len(pts)), j]
+    near = closest[np.arange(len(pts)), j]
+    # exactness guard: a segment whose midpoint lies beyond the k-th neighbour can still be
+    # nearer by up to half the longest segment; search a ball for those points.
+    if len(mid) > k:
+        for i in np.flatnonzero(dist_mid[:, -1] < best + half):
+            cand = np.asarray(tree.query_ball_point(pts[i], best[i] + half), int)
+            if len(cand):
+                di, ci = best_of(pts[i], cand)
+                if di < best[i]:
+                    best[i], near[i] = di, ci
+    return best, near
+
+
+def _distance_to_polylines(px: np.ndarray, py: np.ndarray, lines: list[np.ndarray]) -> np.ndarray:
+    return _nearest_on_polylines(np.column_stack([px, py]), lines)[0]
+
+
+def cross_track_3d(segments_ned_m, north_m, east_m, down_m):
+    """3-D cross-track error to a path given as polylines of [n, e, d] points.
+
+    Returns (distance_m, lateral_m, vertical_m): the Euclidean distance to the nearest
+    point of the path, and that offset split into its horizontal length and its
+    vertical part (positive when the aircraft is above the path).
+    """
+    lines = [np.asarray(seg, float) for seg in segments_ned_m if len(seg) >= 2]
+    pts = np.column_stack([np.asarray(north_m, float), np.asarray(east_m, float), np.asarray(down_m, float)])
+    dist, near = _nearest_on_polylines(pts, lines)
+    off = pts - near
+    return dist, np.hypot(off[:, 0], off[:, 1]), -off[:, 2]
 
 
 def cross_track_m(path: Path2D, t_s, north_m, east_m) -> np.ndarray:
@@ -112,8 +134,18 @@ def cross_track_m(path: Path2D, t_s, north_m, east_m) -> np.ndarray:
     return _distance_to_polylines(x, y, lines)
 
 
+PATH_TYPES_3D = ("primitives", "waypoints", "parametric")
+
+
+def is_3d(path_spec: dict) -> bool:
+    return path_spec.get("type") in PATH_TYPES_3D
+
+
 def cross_track_by_run(log) -> dict[str, np.ndarray]:
-    """Cross-track error (m) at every state sample of every run of a FlightLog."""
+    """Cross-track error (m) at every state sample of every run of a FlightLog: to the 2-D
+    curve, or (3-D paths) to the flown 3-D geometry stored in ``meta["geometry_ned_m"]``."""
+    if is_3d(log.path):
+        return {name: comps[0] for name, comps in cross_track_3d_by_run(log).items()}
     from uavguide.paths.spec import path_from_spec
 
     path = path_from_spec(log.path)
@@ -121,6 +153,17 @@ def cross_track_by_run(log) -> dict[str, np.ndarray]:
     for run in log.runs:
         st = run.channels["state"]
         out[run.name] = cross_track_m(path, st["t_s"], st["north_m"], st["east_m"])
+    return out
+
+
+def cross_track_3d_by_run(log) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """(distance, lateral, vertical) per run for a 3-D path (see :func:`cross_track_3d`)."""
+    geometry = log.meta.get("geometry_ned_m", {})
+    out = {}
+    for run in log.runs:
+        st = run.channels["state"]
+        segs = geometry.get(run.name) or next(iter(geometry.values()), [])
+        out[run.name] = cross_track_3d(segs, st["north_m"], st["east_m"], st["down_m"])
     return out
 
 

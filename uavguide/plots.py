@@ -318,12 +318,129 @@ def plot_attitude(flight: FlightLog, out_png) -> Path:
     return out_png
 
 
+def _geometry(flight: FlightLog, run_name: str) -> list[np.ndarray]:
+    geo = flight.meta.get("geometry_ned_m", {})
+    segs = geo.get(run_name) or next(iter(geo.values()), [])
+    return [np.asarray(s, float) for s in segs if len(s) >= 2]
+
+
+def plot_track3d(flight: FlightLog, out_top_png, out_3d_png) -> list[Path]:
+    """3-D paths: a top view (East right, North up) with each primitive of the path in its
+    own colour and the trajectory coloured by the primitive that was active, and a 3-D
+    view of path and trajectory (altitude above home up).  Returns both PNG paths."""
+    plt = _pyplot()
+    mission, law, model = _labels(flight.meta)
+    cmap = plt.get_cmap("tab10")
+    out_top_png, out_3d_png = Path(out_top_png), Path(out_3d_png)
+    fig, ax = plt.subplots(figsize=(8.5, 8.0))
+    try:
+        for r_i, run in enumerate(flight.runs):
+            for i, seg in enumerate(_geometry(flight, run.name)):
+                ax.plot(seg[:, 1], seg[:, 0], color=cmap(i % 10), lw=3.0, alpha=0.35,
+                        label=f"primitive {i}" if r_i == 0 and i < 10 else None)
+            st = run.channels["state"]
+            active = run.channels.get("hgvf", {}).get("active_index")
+            if active is not None and len(active) == len(st["t_s"]):
+                idx = np.asarray(active, int)
+                for i in np.unique(idx):
+                    m = np.where(idx == i, 1.0, np.nan)
+                    ax.plot(st["east_m"] * m, st["north_m"] * m, color=cmap(int(i) % 10), lw=1.2)
+            else:
+                ax.plot(st["east_m"], st["north_m"], color="k", lw=1.0)
+            ax.plot(st["east_m"][0], st["north_m"][0], "o", mfc="none", mec="k", ms=8,
+                    label="start" if r_i == 0 else None)
+            ax.plot(st["east_m"][-1], st["north_m"][-1], "s", color="k", ms=6,
+                    label=f"end ({run.status})" if r_i == 0 else None)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("East [m]")
+        ax.set_ylabel("North [m]")
+        ax.set_title(f"{mission}: top view, law {law}, model {model}\n(trajectory coloured by the active primitive)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=7)
+        fig.tight_layout()
+        fig.savefig(out_top_png, dpi=DPI)
+    finally:
+        plt.close(fig)
+    fig = plt.figure(figsize=(8.5, 7.0))
+    try:
+        ax3 = fig.add_subplot(projection="3d")
+        for run in flight.runs:
+            for i, seg in enumerate(_geometry(flight, run.name)):
+                ax3.plot(seg[:, 1], seg[:, 0], -seg[:, 2], color=cmap(i % 10), lw=2.5, alpha=0.4)
+            st = run.channels["state"]
+            ax3.plot(st["east_m"], st["north_m"], -st["down_m"], color="k", lw=1.0, label=run.name)
+        ax3.set_xlabel("East [m]")
+        ax3.set_ylabel("North [m]")
+        ax3.set_zlabel("altitude [m]")
+        ax3.set_title(f"{mission}: 3-D trajectory (black) and path (colours)")
+        fig.tight_layout()
+        fig.savefig(out_3d_png, dpi=DPI)
+    finally:
+        plt.close(fig)
+    return [out_top_png, out_3d_png]
+
+
+def plot_errors3d(flight: FlightLog, out_png, components: dict | None = None) -> Path:
+    """3-D paths: distance to the path, its lateral and vertical parts (m), roll and
+    flight-path commands (deg) with their limits, against t (s)."""
+    from uavguide.metrics import cross_track_3d_by_run
+
+    plt = _pyplot()
+    out_png = Path(out_png)
+    mission, law, model = _labels(flight.meta)
+    comps = components if components is not None else cross_track_3d_by_run(flight)
+    limits = flight.meta.get("limits", {})
+    fig, axes = plt.subplots(4, 1, figsize=(9.0, 10.0), sharex=True)
+    try:
+        colors = plt.rcParams["axes.prop_cycle"].by_key().get("color", ["C0"])
+        for k, run in enumerate(flight.runs):
+            c = colors[k % len(colors)]
+            t = run.channels["state"]["t_s"]
+            dist, lat, vert = comps[run.name]
+            axes[0].plot(t, dist, color=c, lw=1.0, label=run.name)
+            axes[1].plot(t, lat, color=c, lw=1.0, label=f"{run.name} lateral")
+            axes[1].plot(t, vert, color=c, lw=1.0, ls="--", label=f"{run.name} vertical (+ above)")
+            cmd = run.channels["command"]
+            axes[2].plot(cmd["t_s"], np.degrees(cmd["roll_rad"]), color=c, lw=1.0, label=run.name)
+            axes[3].plot(cmd["t_s"], np.degrees(cmd["flight_path_rad"]), color=c, lw=1.0, label=run.name)
+        for ax, key in ((axes[2], "roll_limit_rad"), (axes[3], "flight_path_limit_rad")):
+            if key in limits:
+                lim = math.degrees(float(limits[key]))
+                ax.axhline(lim, color="k", ls="--", lw=1.0)
+                ax.axhline(-lim, color="k", ls="--", lw=1.0)
+        steady_s = flight.meta.get("steady_after_s")
+        for ax in axes:
+            if steady_s is not None:
+                ax.axvspan(0.0, float(steady_s), color="0.85", alpha=0.5, lw=0)
+            ax.grid(True, alpha=0.3)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(loc="upper right", fontsize=7)
+        axes[0].set_ylabel("distance to path [m]")
+        axes[0].set_yscale("symlog", linthresh=1.0)
+        axes[1].set_ylabel("lateral / vertical [m]")
+        axes[2].set_ylabel("roll command [deg]")
+        axes[3].set_ylabel("flight-path cmd [deg]")
+        axes[3].set_xlabel("t [s]")
+        axes[0].set_title(f"{mission}: law {law}, model {model}")
+        fig.tight_layout()
+        fig.savefig(out_png, dpi=DPI)
+    finally:
+        plt.close(fig)
+    return out_png
+
+
 def plot_all(flight: FlightLog, out_dir, cross_track: dict | None = None) -> list[Path]:
-    """Write ``track.png``, ``errors.png`` and ``attitude.png`` into ``out_dir`` (created if needed)."""
+    """Write the figures into ``out_dir`` (created if needed): ``track.png``, ``errors.png`` and
+    ``attitude.png``; for 3-D paths ``track.png`` is the top view and ``track3d.png`` is added."""
+    from uavguide.metrics import is_3d
+
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    if is_3d(flight.path):
+        return plot_track3d(flight, out_dir / "track.png", out_dir / "track3d.png") + [
+            plot_errors3d(flight, out_dir / "errors.png"), plot_attitude(flight, out_dir / "attitude.png")]
     return [plot_track(flight, out_dir / "track.png"), plot_errors(flight, out_dir / "errors.png", cross_track),
             plot_attitude(flight, out_dir / "attitude.png")]
 
 
-__all__ = ["plot_track", "plot_errors", "plot_attitude", "plot_all"]
+__all__ = ["plot_track", "plot_errors", "plot_attitude", "plot_track3d", "plot_errors3d", "plot_all"]

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from uavguide.metrics import cross_track_by_run, rms
+from uavguide.metrics import cross_track_3d_by_run, cross_track_by_run, is_3d, rms
 from uavguide.paths.spec import path_from_spec
 
 TIMING_FIELDS = ("realtime_factor", "guidance_step_us_p50", "guidance_step_us_p99", "wall_s")
@@ -31,20 +31,33 @@ def _f(x: float) -> float | None:
     return float(f"{x:.9g}")
 
 
-def run_summary(run, path, steady_after_s: float, wall_s: float, xt: np.ndarray) -> dict[str, Any]:
-    """Figures of one run; ``xt`` is its cross-track error at each state sample (m)."""
+def run_summary(run, path, steady_after_s: float, wall_s: float, xt: np.ndarray,
+                components=None) -> dict[str, Any]:
+    """Figures of one run; ``xt`` is its cross-track error at each state sample (m);
+    ``components`` (3-D paths) = (distance, lateral, vertical) arrays."""
     st, cmd, dg = run.channels["state"], run.channels["command"], run.channels["diagnostics"]
     t = st["t_s"]
     steady = t >= steady_after_s
     if not np.any(steady):
         steady = np.ones_like(t, bool)
-    alt_err = -st["down_m"] - path.altitude_m
+    alt_err = components[2] if components is not None else -st["down_m"] - path.altitude_m
     roll = cmd["roll_rad"]
     sat = cmd["roll_saturated"]
     te = dg["tracking_error"]
     step_us = dg["guidance_step_us"][np.isfinite(dg["guidance_step_us"])]
     sim_s = float(t[-1] - t[0])
-    return {
+    extra = {}
+    if components is not None:
+        _, lat, vert = components
+        extra = {
+            "steady_lateral_rms_m": _f(rms(lat[steady])), "steady_lateral_max_m": _f(np.max(lat[steady])),
+            "steady_vertical_rms_m": _f(rms(vert[steady])), "steady_vertical_max_m": _f(np.max(np.abs(vert[steady]))),
+            "flight_path_cmd_saturated_fraction": _f(np.mean(cmd["pitch_saturated"])),
+            "steady_flight_path_cmd_saturated_fraction": _f(np.mean(cmd["pitch_saturated"][steady])),
+            "roll_rate_rms_rad_s": _f(rms(st["roll_rate_rad_s"])),
+            "pitch_rate_rms_rad_s": _f(rms(st["pitch_rate_rad_s"])),
+        }
+    return extra | {
         "status": run.status,
         "duration_s": _f(sim_s),
         "cross_track_rms_m": _f(rms(xt)),
@@ -63,7 +76,9 @@ def run_summary(run, path, steady_after_s: float, wall_s: float, xt: np.ndarray)
     }
 
 
-WORST_MAX = ("cross_track_rms_m", "cross_track_max_m", "steady_cross_track_rms_m",
+WORST_MAX = ("steady_lateral_rms_m", "steady_lateral_max_m", "steady_vertical_rms_m", "steady_vertical_max_m",
+             "flight_path_cmd_saturated_fraction", "steady_flight_path_cmd_saturated_fraction",
+             "cross_track_rms_m", "cross_track_max_m", "steady_cross_track_rms_m",
              "steady_cross_track_max_m", "steady_tracking_error_max", "altitude_rms_m",
              "roll_cmd_rms_rad", "roll_cmd_saturated_fraction", "steady_roll_cmd_saturated_fraction",
              "guidance_step_us_p50", "guidance_step_us_p99")
@@ -76,14 +91,17 @@ def flight_summary(result, cross_track: dict[str, np.ndarray] | None = None) -> 
     when the caller needs it too (the plots), so it is computed once.
     """
     log = result.log
-    path = path_from_spec(log.path)
     steady_after = float(log.meta["steady_after_s"])
+    three_d = is_3d(log.path)
+    path = None if three_d else path_from_spec(log.path)
+    comps = cross_track_3d_by_run(log) if three_d else None
     if cross_track is None:
-        cross_track = cross_track_by_run(log)
+        cross_track = {n: c[0] for n, c in comps.items()} if three_d else cross_track_by_run(log)
     runs = {}
     for r in result.results:
         name = r.record.name
-        runs[name] = run_summary(r.record, path, steady_after, r.wall_s, cross_track[name])
+        runs[name] = run_summary(r.record, path, steady_after, r.wall_s, cross_track[name],
+                                 None if comps is None else comps[name])
     vals = list(runs.values())
     statuses = sorted({v["status"] for v in vals})
     out: dict[str, Any] = {
@@ -93,7 +111,9 @@ def flight_summary(result, cross_track: dict[str, np.ndarray] | None = None) -> 
         "steady_after_s": _f(steady_after),
     }
     for k in WORST_MAX:
-        xs = [v[k] for v in vals if v[k] is not None]
+        if not any(k in v for v in vals):
+            continue
+        xs = [v[k] for v in vals if v.get(k) is not None]
         out[k] = max(xs) if xs else None
     rtf = [v["realtime_factor"] for v in vals if v["realtime_factor"] is not None]
     total_wall = sum(r.wall_s for r in result.results)

@@ -115,7 +115,7 @@ def cmd_sim(args) -> int:
     _print_table(summary)
     print(f"wrote {out / 'flight.mcap'}, {out / 'track.png'}, {out / 'errors.png'}, {out / 'attitude.png'}, "
           f"{out / 'summary.json'}")
-    return EXIT_OK if summary["status"] == "completed" else EXIT_FLIGHT_FAILED
+    return EXIT_OK if summary["status"] in ("completed", "path_complete") else EXIT_FLIGHT_FAILED
 
 
 def cmd_plot(args) -> int:

@@ -287,14 +287,101 @@ class ExpressionPath(_PathBase):
         return text
 
 
-PATH_MODELS: dict[str, type[_PathBase]] = {
+# ------------------------------------------------------------------ 3-D paths
+#: A 3-D point [north, east, altitude above home], metres.
+Point3 = tuple[Num, Num, Num]
+FlightPathDeg = Annotated[Num, Field(ge=-45, le=45)]
+
+
+class LineSegment(_Model):
+    """A straight 3-D segment for the hybrid GVF (``uavguide.paths.primitives3d.Line3D``)."""
+
+    kind: Literal["line"]
+    start_m: Point3
+    course_deg: Num
+    flight_path_deg: FlightPathDeg = 0.0
+    length_m: Positive
+
+
+class HelixSegment(_Model):
+    """A helix (an arc when flight_path_deg = 0): centre [north, east], start point at
+    ``start_angle_deg`` clockwise from North seen from the centre, ``direction`` +1
+    clockwise seen from above (right turns) or -1, turning ``turn_deg`` in total."""
+
+    kind: Literal["helix"]
+    center_m: Pair
+    radius_m: Positive
+    direction: Direction = 1
+    start_angle_deg: Num = 0.0
+    start_altitude_m: Num
+    flight_path_deg: FlightPathDeg = 0.0
+    turn_deg: Annotated[Num, Field(gt=0, le=36000)]
+
+
+Segment = Annotated[Union[LineSegment, HelixSegment], Field(discriminator="kind")]
+
+
+class PrimitivesPath(_Model):
+    """An ordered list of 3-D primitives flown by the hybrid GVF (``law: hgvf``)."""
+
+    type: Literal["primitives"]
+    segments: Annotated[list[Segment], Field(min_length=1)]
+    closed: bool = False
+
+
+class WaypointsPath(_Model):
+    """3-D waypoints joined by Dubins-airplane paths (``law: hgvf``).  ``headings_deg``:
+    one per waypoint, or None to let the planner choose; ``turn_radius_m`` None means
+    R_min = Va^2 / (g tan(roll limit)); ``guidance_path``: also plan a Dubins-airplane
+    guidance path from the initial pose to the first waypoint."""
+
+    type: Literal["waypoints"]
+    waypoints_m: Annotated[list[Point3], Field(min_length=2)]
+    headings_deg: list[Num] | None = None
+    closed: bool = False
+    turn_radius_m: Positive | None = None
+    guidance_path: bool = True
+
+    @model_validator(mode="after")
+    def _one_heading_each(self) -> "WaypointsPath":
+        if self.headings_deg is not None and len(self.headings_deg) != len(self.waypoints_m):
+            raise FieldProblems([(("headings_deg",), f"needs one heading per waypoint "
+                                                    f"({len(self.waypoints_m)}), got {len(self.headings_deg)}")])
+        return self
+
+
+class ParametricPath(_Model):
+    """A parametric 3-D curve flown by the singularity-free parametric GVF (``law: pgvf``);
+    ``curve`` is the spec of ``uavguide.paths.parametric3d.build_parametric``."""
+
+    type: Literal["parametric"]
+    curve: dict[str, Any]
+
+    @field_validator("curve")
+    @classmethod
+    def _builds(cls, curve: dict) -> dict:
+        from uavguide.paths.parametric3d import build_parametric
+
+        try:
+            build_parametric(curve)
+        except (ValueError, KeyError, TypeError, PathError) as exc:
+            raise ValueError(f"bad parametric curve: {exc}") from None
+        return curve
+
+
+PATH_MODELS: dict[str, type[_Model]] = {
     "line": LinePath, "circle": CirclePath, "ellipse": EllipsePath, "sinusoid": SinusoidPath,
     "cassini": CassiniPath, "figure8": Figure8Path, "expression": ExpressionPath,
+    "primitives": PrimitivesPath, "waypoints": WaypointsPath, "parametric": ParametricPath,
 }
 PATH_TYPE_NAMES: tuple[str, ...] = tuple(PATH_MODELS)
+PATHS_3D = ("primitives", "waypoints", "parametric")
+LAW_PATHS = {"gvf": tuple(t for t in PATH_TYPE_NAMES if t not in PATHS_3D),
+             "hgvf": ("primitives", "waypoints"), "pgvf": ("parametric",)}
 
 PathModel = Annotated[
-    Union[LinePath, CirclePath, EllipsePath, SinusoidPath, CassiniPath, Figure8Path, ExpressionPath],
+    Union[LinePath, CirclePath, EllipsePath, SinusoidPath, CassiniPath, Figure8Path, ExpressionPath,
+          PrimitivesPath, WaypointsPath, ParametricPath],
     Field(discriminator="type"),
 ]
 
@@ -307,9 +394,20 @@ DISCRIMINATED_LOCS: dict[tuple[str, ...], str] = {("path",): "type"}
 
 
 class Guidance(_Model):
-    law: Literal["gvf"] = "gvf"
-    k_n: Positive
-    k_delta: Positive
+    """The law and its gains.  gvf: k_n, k_delta (required), psi.  hgvf (Zhao et al.):
+    k_conv, k_circ (paper 0.1, 1), course_gain (1/s).  pgvf (Yao et al.): L, beta,
+    k (three gains), k_psi (None: the law's defaults)."""
+
+    law: Literal["gvf", "hgvf", "pgvf"] = "gvf"
+    k_n: Positive | None = None
+    k_delta: Positive | None = None
+    k_conv: Positive = 0.1
+    k_circ: Positive = 1.0
+    course_gain: Positive = 1.0
+    L: Positive | None = None
+    beta: Positive | None = None
+    k: tuple[Positive, Positive, Positive] | None = None
+    k_psi: Positive | None = None
     psi: Literal["identity", "atan"] = "identity"
     psi_scale: Positive = 1.0
     rate_hz: Annotated[Num, Field(gt=0, le=1000)] = 60.0
@@ -319,6 +417,14 @@ class Guidance(_Model):
     @property
     def dt_s(self) -> float:
         return 1.0 / self.rate_hz
+
+    @model_validator(mode="after")
+    def _gvf_gains(self) -> "Guidance":
+        if self.law == "gvf":
+            missing = [((name,), "field required") for name in ("k_n", "k_delta") if getattr(self, name) is None]
+            if missing:
+                raise FieldProblems(missing)
+        return self
 
 
 class Sim(_Model):
@@ -416,6 +522,14 @@ class Mission(_Model):
                                   f"must be < sim.duration_s ({_num(sim.duration_s)} s), "
                                   f"got {_num(metrics.steady_after_s)}")])
         return metrics
+
+    @model_validator(mode="after")
+    def _law_fits_path(self) -> "Mission":
+        ok = LAW_PATHS[self.guidance.law]
+        if self.path.type not in ok:
+            raise FieldProblems([(("path", "type"), f"law {self.guidance.law!r} flies path types "
+                                                    f"{', '.join(ok)}, not {self.path.type!r}")])
+        return self
 
     @model_validator(mode="after")
     def _one_kind_of_initial_state(self) -> "Mission":

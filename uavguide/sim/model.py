@@ -12,6 +12,7 @@ class FlightStatus(str, Enum):
     """Why a flight ended (``summary.json`` ``status``)."""
 
     COMPLETED = "completed"
+    PATH_COMPLETE = "path_complete"          # an open 3-D path was flown to its end (a success)
     GROUND_IMPACT = "ground_impact"          # below the terrain (home altitude)
     NON_FINITE_STATE = "non_finite_state"    # the physics produced NaN or inf
     STALL = "stall"                          # angle of attack past stall, or airspeed far below it

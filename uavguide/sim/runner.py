@@ -33,6 +33,7 @@ class RunResult:
     wall_s: float
     sim_s: float
     rejected_commands: int = 0
+    geometry: list | None = None      # 3-D laws: per-primitive polylines [[n, e, d], ...]
 
     @property
     def realtime_factor(self) -> float:
@@ -76,7 +77,7 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
             progress: Callable[[int], None] | None = None) -> RunResult:
     """Fly one initial state; returns the record and its cost."""
     aircraft = build_model(mission, initial, model, wind_ned_m_s, seed=(seed * 1009 + run_index) % 2147483647)
-    law = build_law(mission, aircraft.pitch_offset_rad)
+    law = build_law(mission, aircraft.pitch_offset_rad, initial)
     rate = mission.guidance.rate_hz
     sub = mission.model_steps_per_guidance(model)
     if abs(sub * rate - (mission.sim.fdm_rate_hz if model == "jsbsim" else mission.sim.physics_rate_hz)) > 1e-6:
@@ -92,7 +93,18 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
     states: list[tuple] = []
     commands: list[tuple] = []
     diags: list[tuple] = []
-    extras = {name: [] for name in aircraft.extra_channels}
+    # extra channels: the aircraft's (surfaces, air data) and the law's (active primitive, w)
+    sources = [src for src in (aircraft, law) if getattr(src, "extra_channels", None)]
+    extras = {name: [] for src in sources for name in src.extra_channels}
+
+    def record(st, cmd, out, step_us):
+        states.append(st)
+        commands.append(cmd)
+        diags.append((st.t_s,) + tuple(out.diagnostics) + (step_us,))
+        for src in sources:
+            for name, vals in src.extra_values().items():
+                extras[name].append((st.t_s,) + tuple(vals))
+
     last_cmd = None
     rejected = 0
     status = FlightStatus.COMPLETED
@@ -115,12 +127,10 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
             cmd = last_cmd if last_cmd is not None else AttitudeCommand(
                 truth.t_s, 0.0, 0.0, 0.0, None, truth.airspeed_m_s, 0.0)
         last_cmd = cmd
-        states.append(truth)
-        commands.append(cmd)
-        diags.append((truth.t_s,) + tuple(out.diagnostics) + ((t1 - t0) / 1000.0,))
-        if extras:
-            for name, vals in aircraft.extra_values().items():
-                extras[name].append((truth.t_s,) + vals)
+        record(truth, cmd, out, (t1 - t0) / 1000.0)
+        if getattr(law, "finished", False):        # an open 3-D path flown to its end
+            status = FlightStatus.PATH_COMPLETE
+            break
         if k == n_steps:
             break
         for _ in range(sub):
@@ -128,12 +138,7 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
         if aircraft.status is not None:
             status = aircraft.status
             aircraft.t_s = (k + 1) / rate
-            st = aircraft.state()
-            states.append(st)
-            commands.append(cmd)
-            diags.append((st.t_s,) + tuple(out.diagnostics) + (float("nan"),))
-            for name, vals in aircraft.extra_values().items():
-                extras[name].append((st.t_s,) + vals)
+            record(aircraft.state(), cmd, out, float("nan"))
             break
         if progress is not None and k % chunk == 0:
             progress(k)
@@ -143,10 +148,15 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
         "command": _columns(commands, COMMAND_FIELDS),
         "diagnostics": _columns(diags, DIAGNOSTIC_FIELDS),
     }
-    for name, fields_ in aircraft.extra_channels.items():
-        channels[name] = _columns(extras[name], ("t_s",) + fields_)
+    for src in sources:
+        for name, fields_ in src.extra_channels.items():
+            channels[name] = _columns(extras[name], ("t_s",) + tuple(fields_))
     sim_s = float(channels["state"]["t_s"][-1])
-    return RunResult(RunRecord(run_name, channels, status.value), wall_s, sim_s, rejected)
+    result = RunResult(RunRecord(run_name, channels, status.value), wall_s, sim_s, rejected)
+    if hasattr(law, "segment_polylines"):          # 3-D laws: the flown geometry, for metrics and plots
+        result.geometry = [np.round(seg[:: max(1, len(seg) // 2000)], 3).tolist() + [np.round(seg[-1], 3).tolist()]
+                           for seg in law.segment_polylines()]
+    return result
 
 
 @dataclass
@@ -193,4 +203,6 @@ def fly_mission(mission, opts: SimOptions = SimOptions(), progress_factory=None)
                     run_index=i, progress=cb)
         flight.runs.append(r.record)
         result.results.append(r)
+        if r.geometry is not None:
+            flight.meta.setdefault("geometry_ned_m", {})[name] = r.geometry
     return result
