@@ -153,9 +153,12 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
             channels[name] = _columns(extras[name], ("t_s",) + tuple(fields_))
     sim_s = float(channels["state"]["t_s"][-1])
     result = RunResult(RunRecord(run_name, channels, status.value), wall_s, sim_s, rejected)
-    if hasattr(law, "segment_polylines"):          # 3-D laws: the flown geometry, for metrics and plots
+    # 3-D laws: the flown geometry (one polyline per primitive), for metrics and plots
+    segs = law.segment_polylines() if hasattr(law, "segment_polylines") else \
+        [law.polyline_ned()] if hasattr(law, "polyline_ned") else None
+    if segs is not None:
         result.geometry = [np.round(seg[:: max(1, len(seg) // 2000)], 3).tolist() + [np.round(seg[-1], 3).tolist()]
-                           for seg in law.segment_polylines()]
+                           for seg in segs]
     return result
 
 
