@@ -33,9 +33,9 @@ def build_law(mission, pitch_offset_rad: float = 0.0, initial=None):
     if g.law == "hgvf":
         from uavguide.guidance.hgvf import HgvfLaw
 
-        primitives, closed = primitives_for(mission, initial)
+        primitives, closed, loop_start = primitives_for(mission, initial)
         return HgvfLaw(primitives, closed=closed, outer=outer, k_conv=g.k_conv, k_circ=g.k_circ,
-                       course_gain=g.course_gain)
+                       course_gain=g.course_gain, loop_start=loop_start)
     if g.law == "pgvf":
         from uavguide.guidance.pgvf import ParametricGvfLaw
         from uavguide.paths.parametric3d import build_parametric
@@ -46,7 +46,9 @@ def build_law(mission, pitch_offset_rad: float = 0.0, initial=None):
 
 
 def primitives_for(mission, initial=None):
-    """(primitives, closed) of a 3-D ``primitives`` or ``waypoints`` path.  Altitudes in the
+    """(primitives, closed, loop_start) of a 3-D ``primitives`` or ``waypoints`` path;
+    a guidance path from the initial pose is flown once, then a closed path loops from
+    ``loop_start``.  Altitudes in the
     mission are above home; the primitives work in NED (down = -altitude)."""
     from uavguide.paths.primitives3d import Helix3D, Line3D
 
@@ -62,7 +64,7 @@ def primitives_for(mission, initial=None):
                 prims.append(Helix3D(tuple(seg.center_m), seg.radius_m, seg.direction,
                                      math.radians(seg.start_angle_deg), -seg.start_altitude_m,
                                      math.radians(seg.flight_path_deg), math.radians(seg.turn_deg)))
-        return prims, path.closed
+        return prims, path.closed, 0
     from uavguide.paths import dubins_airplane as dub
 
     af = mission.airframe
@@ -71,13 +73,15 @@ def primitives_for(mission, initial=None):
     headings = None if path.headings_deg is None else [math.radians(h) for h in path.headings_deg]
     prims = list(dub.plan_waypoints(wps, radius_m=radius, max_climb_rad=af.flight_path_limit_rad,
                                     headings_rad=headings, closed=path.closed))
+    loop_start = 0
     if path.guidance_path and initial is not None:
         first = prims[0]
         lead = dub.plan((initial.north_m, initial.east_m, -initial.altitude_m), initial.heading_rad,
                         tuple(first.start_ned_m), _start_course(first), radius_m=radius,
                         max_climb_rad=af.flight_path_limit_rad)
+        loop_start = len(lead.primitives)
         prims = list(lead.primitives) + prims
-    return prims, path.closed
+    return prims, path.closed, loop_start
 
 
 def _start_course(prim) -> float:

@@ -1,0 +1,303 @@
+"""Hybrid gradient vector fields (HGVF) of Zhao et al. 2023 (seed:
+hybrid-gradient-vector-fields-zhao-2023, sections 2 and 4), for sequences of the 3-D
+primitives of ``uavguide.paths.primitives3d`` (lines, helices, arcs).
+
+Field (one primitive, c = (n, e, d) NED metres):
+  V = (w1 a1^2 + w2 a2^2) / 2 with w_i = s_i^2, s_i = primitive.surface_scales_m
+      (so that s_i a_i ~ metres near the curve; lines: s = (1, 1), helices (R/2, 1)),
+  F = -k_conv grad V + k_circ lambda (s1 grad a1) x (s2 grad a2),  returned normalised.
+  lambda = lam * primitive.circulation_sign: with lam = +1 the circulation points along the
+  primitive's travel direction on the curve (the sign is fixed once, at construction of the
+  primitive, from (grad a1 x grad a2) . tangent at the start); lam = -1 reverses it.
+  Since the circulation is orthogonal to grad V, dV/dt = -k_conv |grad V|^2 along F.
+  k_conv has the unit 1/m: at a distance 1/k_conv from the curve convergence and
+  circulation have equal weight (10 m for the paper's k_conv = 0.1).
+
+Commands: chi_c = atan2(F_e, F_n); gamma_c = sat(-asin(F_d / |F|)) within
++-outer.flight_path_limit_rad; a course loop with feed-forward
+  chi_dot_c = d(chi_c)/dt along the ground velocity (central finite difference of the field
+              of the active primitive at c +- v dt, dt = FD_DT_S) + course_gain wrap(chi_c - chi),
+  psi_dot_c = chi_dot_c V_g / (V_a cos(chi - psi))   (coordinated turn in wind, see commands.py),
+  limited to +-g tan(roll_limit) / V_a (the rate the roll limit allows, so the unicycle and
+  the aircraft see the same bounded command), roll from commands.roll_from_heading_rate.
+
+Switching: ``PathManager`` (half-planes with virtual waypoints, see its docstring).
+
+Singular points: where |F| < SINGULAR_F (only on a helix axis: both terms vanish) the field
+falls back to the primitive's start tangent and ``singular`` is set; where the horizontal
+part of F is below SINGULAR_F the course command holds the previous one.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from uavguide.commands import G_M_S2, OuterLoopConfig, roll_from_heading_rate, thrust_for_airspeed
+from uavguide.geometry.angles import clamp, wrap_pi
+from uavguide.paths.primitives3d import Helix3D
+from uavguide.types import AttitudeCommand, GuidanceDiagnostics, GuidanceOutput, VehicleState
+
+SINGULAR_F = 1e-9          # |F| (un-normalised) below this: field undefined
+MIN_SPEED_M_S = 1e-3       # ground speed below this: course undefined, use the heading
+MIN_DENOMINATOR_M_S = 1e-3  # V_a cos(chi - psi) below this: no wind correction of the rate
+FD_DT_S = 0.01             # finite-difference time step of the course-rate feed-forward
+PROGRESS_MARGIN_RAD = math.pi / 2  # progress check: theta >= theta_halfplane - margin
+
+
+def hgvf_field_raw(primitive, c, k_conv: float = 0.1, k_circ: float = 1.0, lam: int = +1):
+    """Un-normalised field and error: (F (3,), error_m, a1_scaled, a2_scaled).
+
+    ``error_m`` = sqrt((s1 a1)^2 + (s2 a2)^2): metres for lines (the distance to the line),
+    approximately metres near a helix (radial offset and vertical offset from the coil).
+    """
+    a1, a2, g1, g2 = primitive.surfaces(c)
+    s1, s2 = primitive.surface_scales_m
+    a1s, a2s = s1 * a1, s2 * a2
+    g1s, g2s = s1 * np.asarray(g1, float), s2 * np.asarray(g2, float)
+    grad_v = a1s * g1s + a2s * g2s
+    circ = np.cross(g1s, g2s)
+    f = -k_conv * grad_v + (k_circ * lam * primitive.circulation_sign) * circ
+    return f, math.hypot(a1s, a2s), a1s, a2s
+
+
+def hgvf_field(primitive, c, k_conv: float = 0.1, k_circ: float = 1.0, lam: int = +1) -> np.ndarray:
+    """Unit guiding direction F / |F| (3,) NED at c; lam = +1 circulates along the primitive's
+    travel direction.  At a singular point (|F| < SINGULAR_F) returns the start tangent."""
+    f = hgvf_field_raw(primitive, c, k_conv, k_circ, lam)[0]
+    norm = float(np.linalg.norm(f))
+    if not norm >= SINGULAR_F:
+        return primitive.tangent_at(0.0)
+    return f / norm
+
+
+class PathManager:
+    """Exactly one active primitive; switches at half-planes (the seed's manoeuvre spaces).
+
+    Each primitive contributes ``primitive.halfplanes(virtual_waypoints)``: for a helix turning
+    more than pi, virtual waypoints first (one at the middle for a turn <= 2 pi), then the end.
+    The manager waits for the next half-plane (w, n) of the active primitive and moves on when
+    (c - w) . n >= 0; after the last half-plane of a primitive the next primitive becomes
+    active (closed: after the last one, the one at ``loop_start`` again; open: ``finished`` becomes True,
+    ``status`` "path_complete", and the last primitive stays active - its field continues
+    along the primitive's extension).  At most one half-plane is passed per ``update``.
+
+    Progress check (helices, ``progress_check=True``): a plane through the axis is crossed
+    twice per turn, so a helix half-plane at turn angle theta_k only counts once the vehicle's
+    unwrapped turn progress is >= theta_k - pi/2.  The progress is tracked statefully: on
+    activation it is the vehicle's wrapped turn angle in (-pi, pi] (``Helix3D.wrapped_turn_rad``),
+    then it accumulates the wrapped increments of that angle at each update, so it is
+    continuous across +-pi and counts full turns (arcs have no altitude to tell turns apart).
+
+    ``virtual_waypoints=False`` and ``progress_check=False`` give the plain end-half-plane
+    strategy the seed improves on (kept for tests and comparisons): a helix turning more than
+    pi is then cut short because its end half-plane already holds near its start.
+    """
+
+    def __init__(self, primitives: list, closed: bool, *, virtual_waypoints: bool = True,
+                 progress_check: bool = True, loop_start: int = 0):
+        if not primitives:
+            raise ValueError("at least one primitive is needed")
+        if not 0 <= loop_start < len(primitives):
+            raise ValueError(f"loop_start {loop_start} outside the {len(primitives)} primitives")
+        self.primitives = list(primitives)
+        self.closed = bool(closed)
+        #: where a closed sequence starts again: after a guidance path flown once, the loop proper
+        self.loop_start = int(loop_start)
+        self.virtual_waypoints = bool(virtual_waypoints)
+        self.progress_check = bool(progress_check)
+        self._planes = [p.halfplanes(self.virtual_waypoints) for p in self.primitives]
+        self._plane_turns = [p.halfplane_progress_rad(self.virtual_waypoints) for p in self.primitives]
+        self.reset()
+
+    def reset(self) -> None:
+        self.active_index = 0
+        self.halfplane_index = 0
+        self.finished = False
+        self.switch_count = 0          # half-planes passed (virtual ones included)
+        self.primitive_switches = 0    # changes of the active primitive
+        self._progress: float | None = None
+        self._last_wrapped = 0.0
+
+    @property
+    def active(self):
+        return self.primitives[self.active_index]
+
+    @property
+    def status(self) -> str:
+        return "path_complete" if self.finished else "following"
+
+    @property
+    def progress_rad(self) -> float | None:
+        """Unwrapped turn progress on the active helix (rad), None for a line / before the
+        first update."""
+        return self._progress
+
+    def _track_progress(self, c) -> None:
+        prim = self.active
+        if not isinstance(prim, Helix3D):
+            self._progress = None
+            return
+        w = prim.wrapped_turn_rad(c)
+        if self._progress is None:
+            self._progress = w
+        else:
+            self._progress += math.remainder(w - self._last_wrapped, 2.0 * math.pi)
+        self._last_wrapped = w
+
+    def update(self, c) -> bool:
+        """Advance with the vehicle position c (NED metres); True if a half-plane was passed."""
+        c = np.asarray(c, float)
+        self._track_progress(c)
+        if self.finished:
+            return False
+        w, n = self._planes[self.active_index][self.halfplane_index]
+        if float(np.dot(c - w, n)) < 0.0:
+            return False
+        theta_k = self._plane_turns[self.active_index][self.halfplane_index]
+        if (self.progress_check and theta_k is not None and self._progress is not None
+                and self._progress < theta_k - PROGRESS_MARGIN_RAD):
+            return False
+        self.switch_count += 1
+        if self.halfplane_index + 1 < len(self._planes[self.active_index]):
+            self.halfplane_index += 1
+            return True
+        if self.active_index + 1 < len(self.primitives):
+            self.active_index += 1
+        elif self.closed:
+            self.active_index = self.loop_start
+        else:
+            self.finished = True
+            return True
+        self.halfplane_index = 0
+        self.primitive_switches += 1
+        self._progress = None
+        self._track_progress(c)
+        return True
+
+
+class HgvfLaw:
+    """The HGVF path-following law over a sequence of primitives (see the module docstring).
+
+    ``airspeed_m_s``: the airspeed used in the turn conversions (None: the measured
+    ``state.airspeed_m_s``).  ``course_gain`` in 1/s.  The law is a pure function of the state
+    apart from the path manager's switching state and the last course command (held where the
+    horizontal field vanishes).
+    """
+
+    name = "hgvf"
+    extra_channels = {"hgvf": ("active_index", "course_cmd_rad", "flight_path_cmd_rad", "finished")}
+
+    def __init__(self, primitives: list, *, closed: bool, outer: OuterLoopConfig,
+                 k_conv: float = 0.1, k_circ: float = 1.0, course_gain: float = 1.0,
+                 airspeed_m_s: float | None = None, virtual_waypoints: bool = True, loop_start: int = 0):
+        self.primitives = list(primitives)
+        self.manager = PathManager(self.primitives, closed, virtual_waypoints=virtual_waypoints,
+                                   loop_start=loop_start)
+        self.outer = outer
+        self.k_conv = float(k_conv)
+        self.k_circ = float(k_circ)
+        self.course_gain = float(course_gain)
+        self.airspeed_m_s = airspeed_m_s
+        self._last_course = self.primitives[0].start_course_rad
+        self._last_extra = (0.0, self._last_course, 0.0, 0.0)
+
+    @property
+    def finished(self) -> bool:
+        return self.manager.finished
+
+    @property
+    def status(self) -> str:
+        return self.manager.status
+
+    @property
+    def active_index(self) -> int:
+        return self.manager.active_index
+
+    def _course(self, prim, c) -> float | None:
+        f = hgvf_field_raw(prim, c, self.k_conv, self.k_circ)[0]
+        if math.hypot(f[0], f[1]) < SINGULAR_F:
+            return None
+        return math.atan2(f[1], f[0])
+
+    def step(self, state: VehicleState) -> GuidanceOutput:
+        c = np.array([state.north_m, state.east_m, state.down_m])
+        mgr = self.manager
+        mgr.update(c)
+        prim = mgr.active
+        out = self.outer
+        f, err, _, _ = hgvf_field_raw(prim, c, self.k_conv, self.k_circ)
+        fnorm = float(np.linalg.norm(f))
+        singular = not fnorm >= SINGULAR_F
+        if singular:
+            f, fnorm = prim.tangent_at(0.0), 1.0
+        fh = math.hypot(f[0], f[1])
+        if fh >= SINGULAR_F * fnorm and fh > 0.0:
+            chi_c = math.atan2(f[1], f[0])
+        else:
+            chi_c = self._last_course
+            singular = True
+        self._last_course = chi_c
+        gamma_raw = -math.asin(clamp(float(f[2]) / fnorm, -1.0, 1.0))
+        lim = out.flight_path_limit_rad
+        gamma_c = clamp(gamma_raw, -lim, lim)
+
+        # course loop with feed-forward of the field's rotation along the ground velocity
+        v = np.array([state.v_north_m_s, state.v_east_m_s, state.v_down_m_s])
+        vg = math.hypot(v[0], v[1])
+        chi = state.course_rad if vg >= MIN_SPEED_M_S else state.yaw_rad
+        ff = 0.0
+        if not singular and float(np.linalg.norm(v)) > 0.0:
+            ahead = self._course(prim, c + v * FD_DT_S)
+            behind = self._course(prim, c - v * FD_DT_S)
+            if ahead is not None and behind is not None:
+                ff = wrap_pi(ahead - behind) / (2.0 * FD_DT_S)
+        course_err = wrap_pi(chi_c - chi)
+        course_rate = ff + self.course_gain * course_err
+
+        va = self.airspeed_m_s if self.airspeed_m_s is not None else state.airspeed_m_s
+        va = max(float(va), 0.0)
+        denom = va * math.cos(chi - state.yaw_rad)
+        if vg >= MIN_SPEED_M_S and denom >= MIN_DENOMINATOR_M_S:
+            heading_rate = course_rate * vg / denom
+        else:
+            heading_rate = course_rate
+        rate_clamped = False
+        if va > MIN_SPEED_M_S:
+            rate_lim = G_M_S2 * math.tan(out.roll_limit_rad) / va
+            raw_rate = heading_rate
+            heading_rate = clamp(heading_rate, -rate_lim, rate_lim)
+            rate_clamped = heading_rate != raw_rate
+        roll, roll_sat = roll_from_heading_rate(heading_rate, va, out.roll_limit_rad)
+        roll_sat = roll_sat or rate_clamped      # the clamp above is the roll limit: report it
+
+        cmd = AttitudeCommand(
+            t_s=state.t_s, roll_rad=roll, pitch_rad=gamma_c + out.pitch_offset_rad,
+            flight_path_rad=gamma_c, thrust=thrust_for_airspeed(out, state.airspeed_m_s),
+            airspeed_cmd_m_s=out.airspeed_cmd_m_s, heading_rate_cmd_rad_s=heading_rate,
+            roll_saturated=roll_sat, pitch_saturated=gamma_c != gamma_raw)
+        # course error reported as actual minus desired (the sign GvfLaw uses for delta)
+        diag = GuidanceDiagnostics(
+            tracking_error=err, desired_course_rad=wrap_pi(chi_c), course_rate_cmd_rad_s=course_rate,
+            heading_rate_cmd_rad_s=heading_rate, course_error_rad=-course_err, singular=singular)
+        self._last_extra = (float(mgr.active_index), wrap_pi(chi_c), gamma_c, float(mgr.finished))
+        return GuidanceOutput(cmd, diag)
+
+    def extra_values(self) -> dict[str, tuple[float, ...]]:
+        """The ``extra_channels`` values of the last step."""
+        return {"hgvf": self._last_extra}
+
+    def segment_polylines(self, spacing_m: float = 1.0) -> list[np.ndarray]:
+        """Each primitive sampled, (N_i, 3) NED metres."""
+        return [p.sample(spacing_m) for p in self.primitives]
+
+    def polyline_ned(self, spacing_m: float = 1.0) -> np.ndarray:
+        """All primitives sampled in order, (N, 3) NED metres (shared joints not repeated)."""
+        segs = self.segment_polylines(spacing_m)
+        parts = [segs[0]]
+        for seg in segs[1:]:
+            if np.allclose(seg[0], parts[-1][-1], atol=1e-9):
+                seg = seg[1:]
+            parts.append(seg)
+        return np.vstack(parts)

@@ -1,0 +1,517 @@
+"""Dubins-airplane guidance paths (DAGP) built from 3-D motion primitives.
+
+Conventions: NED frame (north, east, down), course clockwise from North, radians, metres.
+``dh`` is the altitude *gain* ``-(d_end - d_start)``; a positive flight-path angle climbs.
+
+The horizontal part is a Dubins car path of one of the four CSC words RSR, RSL, LSR, LSL
+at radius ``R`` (the car length ``L_car``).  The vertical part follows the three altitude
+classes of REFERENCE.md section 3 (seed: hybrid-gradient-vector-fields-zhao-2023, section 3):
+
+* **low**    ``|dh| <= L_car tan(gamma_max)``: the car path is flown at the constant
+  flight-path angle ``gamma = atan(dh / L_car)``; horizontal length kept, 3-D length
+  ``L_car / cos(gamma)``.
+* **high**   ``|dh| >= (L_car + 2 pi R) tan(gamma_max)``: the whole path is flown at
+  ``+-gamma_max``.  The car arcs stay at ``R`` (= R_min) and ``k`` full helix turns are added,
+  at the START when climbing and at the END when descending, with
+  ``k = floor((|dh|/tan(gamma_max) - L_car) / (2 pi R))`` and the helix radius computed
+  directly (the seed's variant, no bisection on a shared radius):
+  ``R_h = (|dh|/tan(gamma_max) - L_car) / (2 pi k) >= R``.  The helix is tangent to the
+  start (end) pose, on the side of the word's first (last) turn, turning the same way.
+* **medium** in between: the horizontal length must grow by less than one R-circle.  The
+  method used here is the intermediate-turn approach (Owen, Beard & McLain's idea, written
+  from the geometry, not from their code): when climbing an extra arc of angle ``phi`` at
+  radius ``R`` is flown from the start pose, and a Dubins car path (any CSC word) then
+  joins the pose reached to the end pose; ``phi`` (and the arc's direction / the word) is
+  found by a scan plus bisection so that ``R phi + L_car(phi) = |dh| / tan(gamma_max)``
+  exactly, and the whole path is flown at ``+-gamma_max``.  When descending the extra arc
+  is the LAST primitive and ends at the end pose.  The scan fails for ~2 % of random poses
+  (the length jumps by 2 pi R where a word's arc wraps or an RSL/LSR word vanishes, so no
+  continuous root exists); then (fallback 1, maneuver "bump") the straight segment gets an
+  S-bump of arcs (beta, -2 beta, beta) at R that adds ``4 R (beta - sin beta)`` (solved by
+  bisection, monotone) if the straight is longer than the bump's advance ``4 R sin beta``,
+  still at gamma_max; else (fallback 2, "circle_start"/"circle_end") one extra full R-circle
+  at the start/end flown at the reduced angle ``atan(|dh| / (L_car + 2 pi R))`` (always
+  feasible, below gamma_max).
+
+So for medium and high paths the 3-D length is ``|dh| / sin(gamma_max)``.  The shortest car
+word is used (the 3-D length is non-decreasing in ``L_car`` in every class).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+from uavguide.errors import PathError
+
+G_M_S2 = 9.80665
+TWO_PI = 2.0 * math.pi
+_ANG_EPS = 1e-9          # arc angles within this of 0 or 2 pi are taken as 0
+_LEN_EPS = 1e-9          # segments shorter than this (m) are dropped
+WORDS = ("RSR", "RSL", "LSR", "LSL")
+_DIR = {"R": 1, "L": -1}
+
+
+class DubinsPlanError(PathError, ValueError):
+    """Impossible input to the Dubins-airplane planner (also a ``ValueError``)."""
+
+
+# --------------------------------------------------------------------------- helpers
+def _u(angle: float) -> tuple[float, float]:
+    """Unit vector (north, east) at ``angle`` clockwise from North."""
+    return math.cos(angle), math.sin(angle)
+
+
+def _wrap_2pi(angle: float) -> float:
+    a = math.fmod(angle, TWO_PI)
+    if a < 0.0:
+        a += TWO_PI
+    if a > TWO_PI - _ANG_EPS or a < _ANG_EPS:
+        a = 0.0
+    return a
+
+
+def _wrap_pi(angle: float) -> float:
+    return math.atan2(math.sin(angle), math.cos(angle))
+
+
+def _center(p_ne: Sequence[float], course: float, direction: int, radius: float) -> tuple[float, float]:
+    """Centre of the turn circle of ``direction`` (+1 right, -1 left) tangent to a pose."""
+    un, ue = _u(course + direction * math.pi / 2.0)
+    return p_ne[0] + radius * un, p_ne[1] + radius * ue
+
+
+def _arc_pose(p_ne, course, direction, radius, angle):
+    """Pose after flying ``angle`` (>= 0) along the circle of ``direction`` from a pose."""
+    c = _center(p_ne, course, direction, radius)
+    new_course = course + direction * angle
+    un, ue = _u(new_course - direction * math.pi / 2.0)
+    return (c[0] + radius * un, c[1] + radius * ue), new_course
+
+
+def _arc_pose_back(p_ne, course, direction, radius, angle):
+    """Pose from which flying ``angle`` along ``direction`` ends at the given pose."""
+    c = _center(p_ne, course, direction, radius)
+    new_course = course - direction * angle
+    un, ue = _u(new_course - direction * math.pi / 2.0)
+    return (c[0] + radius * un, c[1] + radius * ue), new_course
+
+
+def _check_finite(name: str, values) -> None:
+    for v in values:
+        if not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+            raise DubinsPlanError(f"{name} must be finite numbers, got {values!r}")
+
+
+def min_turn_radius_m(airspeed_m_s: float, bank_limit_rad: float) -> float:
+    """Coordinated-turn minimum radius ``Va^2 / (g tan(phi_max))``."""
+    _check_finite("airspeed_m_s/bank_limit_rad", (airspeed_m_s, bank_limit_rad))
+    if airspeed_m_s <= 0.0:
+        raise DubinsPlanError(f"airspeed_m_s must be > 0, got {airspeed_m_s}")
+    if not 0.0 < bank_limit_rad < math.pi / 2.0:
+        raise DubinsPlanError(f"bank_limit_rad must be in (0, pi/2), got {bank_limit_rad}")
+    return airspeed_m_s ** 2 / (G_M_S2 * math.tan(bank_limit_rad))
+
+
+# --------------------------------------------------------------------------- Dubins car
+@dataclass(frozen=True)
+class DubinsCarWord:
+    """One CSC Dubins car candidate: start arc, straight, end arc (horizontal)."""
+
+    word: str
+    length_m: float
+    radius_m: float
+    start_center_ne_m: tuple[float, float]
+    end_center_ne_m: tuple[float, float]
+    start_direction: int
+    end_direction: int
+    start_arc_rad: float
+    straight_m: float
+    end_arc_rad: float
+    line_course_rad: float
+    start_tangent_ne_m: tuple[float, float]   # where the straight begins
+    end_tangent_ne_m: tuple[float, float]     # where the straight ends
+
+
+def _car_word(word, start_ne, start_course, end_ne, end_course, radius) -> DubinsCarWord | None:
+    ds, de = _DIR[word[0]], _DIR[word[2]]
+    cs = _center(start_ne, start_course, ds, radius)
+    ce = _center(end_ne, end_course, de, radius)
+    dn, dee = ce[0] - cs[0], ce[1] - cs[1]
+    dist = math.hypot(dn, dee)
+    if ds == de:
+        if dist < 1e-12 * max(1.0, radius):      # same circle: a single arc
+            theta, straight = start_course, 0.0
+        else:
+            theta, straight = math.atan2(dee, dn), dist
+    else:
+        if dist < 2.0 * radius * (1.0 - 1e-12):
+            return None                           # circles overlap: no inner tangent
+        straight = math.sqrt(max(dist * dist - 4.0 * radius * radius, 0.0))
+        theta = math.atan2(dee, dn) + ds * math.atan2(2.0 * radius, straight)
+    a1 = _wrap_2pi(ds * (theta - start_course))
+    a2 = _wrap_2pi(de * (end_course - theta))
+    u1 = _u(theta - ds * math.pi / 2.0)
+    u2 = _u(theta - de * math.pi / 2.0)
+    t1 = (cs[0] + radius * u1[0], cs[1] + radius * u1[1])
+    t2 = (ce[0] + radius * u2[0], ce[1] + radius * u2[1])
+    return DubinsCarWord(word, radius * (a1 + a2) + straight, radius, cs, ce, ds, de,
+                         a1, straight, a2, theta, t1, t2)
+
+
+def dubins_car(start_ne, start_course, end_ne, end_course, radius) -> list[DubinsCarWord]:
+    """All feasible CSC candidates (RSR, RSL, LSR, LSL), shortest first.
+
+    RSL / LSR are missing when the two circles overlap (no inner tangent).
+    """
+    _check_finite("start_ne/end_ne/courses/radius",
+                  (*start_ne[:2], start_course, *end_ne[:2], end_course, radius))
+    if radius <= 0.0:
+        raise DubinsPlanError(f"turn radius must be > 0, got {radius}")
+    out = [w for w in (_car_word(n, start_ne[:2], start_course, end_ne[:2], end_course, radius)
+                       for n in WORDS) if w is not None]
+    # ties (within 1e-9 m) go to the word with fewer non-empty segments, then to RSR/LSL:
+    # a plain left U-turn is reported as LSL rather than as RSL with an empty R arc
+    out.sort(key=lambda w: (round(w.length_m, 9),
+                            sum(x > 0 for x in (w.start_arc_rad, w.straight_m, w.end_arc_rad)),
+                            w.start_direction != w.end_direction))
+    return out
+
+
+def shortest_car(start_ne, start_course, end_ne, end_course, radius) -> DubinsCarWord:
+    return dubins_car(start_ne, start_course, end_ne, end_course, radius)[0]
+
+
+# --------------------------------------------------------------------------- airplane
+@dataclass
+class DubinsAirplanePath:
+    """A planned Dubins-airplane path.
+
+    ``word``: the car word flown (of the car part); ``maneuver``: "none", "helix_start",
+    "helix_end", "arc_start", "arc_end", "bump", "circle_start" or "circle_end" (fallbacks);
+    ``flight_path_rad``: signed constant flight-path angle of every primitive;
+    ``length_m``: 3-D length; ``horizontal_length_m``: its horizontal projection.
+    """
+
+    word: str
+    altitude_class: str
+    length_m: float
+    horizontal_length_m: float
+    flight_path_rad: float
+    primitives: list
+    car: DubinsCarWord
+    car_length_m: float
+    maneuver: str = "none"
+    helix_radius_m: float | None = None
+    helix_turns: int = 0
+    extra_arc_rad: float = 0.0
+    extra_arc_direction: int = 0
+    start_ned_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    end_ned_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    start_course_rad: float = 0.0
+    end_course_rad: float = 0.0
+    meta: dict[str, Any] = field(default_factory=dict)
+
+
+def _primitives_module():
+    try:
+        from uavguide.paths import primitives3d
+    except ImportError as exc:  # pragma: no cover - depends on the sibling module
+        raise ImportError("uavguide.paths.primitives3d (Line3D, Helix3D) is required "
+                          f"to build Dubins-airplane primitives: {exc}") from exc
+    return primitives3d
+
+
+class _Builder:
+    """Chains primitives, tracking position (n, e, d) and course; all at one gamma."""
+
+    def __init__(self, start_ned, course, gamma):
+        self.p = [float(start_ned[0]), float(start_ned[1]), float(start_ned[2])]
+        self.course = float(course)
+        self.gamma = float(gamma)
+        self.tan_g = math.tan(gamma)
+        self.prims: list = []
+        self.mod = _primitives_module()
+
+    def arc(self, direction, radius, angle, gamma=None):
+        if angle * radius <= _LEN_EPS:
+            return
+        g = self.gamma if gamma is None else gamma
+        c = _center(self.p, self.course, direction, radius)
+        a0 = self.course - direction * math.pi / 2.0
+        self.prims.append(self.mod.Helix3D((c[0], c[1]), radius, direction, a0, self.p[2], g, angle))
+        pn, self.course = _arc_pose(self.p, self.course, direction, radius, angle)
+        self.p = [pn[0], pn[1], self.p[2] - radius * angle * math.tan(g)]
+
+    def line(self, horizontal_m):
+        if horizontal_m <= _LEN_EPS:
+            return
+        length = horizontal_m / math.cos(self.gamma)
+        self.prims.append(self.mod.Line3D(tuple(self.p), self.course, self.gamma, length))
+        un, ue = _u(self.course)
+        self.p = [self.p[0] + horizontal_m * un, self.p[1] + horizontal_m * ue,
+                  self.p[2] - horizontal_m * self.tan_g]
+
+    def car(self, w: DubinsCarWord):
+        self.arc(w.start_direction, w.radius_m, w.start_arc_rad)
+        self.line(w.straight_m)
+        self.arc(w.end_direction, w.radius_m, w.end_arc_rad)
+
+
+def _bisect(f, lo, hi, flo, iters=80):
+    """Root of f in [lo, hi] given a sign change (flo = f(lo)); None if f turns undefined."""
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        fm = f(mid)
+        if fm is None:
+            return None
+        if (fm < 0.0) == (flo < 0.0):
+            lo, flo = mid, fm
+        else:
+            hi = mid
+        if hi - lo < 1e-15:
+            break
+    return 0.5 * (lo + hi)
+
+
+def _medium_search(start_ne, start_course, end_ne, end_course, radius, required_h, at_start):
+    """Find (phi, direction, car word) with R phi + L_word = required_h; smallest phi."""
+    n_grid = 360
+    best = None
+
+    def pose(phi, d):
+        if at_start:
+            return _arc_pose(start_ne, start_course, d, radius, phi)
+        return _arc_pose_back(end_ne, end_course, d, radius, phi)
+
+    def h_of(phi, d, word):
+        p, c = pose(phi, d)
+        w = (_car_word(word, p, c, end_ne, end_course, radius) if at_start
+             else _car_word(word, start_ne, start_course, p, c, radius))
+        if w is None:
+            return None, None
+        return radius * phi + w.length_m - required_h, w
+
+    for d in (1, -1):
+        for word in WORDS:
+            prev_phi, prev_f = None, None
+            for i in range(n_grid + 1):
+                phi = TWO_PI * i / n_grid
+                f, _ = h_of(phi, d, word)
+                if f is not None and prev_f is not None and abs(f - prev_f) < math.pi * radius:
+                    if prev_f < 0.0 <= f:
+                        if best is not None and prev_phi >= best[0]:
+                            break
+                        root = _bisect(lambda x: h_of(x, d, word)[0], prev_phi, phi, prev_f)
+                        if root is not None:
+                            fr, w = h_of(root, d, word)
+                            if fr is not None and abs(fr) < 1e-6 * max(1.0, required_h):
+                                if best is None or root < best[0]:
+                                    best = (root, d, w)
+                                break
+                prev_phi, prev_f = phi, f
+    return best
+
+
+def _validate_pose(name, ned, course):
+    if len(ned) != 3:
+        raise DubinsPlanError(f"{name} must be (north, east, down), got {ned!r}")
+    _check_finite(name, (*ned, course))
+
+
+def plan(start_ned_m, start_course_rad, end_ned_m, end_course_rad, *, radius_m,
+         max_climb_rad) -> DubinsAirplanePath:
+    """Shortest Dubins-airplane path between two oriented 3-D poses (see module doc)."""
+    _validate_pose("start_ned_m", start_ned_m, start_course_rad)
+    _validate_pose("end_ned_m", end_ned_m, end_course_rad)
+    _check_finite("radius_m/max_climb_rad", (radius_m, max_climb_rad))
+    if radius_m <= 0.0:
+        raise DubinsPlanError(f"radius_m must be > 0, got {radius_m}")
+    if not 0.0 < max_climb_rad < math.pi / 2.0:
+        raise DubinsPlanError(f"max_climb_rad must be in (0, pi/2), got {max_climb_rad}")
+    s = tuple(float(x) for x in start_ned_m)
+    e = tuple(float(x) for x in end_ned_m)
+    R = float(radius_m)
+    gmax = float(max_climb_rad)
+    tan_g = math.tan(gmax)
+    dh = -(e[2] - s[2])
+    car = shortest_car(s, start_course_rad, e, end_course_rad, R)
+    L = car.length_m
+    if L <= _LEN_EPS and abs(dh) <= _LEN_EPS:
+        raise DubinsPlanError("start and end poses coincide (same position, course and altitude): "
+                              "no path to plan")
+    sign = 1.0 if dh >= 0.0 else -1.0
+    required_h = abs(dh) / tan_g                  # horizontal length needed at gamma_max
+    extra = required_h - L                        # >0: the car path is too short to climb
+    common = dict(start_ned_m=s, end_ned_m=e, start_course_rad=float(start_course_rad),
+                  end_course_rad=float(end_course_rad), car_length_m=L)
+
+    if extra <= 1e-12 * max(1.0, required_h):     # ---------------------------- low
+        if L <= _LEN_EPS:
+            raise DubinsPlanError("no horizontal distance and no altitude change: no path")
+        gamma = math.atan2(dh, L)
+        if abs(gamma) > gmax:                     # only rounding at the boundary
+            gamma = sign * gmax
+        b = _Builder(s, start_course_rad, gamma)
+        b.car(car)
+        return DubinsAirplanePath(car.word, "low", L / math.cos(gamma), L, gamma, b.prims, car,
+                                  **common)
+
+    gamma = sign * gmax
+    ratio = extra / (TWO_PI * R)
+    if ratio >= 1.0 - 1e-12:                      # ---------------------------- high
+        k = max(1, int(math.floor(ratio * (1.0 + 1e-12))))
+        r_h = max(extra / (TWO_PI * k), R)
+        b = _Builder(s, start_course_rad, gamma)
+        if dh > 0.0:                              # climb first, on the first turn's side
+            b.arc(car.start_direction, r_h, TWO_PI * k)
+            b.course = float(start_course_rad)
+            b.p[0], b.p[1] = s[0], s[1]
+            b.car(car)
+            maneuver, hdir = "helix_start", car.start_direction
+        else:                                     # car path at altitude, descend at the end
+            b.car(car)
+            b.course = float(end_course_rad)
+            b.p[0], b.p[1] = e[0], e[1]
+            b.arc(car.end_direction, r_h, TWO_PI * k)
+            maneuver, hdir = "helix_end", car.end_direction
+        horiz = L + TWO_PI * k * r_h
+        return DubinsAirplanePath(car.word, "high", horiz / math.cos(gamma), horiz, gamma, b.prims,
+                                  car, maneuver=maneuver, helix_radius_m=r_h, helix_turns=k,
+                                  extra_arc_direction=hdir, **common)
+
+    # ------------------------------------------------------------------------ medium
+    at_start = dh > 0.0
+    found = _medium_search(s[:2], start_course_rad, e[:2], end_course_rad, R, required_h, at_start)
+    b = _Builder(s, start_course_rad, gamma)
+    if found is not None:
+        phi, d, w = found
+        if at_start:
+            b.arc(d, R, phi)
+            b.car(w)
+        else:
+            b.car(w)
+            b.arc(d, R, phi)
+        horiz = R * phi + w.length_m
+        return DubinsAirplanePath(w.word, "medium", horiz / math.cos(gamma), horiz, gamma, b.prims,
+                                  w, maneuver="arc_start" if at_start else "arc_end",
+                                  extra_arc_rad=phi, extra_arc_direction=d, **common)
+    # fallback 1: an S-bump (arcs beta, -2 beta, beta at R) inside the straight segment;
+    # it adds 4 R (beta - sin beta) of length and advances 4 R sin beta along the line
+    need = required_h - L
+    lo, hi = 0.0, math.pi
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        if 4.0 * R * (mid - math.sin(mid)) < need:
+            lo = mid
+        else:
+            hi = mid
+    beta = 0.5 * (lo + hi)
+    advance = 4.0 * R * math.sin(beta)
+    if car.straight_m >= advance + 2.0 * _LEN_EPS:
+        b = _Builder(s, start_course_rad, gamma)
+        b.arc(car.start_direction, R, car.start_arc_rad)
+        half = 0.5 * (car.straight_m - advance)
+        b.line(half)
+        b.arc(1, R, beta)
+        b.arc(-1, R, 2.0 * beta)
+        b.arc(1, R, beta)
+        b.line(half)
+        b.arc(car.end_direction, R, car.end_arc_rad)
+        horiz = L + 4.0 * R * (beta - math.sin(beta))
+        return DubinsAirplanePath(car.word, "medium", horiz / math.cos(gamma), horiz, gamma, b.prims,
+                                  car, maneuver="bump", extra_arc_rad=4.0 * beta,
+                                  extra_arc_direction=1, **common)
+    # fallback 2: one extra full R-circle at a reduced flight-path angle (always feasible)
+    horiz = L + TWO_PI * R
+    gamma = math.atan2(dh, horiz)
+    b = _Builder(s, start_course_rad, gamma)
+    if at_start:
+        b.arc(car.start_direction, R, TWO_PI)
+        b.course, b.p[0], b.p[1] = float(start_course_rad), s[0], s[1]
+        b.car(car)
+    else:
+        b.car(car)
+        b.course, b.p[0], b.p[1] = float(end_course_rad), e[0], e[1]
+        b.arc(car.end_direction, R, TWO_PI)
+    d = car.start_direction if at_start else car.end_direction
+    return DubinsAirplanePath(car.word, "medium", horiz / math.cos(gamma), horiz, gamma, b.prims, car,
+                              maneuver="circle_start" if at_start else "circle_end",
+                              extra_arc_rad=TWO_PI, extra_arc_direction=d, **common)
+
+
+# --------------------------------------------------------------------------- waypoints
+def _leg_course(a, b) -> float | None:
+    dn, de = b[0] - a[0], b[1] - a[1]
+    if math.hypot(dn, de) < 1e-9:
+        return None
+    return math.atan2(de, dn)
+
+
+def _bisector(c_in: float, c_out: float) -> float:
+    sn = math.cos(c_in) + math.cos(c_out)
+    se = math.sin(c_in) + math.sin(c_out)
+    if math.hypot(sn, se) < 1e-9:                 # reversal: keep the incoming course
+        return c_in
+    return math.atan2(se, sn)
+
+
+def choose_headings(waypoints, closed: bool = False) -> list[float]:
+    """Course at each waypoint: bisector of the incoming and outgoing legs (first/last: the
+    leg's course when open)."""
+    n = len(waypoints)
+    legs = [_leg_course(waypoints[i], waypoints[(i + 1) % n]) for i in range(n if closed else n - 1)]
+    for i, c in enumerate(legs):
+        if c is None:
+            raise DubinsPlanError(f"waypoints {i} and {(i + 1) % n} have the same north/east: "
+                                  "cannot choose a heading (give headings_rad)")
+    out = []
+    for i in range(n):
+        c_out = legs[i] if (closed or i < n - 1) else None
+        c_in = legs[i - 1] if (closed or i > 0) else None
+        if c_in is None:
+            out.append(c_out)
+        elif c_out is None:
+            out.append(c_in)
+        else:
+            out.append(_bisector(c_in, c_out))
+    return out
+
+
+def plan_waypoints(waypoints, *, radius_m, max_climb_rad, headings_rad=None, closed=False,
+                   return_paths=False):
+    """Dubins-airplane paths through 3-D NED waypoints, concatenated into one primitive list.
+
+    ``headings_rad``: one course per waypoint, or None (bisector of the legs, see
+    ``choose_headings``).  ``closed``: also plan from the last waypoint back to the first.
+    ``return_paths``: return ``(primitives, [DubinsAirplanePath, ...])``.
+    """
+    pts = [tuple(float(x) for x in w) for w in waypoints]
+    if len(pts) < 2:
+        raise DubinsPlanError(f"need at least 2 waypoints, got {len(pts)}")
+    for i, p in enumerate(pts):
+        _validate_pose(f"waypoint {i}", p, 0.0)
+    if headings_rad is None:
+        heads = choose_headings(pts, closed)
+    else:
+        heads = [float(h) for h in headings_rad]
+        if len(heads) != len(pts):
+            raise DubinsPlanError(f"headings_rad needs one heading per waypoint ({len(pts)}), "
+                                  f"got {len(heads)}")
+        _check_finite("headings_rad", heads)
+    idx = list(range(len(pts))) + ([0] if closed else [])
+    prims: list = []
+    paths: list[DubinsAirplanePath] = []
+    for i, j in zip(idx[:-1], idx[1:]):
+        try:
+            p = plan(pts[i], heads[i], pts[j], heads[j], radius_m=radius_m, max_climb_rad=max_climb_rad)
+        except DubinsPlanError as exc:
+            raise DubinsPlanError(f"leg {i} -> {j}: {exc}") from None
+        paths.append(p)
+        prims.extend(p.primitives)
+    return (prims, paths) if return_paths else prims
+
+
+__all__ = ["DubinsAirplanePath", "DubinsCarWord", "DubinsPlanError", "WORDS", "choose_headings",
+           "dubins_car", "min_turn_radius_m", "plan", "plan_waypoints", "shortest_car"]
