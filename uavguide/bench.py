@@ -21,6 +21,7 @@ from uavguide.types import VehicleState
 STEP_TARGET_P99_US = 50.0
 RTF_TARGET = 1000.0
 JSBSIM_RTF_TARGET = 100.0
+STEP3D_TARGET_P99_US = 100.0
 
 BENCH_PATHS = {
     "line": {"type": "line", "angle_deg": 45},
@@ -57,6 +58,31 @@ def time_law_steps(spec: dict, samples: int, seed: int = 0) -> np.ndarray:
     return out
 
 
+def time_mission_law_steps(mission, samples: int, seed: int = 0) -> np.ndarray:
+    """Per-step wall time (us) of a mission's law, one fresh law per 500 steps (so that path
+    managers and virtual coordinates see realistic, not accumulated, state), at random
+    states within 100 m of points of the path."""
+    from uavguide.guidance.base import law_geometry_ned
+    from uavguide.sim.build import build_law
+
+    rng = np.random.default_rng(seed)
+    law = build_law(mission, 0.04)
+    pts = np.concatenate([np.asarray(s_, float) for s_ in law_geometry_ned(law)])
+    out = np.empty(samples)
+    perf = time.perf_counter_ns
+    for i in range(samples):
+        if i % 500 == 0:
+            law = build_law(mission, 0.04)
+        p = pts[rng.integers(len(pts))] + rng.uniform(-100, 100, 3) * (1, 1, 0.2)
+        h = float(rng.uniform(-math.pi, math.pi))
+        st = VehicleState(i / 60.0, float(p[0]), float(p[1]), float(p[2]), 11.5 * math.cos(h),
+                          11.5 * math.sin(h) + 4.0, 0.0, 0.0, 0.05, h, 0.0, 0.0, 0.0, 11.5, 0.0, 4.0, 0.0)
+        t0 = perf()
+        law.step(st)
+        out[i] = (perf() - t0) / 1000.0
+    return out
+
+
 def bench_steps(samples: int = 20000, sim_seconds: float = 300.0) -> int:
     print(f"GVF step time over {samples} random states (target p99 <= {STEP_TARGET_P99_US:.0f} us)")
     print(f"{'path':<14} {'p50 us':>8} {'p99 us':>8} {'max us':>9}")
@@ -66,6 +92,13 @@ def bench_steps(samples: int = 20000, sim_seconds: float = 300.0) -> int:
 
     from uavguide.mission.loader import load_mission
     from uavguide.sim.runner import SimOptions, fly_mission
+
+    print(f"\n3-D laws: step time at random states within 100 m of the path (target p99 <= "
+          f"{STEP3D_TARGET_P99_US:.0f} us)")
+    print(f"{'law / mission':<34} {'p50 us':>8} {'p99 us':>8} {'max us':>9}")
+    for mission_name in ("hgvf_holding_jsbsim", "hgvf_helix_jsbsim", "pgvf_figure8_jsbsim", "pgvf_ellipse3d_jsbsim"):
+        us = time_mission_law_steps(load_mission(mission_name), samples)
+        print(f"{mission_name:<34} {np.percentile(us, 50):8.2f} {np.percentile(us, 99):8.2f} {us.max():9.1f}")
 
     print(f"\nsimulation real-time factor, {sim_seconds:.0f} s simulated (targets: reduced >= "
           f"{RTF_TARGET:.0f}x, JSBSim with autopilot and GVF >= {JSBSIM_RTF_TARGET:.0f}x; "

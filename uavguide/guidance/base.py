@@ -18,3 +18,24 @@ class GuidanceLaw(Protocol):
 
     def step(self, state: VehicleState) -> GuidanceOutput:
         ...
+
+
+def law_geometry_ned(law, max_points_per_segment: int = 2000) -> list | None:
+    """A 3-D law's path as JSON-able polylines, one per primitive ([[n, e, d], ...] in metres,
+    rounded to mm, at most ``max_points_per_segment`` points each, the end point kept), for
+    metrics and plots; None for laws without 3-D geometry (the 2-D GVF: its curve is
+    rebuilt from the path spec)."""
+    import numpy as np
+
+    if hasattr(law, "segment_polylines"):
+        segs = law.segment_polylines()
+    elif hasattr(law, "polyline_ned"):
+        segs = [law.polyline_ned()]
+    else:
+        return None
+    out = []
+    for seg in segs:
+        seg = np.asarray(seg, float)
+        step = max(1, len(seg) // max_points_per_segment)
+        out.append(np.round(seg[::step], 3).tolist() + [np.round(seg[-1], 3).tolist()])
+    return out

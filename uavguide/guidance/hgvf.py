@@ -55,10 +55,13 @@ def hgvf_field_raw(primitive, c, k_conv: float = 0.1, k_circ: float = 1.0, lam: 
     a1, a2, g1, g2 = primitive.surfaces(c)
     s1, s2 = primitive.surface_scales_m
     a1s, a2s = s1 * a1, s2 * a2
-    g1s, g2s = s1 * np.asarray(g1, float), s2 * np.asarray(g2, float)
-    grad_v = a1s * g1s + a2s * g2s
-    circ = np.cross(g1s, g2s)
-    f = -k_conv * grad_v + (k_circ * lam * primitive.circulation_sign) * circ
+    # written out on floats: np.cross and array arithmetic on 3-vectors cost ~40 us a step
+    x1, y1, z1 = s1 * float(g1[0]), s1 * float(g1[1]), s1 * float(g1[2])
+    x2, y2, z2 = s2 * float(g2[0]), s2 * float(g2[1]), s2 * float(g2[2])
+    kc = k_circ * lam * primitive.circulation_sign
+    f = np.array((-k_conv * (a1s * x1 + a2s * x2) + kc * (y1 * z2 - z1 * y2),
+                  -k_conv * (a1s * y1 + a2s * y2) + kc * (z1 * x2 - x1 * z2),
+                  -k_conv * (a1s * z1 + a2s * z2) + kc * (x1 * y2 - y1 * x2)))
     return f, math.hypot(a1s, a2s), a1s, a2s
 
 

@@ -63,6 +63,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from uavguide.guidance.base import law_geometry_ned
 from uavguide.link import protocol as P
 from uavguide.link.connection import LinkError, open_connection
 from uavguide.link.telemetry import STALE_AFTER_S, TelemetryDecoder
@@ -550,7 +551,7 @@ class Companion:
                      "geofence_radius_m": self.geofence_radius_m,
                      "geofence_alt_band_m": list(self.geofence_alt_band_m) if self.geofence_alt_band_m else None},
             "mission_spec": m.to_dict(),
-        }
+        } | ({"geometry_ned_m": {"main": geometry}} if (geometry := law_geometry_ned(self.law)) else {})
 
     def run(self, stop_event: threading.Event | None = None, duration_s: float | None = None,
             wall_timeout_s: float | None = None) -> dict[str, Any] | None:

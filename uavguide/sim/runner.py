@@ -22,6 +22,7 @@ import numpy as np
 from uavguide.log.record import COMMAND_FIELDS, DIAGNOSTIC_FIELDS, STATE_FIELDS, BOOL_FIELDS, FlightLog, \
     RunRecord
 from uavguide.errors import UavguideError
+from uavguide.guidance.base import law_geometry_ned
 from uavguide.sim.build import build_law, build_model
 from uavguide.sim.model import FlightStatus
 from uavguide.types import AttitudeCommand, VehicleState
@@ -153,12 +154,7 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
             channels[name] = _columns(extras[name], ("t_s",) + tuple(fields_))
     sim_s = float(channels["state"]["t_s"][-1])
     result = RunResult(RunRecord(run_name, channels, status.value), wall_s, sim_s, rejected)
-    # 3-D laws: the flown geometry (one polyline per primitive), for metrics and plots
-    segs = law.segment_polylines() if hasattr(law, "segment_polylines") else \
-        [law.polyline_ned()] if hasattr(law, "polyline_ned") else None
-    if segs is not None:
-        result.geometry = [np.round(seg[:: max(1, len(seg) // 2000)], 3).tolist() + [np.round(seg[-1], 3).tolist()]
-                           for seg in segs]
+    result.geometry = law_geometry_ned(law)      # 3-D laws: the flown path, for metrics and plots
     return result
 
 
