@@ -15,27 +15,37 @@ from uavguide.summary import flight_summary
 
 
 KINEMATIC = {"unicycle"}   # missions on the kinematic model are not aircraft missions
+JSBSIM_MAX_AIRSPEED_M_S = 20.0   # the Paparazzi-class airframe's maximum level speed
+
+
+def _f(v, spec):
+    return "-" if v is None else format(v, spec)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--models", default="jsbsim,reduced",
                     help="comma-separated aircraft models to fly every aircraft mission on "
-                         "(a mission on the kinematic unicycle flies on that only)")
+                         "(unicycle missions fly on that only; missions faster than the JSBSim "
+                         "airframe can fly, such as the HGVF paper's 50 m/s, on their own model only)")
     ap.add_argument("--duration", type=float, help="override every mission's duration (s)")
     args = ap.parse_args()
     models = [m for m in args.models.split(",") if m]
-    print("| mission | model | status | steady cross-track RMS (m) | steady max (m) | altitude RMS (m) "
-          "| roll sat. (all / steady) | real-time factor |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| mission | law | model | status | steady cross-track RMS (m) | steady max (m) "
+          "| steady lateral / vertical RMS (m) | altitude RMS (m) | roll sat. (all / steady) "
+          "| real-time factor |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for name in list_shipped_missions():
         m = load_mission(name)
-        for model in ([m.model] if m.model in KINEMATIC else models):
+        own_only = m.model in KINEMATIC or m.airframe.airspeed_m_s > JSBSIM_MAX_AIRSPEED_M_S
+        for model in ([m.model] if own_only else models):
             s = flight_summary(fly_mission(m, SimOptions(model=model, duration_s=args.duration)))
-            print(f"| {name} | {s['model']} | {s['status']} | {s['steady_cross_track_rms_m']:.3f} | "
-                  f"{s['steady_cross_track_max_m']:.3f} | {s['altitude_rms_m']:.3f} | "
-                  f"{s['roll_cmd_saturated_fraction']:.3f} / {s['steady_roll_cmd_saturated_fraction']:.3f} | "
-                  f"{s['realtime_factor']:.0f}x |", flush=True)
+            lat_vert = (f"{_f(s.get('steady_lateral_rms_m'), '.3f')} / {_f(s.get('steady_vertical_rms_m'), '.3f')}"
+                        if "steady_lateral_rms_m" in s else "-")
+            print(f"| {name} | {s['law']} | {s['model']} | {s['status']} | {_f(s['steady_cross_track_rms_m'], '.3f')} | "
+                  f"{_f(s['steady_cross_track_max_m'], '.3f')} | {lat_vert} | {_f(s['altitude_rms_m'], '.3f')} | "
+                  f"{_f(s['roll_cmd_saturated_fraction'], '.3f')} / {_f(s['steady_roll_cmd_saturated_fraction'], '.3f')} | "
+                  f"{_f(s['realtime_factor'], '.0f')}x |", flush=True)
 
 
 if __name__ == "__main__":
