@@ -35,3 +35,22 @@ def test_open_paths_end_with_path_complete():
     assert run.status == "path_complete"
     assert run.channels["state"]["t_s"][-1] < 199      # it ended on its own
     assert run.channels["hgvf"]["active_index"][-1] == 2
+
+
+def test_cli_writes_3d_outputs_and_replots_from_the_log(tmp_path):
+    import json
+
+    from uavguide.cli.main import main
+
+    out = tmp_path / "o"
+    assert main(["sim", "hgvf_spath_jsbsim", "--out", str(out), "--no-progress"]) == 0
+    for name in ("flight.mcap", "track.png", "track3d.png", "errors.png", "attitude.png", "summary.json"):
+        assert (out / name).stat().st_size > 1000, name
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "path_complete"
+    for key in ("steady_lateral_rms_m", "steady_vertical_rms_m", "flight_path_cmd_saturated_fraction",
+                "roll_rate_rms_rad_s", "pitch_rate_rms_rad_s"):
+        assert key in s, key
+    (out / "track3d.png").unlink()
+    assert main(["plot", str(out / "flight.mcap")]) == 0
+    assert (out / "track3d.png").exists()

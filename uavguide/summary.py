@@ -78,6 +78,7 @@ def run_summary(run, path, steady_after_s: float, wall_s: float, xt: np.ndarray,
 
 WORST_MAX = ("steady_lateral_rms_m", "steady_lateral_max_m", "steady_vertical_rms_m", "steady_vertical_max_m",
              "flight_path_cmd_saturated_fraction", "steady_flight_path_cmd_saturated_fraction",
+             "roll_rate_rms_rad_s", "pitch_rate_rms_rad_s",
              "cross_track_rms_m", "cross_track_max_m", "steady_cross_track_rms_m",
              "steady_cross_track_max_m", "steady_tracking_error_max", "altitude_rms_m",
              "roll_cmd_rms_rad", "roll_cmd_saturated_fraction", "steady_roll_cmd_saturated_fraction",

@@ -110,11 +110,10 @@ def cmd_sim(args) -> int:
     summary = flight_summary(result, cross_track)
     summary["mission_file"] = str(args.mission)
     write_flight_log(result.log, out / "flight.mcap")
-    plot_all(result.log, out, cross_track)
+    figures = plot_all(result.log, out, cross_track)
     (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n")
     _print_table(summary)
-    print(f"wrote {out / 'flight.mcap'}, {out / 'track.png'}, {out / 'errors.png'}, {out / 'attitude.png'}, "
-          f"{out / 'summary.json'}")
+    print("wrote " + ", ".join(str(p) for p in [out / "flight.mcap", *figures, out / "summary.json"]))
     return EXIT_OK if summary["status"] in ("completed", "path_complete") else EXIT_FLIGHT_FAILED
 
 
