@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from enum import Enum
+from types import MappingProxyType
 from typing import Protocol
 
 from uavguide.types import AttitudeCommand, VehicleState
@@ -18,6 +19,17 @@ class FlightStatus(str, Enum):
     STALL = "stall"                          # angle of attack past stall, or airspeed far below it
     INVERTED = "inverted"                    # bank beyond 90 deg or pitch beyond 60 deg: loss of control
     ENVELOPE_EXCEEDED = "envelope_exceeded"  # left the air the mission flies in (too high or too fast)
+
+
+class NoAngleOfAttack:
+    """Defaults for the kinematic models (reduced-order, unicycle): no angle of attack, so
+    the pitch command is the flight-path command, and no extra log channels."""
+
+    pitch_offset_rad = 0.0
+    extra_channels: dict[str, tuple[str, ...]] = MappingProxyType({})  # read-only: shared by all
+
+    def extra_values(self) -> dict[str, tuple[float, ...]]:
+        return {}
 
 
 class AircraftModel(Protocol):

@@ -29,7 +29,7 @@ import math
 from dataclasses import dataclass
 
 from uavguide.commands import G_M_S2
-from uavguide.sim.model import FlightStatus
+from uavguide.sim.model import FlightStatus, NoAngleOfAttack
 from uavguide.types import AttitudeCommand, VehicleState
 
 
@@ -48,13 +48,8 @@ class ReducedParams:
     min_airspeed_m_s: float = 0.5
 
 
-class ReducedOrderModel:
+class ReducedOrderModel(NoAngleOfAttack):
     name = "reduced"
-    pitch_offset_rad = 0.0   # no angle of attack: pitch command = flight-path command
-    extra_channels: dict = {}
-
-    def extra_values(self) -> dict:
-        return {}
 
     def __init__(self, params: ReducedParams, *, north_m: float, east_m: float, altitude_m: float,
                  heading_rad: float, airspeed_m_s: float, wind_ned_m_s=(0.0, 0.0, 0.0), t0_s: float = 0.0):

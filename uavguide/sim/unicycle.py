@@ -11,17 +11,12 @@ from __future__ import annotations
 
 import math
 
-from uavguide.sim.model import FlightStatus
+from uavguide.sim.model import FlightStatus, NoAngleOfAttack
 from uavguide.types import AttitudeCommand, VehicleState
 
 
-class UnicycleModel:
+class UnicycleModel(NoAngleOfAttack):
     name = "unicycle"
-    pitch_offset_rad = 0.0   # no angle of attack: pitch command = flight-path command
-    extra_channels: dict = {}
-
-    def extra_values(self) -> dict:
-        return {}
 
     def __init__(self, *, north_m: float, east_m: float, altitude_m: float, heading_rad: float,
                  speed_m_s: float, wind_ned_m_s=(0.0, 0.0, 0.0), t0_s: float = 0.0):
