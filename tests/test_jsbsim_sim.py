@@ -106,8 +106,8 @@ def test_missing_and_malformed_models_are_clear_errors(tmp_path):
 
 
 def test_discrete_gust_and_wind_estimate_noise():
-    text = MINI.replace("east_m_s: 3}", "east_m_s: 3, estimate_noise_m_s: 0.3, gust: {start_s: 5, "
-                        "velocity_ned_m_s: [0, 0, -3], rise_s: 1, steady_s: 2, fall_s: 1}}")
+    text = MINI.replace("east_m_s: 3}", "east_m_s: 3, estimate: {noise_m_s: 0.3}, gusts: [{start_s: 5, "
+                        "velocity_ned_m_s: [0, 0, -3], rise_s: 1, steady_s: 2, fall_s: 1}]}")
     res = fly_mission(load_mission_text(text, "gust.yaml"), SimOptions(duration_s=15))
     ch = res.log.runs[0].channels
     t, wd = ch["air"]["t_s"], ch["air"]["true_wind_down_m_s"]

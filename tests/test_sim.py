@@ -13,14 +13,19 @@ from uavguide.summary import flight_summary, without_timing
 
 
 def test_seed000_sinusoid_meets_the_foundation_target():
-    """Reduced-order model, 4 m/s wind: steady cross-track RMS < 1 m, no roll saturation."""
+    """Reduced-order model, steady 4 m/s wind: steady cross-track RMS < 1 m, no roll
+    saturation; in the mission's light turbulence (the reduced model flies it too, since
+    the wind is one model for every aircraft) the RMS stays below 2 m."""
     mission = load_mission("seed000_sinusoid")
     assert mission.wind.east_m_s == 4.0 and mission.guidance.k_n == 0.006
-    s = flight_summary(fly_mission(mission, SimOptions(model="reduced")))
+    s = flight_summary(fly_mission(mission, SimOptions(model="reduced", turbulence="none")))
     assert s["status"] == "completed"
     assert s["steady_cross_track_rms_m"] < 1.0
     assert s["steady_roll_cmd_saturated_fraction"] == 0.0
     assert s["cross_track_max_m"] > 20.0, "the mission should start well off the path"
+    assert s["felt_wind_ned_m_s"] == pytest.approx([0.0, 4.0, 0.0], abs=0.05)
+    t = flight_summary(fly_mission(mission, SimOptions(model="reduced")))
+    assert t["status"] == "completed" and t["steady_cross_track_rms_m"] < 2.0
 
 
 def test_same_mission_and_seed_give_identical_summaries():

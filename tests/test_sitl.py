@@ -387,3 +387,26 @@ def test_run_sitl_serves_for_a_duration(capsys):
     assert rc == 0 and time.monotonic() - t0 < 3.0
     line = capsys.readouterr().out.strip()
     assert f"udpin:127.0.0.1:{port}" in line and "ardupilot" in line and "reduced" in line
+
+
+@pytest.mark.parametrize("model", ["jsbsim", "reduced"])
+def test_the_wind_shows_in_the_ground_velocity_over_mavlink(model):
+    """GLOBAL_POSITION_INT's ground velocity minus VFR_HUD's airspeed along the heading is the
+    mission's wind (4 m/s from the west), as a ground station would measure it."""
+    mission = load_mission("circle_wind")
+    assert mission.wind.east_m_s == 4.0 and mission.wind.north_m_s == 0.0
+    with vehicle_and_client(mission, model=model, speedup=10.0) as (vehicle, c, _):
+        c.hello()
+        for stream in (6, 11):                     # POSITION, EXTRA2 at 10 Hz
+            c.mav.request_data_stream_send(1, 1, stream, 10, 1)
+        got = c.collect(6.0, types=("GLOBAL_POSITION_INT", "VFR_HUD"))
+    felt, airspeed = [], None
+    for m in got:
+        if m.get_type() == "VFR_HUD":
+            airspeed = m.airspeed
+        elif airspeed is not None and m.hdg != 65535:
+            hdg = math.radians(m.hdg / 100.0)
+            felt.append((m.vx / 100.0 - airspeed * math.cos(hdg), m.vy / 100.0 - airspeed * math.sin(hdg)))
+    assert len(felt) > 100
+    fn, fe = (sum(f[i] for f in felt) / len(felt) for i in (0, 1))
+    assert abs(fn) < 0.4 and abs(fe - 4.0) < 0.4, (fn, fe)

@@ -6,7 +6,10 @@ min of the real-time factor).  "Steady" figures use the samples at or after
 half of the flight).  Cross-track error is the Euclidean distance to the
 nearest point of the path (``uavguide.metrics.cross_track_m``), not phi.
 ``altitude_rms_m`` is the RMS of (altitude - path altitude) over the steady
-window.  Timing fields (``realtime_factor``, ``guidance_step_us_*``) are the
+window.  ``felt_wind_ned_m_s`` is the wind the aircraft felt, averaged over the steady
+window: ground velocity (the state) minus the velocity relative to the air (the ``air``
+channel), not the model's own wind figure; ``wind_above_airspeed_fraction`` is the
+fraction of samples where the true horizontal wind was at least the airspeed.  Timing fields (``realtime_factor``, ``guidance_step_us_*``) are the
 only ones that differ between two runs of the same mission and seed.
 """
 
@@ -47,6 +50,12 @@ def run_summary(run, path, steady_after_s: float, wall_s: float, xt: np.ndarray,
     step_us = dg["guidance_step_us"][np.isfinite(dg["guidance_step_us"])]
     sim_s = float(t[-1] - t[0])
     extra = {}
+    air = run.channels.get("air")
+    if air is not None and "air_v_north_m_s" in air:
+        felt = [st[f"v_{a}_m_s"] - air[f"air_v_{a}_m_s"] for a in ("north", "east", "down")]
+        extra["felt_wind_ned_m_s"] = [_f(np.mean(f[steady])) for f in felt]
+        wind_h = np.hypot(air["true_wind_north_m_s"], air["true_wind_east_m_s"])
+        extra["wind_above_airspeed_fraction"] = _f(np.mean(wind_h >= st["airspeed_m_s"]))
     if components is not None:
         _, lat, vert = components
         extra = {
@@ -76,7 +85,7 @@ def run_summary(run, path, steady_after_s: float, wall_s: float, xt: np.ndarray,
     }
 
 
-WORST_MAX = ("steady_lateral_rms_m", "steady_lateral_max_m", "steady_vertical_rms_m", "steady_vertical_max_m",
+WORST_MAX = ("wind_above_airspeed_fraction", "steady_lateral_rms_m", "steady_lateral_max_m", "steady_vertical_rms_m", "steady_vertical_max_m",
              "flight_path_cmd_saturated_fraction", "steady_flight_path_cmd_saturated_fraction",
              "roll_rate_rms_rad_s", "pitch_rate_rms_rad_s",
              "cross_track_rms_m", "cross_track_max_m", "steady_cross_track_rms_m",
@@ -116,6 +125,8 @@ def flight_summary(result, cross_track: dict[str, np.ndarray] | None = None) -> 
             continue
         xs = [v[k] for v in vals if v.get(k) is not None]
         out[k] = max(xs) if xs else None
+    if len(vals) == 1 and "felt_wind_ned_m_s" in vals[0]:
+        out["felt_wind_ned_m_s"] = vals[0]["felt_wind_ned_m_s"]
     rtf = [v["realtime_factor"] for v in vals if v["realtime_factor"] is not None]
     total_wall = sum(r.wall_s for r in result.results)
     total_sim = sum(r.sim_s for r in result.results)

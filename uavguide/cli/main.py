@@ -198,7 +198,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--model", choices=["jsbsim", "reduced", "unicycle"],
                    help="aircraft model (default: the mission's; missions default to jsbsim)")
     s.add_argument("--turbulence", choices=["none", "light", "moderate", "severe"],
-                   help="JSBSim MIL-F-8785C turbulence intensity (default: the mission's)")
+                   help="MIL-F-8785C turbulence intensity, on every model (default: the mission's)")
     s.add_argument("--duration", type=_positive, help="flight time in seconds (default: the mission's)")
     s.add_argument("--wind", type=_wind, help="mean wind N,E[,D] in m/s (default: the mission's)")
     s.add_argument("--seed", type=_seed, help="random seed for measurement noise (default: the mission's)")

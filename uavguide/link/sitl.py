@@ -187,9 +187,7 @@ class SitlVehicle:
 
         # ---- the aircraft
         initial = next(iter(mission.initial_states_map().values()))
-        w = mission.wind
-        self.model = build_model(mission, initial, model, (w.north_m_s, w.east_m_s, w.down_m_s),
-                                 seed=mission.sim.seed if seed is None else int(seed))
+        self.model = build_model(mission, initial, model, seed=mission.sim.seed if seed is None else int(seed))
         self.rate_hz = float(mission.guidance.rate_hz)
         self._sub = mission.model_steps_per_guidance(model)
         self._dt_phys = 1.0 / (self.rate_hz * self._sub)

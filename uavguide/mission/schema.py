@@ -138,16 +138,17 @@ TURBULENCE_SEVERITY_INDEX = {"light": 1, "moderate": 3, "severe": 4}
 
 
 class Turbulence(_Model):
-    """JSBSim's own turbulence model (used by ``model: jsbsim`` only).
-
-    ``type``: none, milspec (MIL-F-8785C Dryden) or tustin (MIL-F-8785C, Tustin
-    discretisation).  ``intensity`` sets the wind speed at 20 ft (light 15 kt,
-    moderate 30 kt, severe 45 kt) unless ``windspeed_at_20ft_m_s`` is given.
+    """MIL-F-8785C turbulence, on every model: JSBSim's own (``milspec``: Dryden;
+    ``tustin``: Dryden with JSBSim's Tustin discretisation), and on the kinematic models
+    uavguide's Dryden model of the same spectra and intensities
+    (:class:`uavguide.sim.wind.DrydenTurbulence`; both types are Dryden there).
+    ``intensity`` sets the wind speed at 20 ft (light 15 kt, moderate 30 kt, severe
+    45 kt) unless ``windspeed_at_20ft_m_s`` is given.
     """
 
     type: Literal["none", "milspec", "tustin"] = "none"
     intensity: Literal["light", "moderate", "severe"] = "light"
-    windspeed_at_20ft_m_s: NonNegative | None = None
+    windspeed_at_20ft_m_s: Annotated[Num, Field(ge=0, le=50)] | None = None
 
     @property
     def w20_m_s(self) -> float:
@@ -157,7 +158,8 @@ class Turbulence(_Model):
 
 
 class Gust(_Model):
-    """One discrete (1 - cos) gust, JSBSim's cosine gust, in the local NED frame."""
+    """One discrete (1 - cos) gust in the local NED frame (JSBSim's cosine-gust shape):
+    rises over ``rise_s``, holds ``velocity_ned_m_s`` for ``steady_s``, falls over ``fall_s``."""
 
     start_s: NonNegative
     velocity_ned_m_s: tuple[Num, Num, Num]
@@ -166,19 +168,59 @@ class Gust(_Model):
     fall_s: Positive = 1.0
 
 
-class Wind(_Model):
-    """Mean wind, the velocity of the air (NED, m/s), plus JSBSim turbulence and gust.
+class Shear(_Model):
+    """How the mean wind changes with height above home (the ground): the mission's mean
+    wind is the wind at ``reference_altitude_m``.  ``power``: (h / h_ref)^exponent (1/7 over
+    open terrain); ``log``: ln(h / z0) / ln(h_ref / z0) with z0 = ``roughness_m``."""
 
-    ``estimate_noise_m_s``: standard deviation of the noise on the wind estimate
-    handed to guidance (a flight controller reports the mean wind, not the gusts).
+    profile: Literal["power", "log"] = "power"
+    reference_altitude_m: Annotated[Num, Field(gt=0, le=10000)] = 10.0
+    exponent: Annotated[Num, Field(ge=0, le=1)] = 1.0 / 7.0
+    roughness_m: Annotated[Num, Field(gt=0, le=10)] = 0.03
+
+    @model_validator(mode="after")
+    def _above_roughness(self) -> "Shear":
+        if self.profile == "log" and self.reference_altitude_m <= self.roughness_m:
+            raise FieldProblems([(("reference_altitude_m",), f"must be above roughness_m "
+                                                              f"({_num(self.roughness_m)} m) for the log profile")])
+        return self
+
+
+class WindEstimate(_Model):
+    """The wind estimate handed to guidance, modelled apart from the true wind.
+
+    Default: the true steady wind at the aircraft (mean, shear, turning; no gusts or
+    turbulence).  ``lag_s`` > 0: a first-order filter of the true wind at the aircraft
+    (gusts and turbulence included), as an EKF's estimate behaves.  ``bias_ned_m_s`` is
+    added, then Gaussian noise of ``noise_m_s`` per axis."""
+
+    noise_m_s: Annotated[Num, Field(ge=0, le=20)] = 0.0
+    bias_ned_m_s: tuple[Num, Num, Num] = (0.0, 0.0, 0.0)
+    lag_s: Annotated[Num, Field(ge=0, le=600)] = 0.0
+
+
+#: Upper bound on the number of discrete gusts in one mission.
+MAX_GUSTS = 100
+
+
+class Wind(_Model):
+    """The true wind (NED, m/s, the velocity of the air over the ground) and its estimate.
+
+    ``north_m_s``/``east_m_s``/``down_m_s``: the mean wind (at ``shear.reference_altitude_m``
+    when a shear profile is given); ``direction_rate_deg_s``: the mean wind's direction
+    turns at this rate (clockwise seen from above); ``gusts``: discrete gusts;
+    ``turbulence``: MIL-F-8785C; ``estimate``: what guidance is told.  The same wind acts
+    on every model and on the SITL vehicle (:mod:`uavguide.sim.wind`).
     """
 
     north_m_s: Num = 0.0
     east_m_s: Num = 0.0
     down_m_s: Num = 0.0
+    shear: Shear | None = None
+    direction_rate_deg_s: Annotated[Num, Field(ge=-10, le=10)] = 0.0
+    gusts: Annotated[list[Gust], Field(max_length=MAX_GUSTS)] = Field(default_factory=list)
     turbulence: Turbulence = Field(default_factory=Turbulence)
-    gust: Gust | None = None
-    estimate_noise_m_s: NonNegative = 0.0
+    estimate: WindEstimate = Field(default_factory=WindEstimate)
 
     @property
     def ned_m_s(self) -> tuple[float, float, float]:

@@ -89,9 +89,23 @@ def _start_course(prim) -> float:
     return math.atan2(t[1], t[0])
 
 
-def build_model(mission, initial, model: str, wind_ned_m_s, seed: int = 0):
+def build_wind(mission, model: str, seed: int = 0):
+    """(truth, estimator) of the mission's wind for ``model``: JSBSim flies its own
+    turbulence, so its WindModel leaves the turbulence out."""
+    from uavguide.sim.wind import wind_from_mission
+
+    dt = 1.0 / (mission.guidance.rate_hz * mission.model_steps_per_guidance(model))
+    return wind_from_mission(mission.wind, airspeed_m_s=mission.airframe.airspeed_m_s, dt_s=dt, seed=seed,
+                             with_turbulence=model != "jsbsim")
+
+
+def build_model(mission, initial, model: str, seed: int = 0):
+    """The aircraft ``model`` at ``initial``, flying in the mission's wind."""
     af = mission.airframe
     airspeed = initial.airspeed_m_s  # Mission.initial_states_map fills in the nominal airspeed
+    if model not in MODELS:
+        raise UavguideError(f"model {model!r} is not available here (available: {', '.join(MODELS)})")
+    wind, estimator = build_wind(mission, model, seed)
     if model == "reduced":
         params = ReducedParams(
             roll_limit_rad=af.roll_limit_rad, roll_rate_limit_rad_s=math.radians(af.roll_rate_limit_deg_s),
@@ -101,18 +115,14 @@ def build_model(mission, initial, model: str, wind_ned_m_s, seed: int = 0):
             airspeed_per_thrust_m_s=af.airspeed_per_thrust_m_s)
         return ReducedOrderModel(params, north_m=initial.north_m, east_m=initial.east_m,
                                  altitude_m=initial.altitude_m, heading_rad=initial.heading_rad,
-                                 airspeed_m_s=airspeed, wind_ned_m_s=wind_ned_m_s)
+                                 airspeed_m_s=airspeed, wind=wind, estimator=estimator)
     if model == "unicycle":
         return UnicycleModel(north_m=initial.north_m, east_m=initial.east_m, altitude_m=initial.altitude_m,
-                             heading_rad=initial.heading_rad, speed_m_s=airspeed, wind_ned_m_s=wind_ned_m_s)
-    if model == "jsbsim":
-        from uavguide.sim.jsbsim_model import JsbsimModel  # imports jsbsim only when used
+                             heading_rad=initial.heading_rad, speed_m_s=airspeed, wind=wind, estimator=estimator)
+    from uavguide.sim.jsbsim_model import JsbsimModel  # imports jsbsim only when used
 
-        w, h = mission.wind, mission.home
-        return JsbsimModel(north_m=initial.north_m, east_m=initial.east_m, altitude_m=initial.altitude_m,
-                           heading_rad=initial.heading_rad, airspeed_m_s=airspeed,
-                           wind_ned_m_s=wind_ned_m_s, turbulence=w.turbulence, gust=w.gust,
-                           wind_estimate_noise_m_s=w.estimate_noise_m_s,
-                           home=(h.lat_deg, h.lon_deg, h.alt_msl_m), fdm_rate_hz=mission.sim.fdm_rate_hz,
-                           seed=seed, model=af.jsbsim_model)
-    raise UavguideError(f"model {model!r} is not available here (available: {', '.join(MODELS)})")
+    h = mission.home
+    return JsbsimModel(north_m=initial.north_m, east_m=initial.east_m, altitude_m=initial.altitude_m,
+                       heading_rad=initial.heading_rad, airspeed_m_s=airspeed, wind=wind, estimator=estimator,
+                       turbulence=mission.wind.turbulence, home=(h.lat_deg, h.lon_deg, h.alt_msl_m),
+                       fdm_rate_hz=mission.sim.fdm_rate_hz, seed=seed, model=af.jsbsim_model)

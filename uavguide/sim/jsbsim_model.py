@@ -6,14 +6,24 @@ local north/east offsets from home use the meridian and prime-vertical radii of
 curvature at home (a local tangent plane: below 1 mm of error over the few km a
 mission spans).  Altitude is above home; the terrain is set at home's altitude.
 
-Start-up: air start at the mission's initial state, motor spun up with the
-airframe held, JSBSim's trim in level flight at the initial airspeed (in the mean
-wind), then the autopilot engaged on the trimmed attitude.  Turbulence and gusts
-start after trim.  The trim angle of attack is exposed as ``pitch_offset_rad`` so
-that guidance commands pitch = gamma + alpha_trim.
+Start-up: air start at the mission's initial state *in the air mass*: the wind at the
+start goes into JSBSim's initial conditions (``ic/vw-mag-fps``, ``ic/vw-dir-deg``) and
+the ground velocity is set to the airspeed along the heading plus that wind, so the
+aircraft starts at its airspeed relative to the air with no sideslip and no start-up
+transient.  (JSBSim 1.3.3's ``run_ic()`` and trim copy the *initial-condition* wind into
+``atmosphere/wind-*-fps``: a wind written there before them is silently reset to zero,
+which is why it must travel through the IC.)  Then the motor is spun up, JSBSim trims in
+level flight (``jsbsim_airframe.trim_level``), and the autopilot is engaged on the
+trimmed attitude.  Turbulence starts after trim.  The trim angle of attack is exposed as
+``pitch_offset_rad`` so that guidance commands pitch = gamma + alpha_trim.
 
-Wind handed to guidance: the *mean* wind (what a flight controller estimates),
-optionally with Gaussian estimation noise; never the instantaneous turbulence.
+Wind during flight: the mission's :class:`~uavguide.sim.wind.WindModel` without its
+turbulence (mean, shear with altitude, turning direction, gusts) is written to
+``atmosphere/wind-*-fps`` every FDM step when it varies (through cached property nodes,
+about 60 ns a write); JSBSim adds its own MIL-F-8785C turbulence on top.  The wind the
+aircraft feels is checked from the outside in the tests (ground velocity minus air
+velocity).  The wind handed to guidance is the mission's estimate model
+(:class:`~uavguide.sim.wind.WindEstimator`: the true steady wind by default).
 """
 
 from __future__ import annotations
@@ -21,12 +31,12 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import numpy as np
 
 from uavguide.errors import UavguideError
 from uavguide.sim import jsbsim_airframe as airframe
 from uavguide.sim import jsbsim_autopilot as ap
-from uavguide.sim.model import FlightStatus
+from uavguide.sim.model import AIR_FIELDS, FlightStatus
+from uavguide.sim.wind import WindEstimator, WindModel, air_velocity_ned
 from uavguide.types import AttitudeCommand, VehicleState
 
 FT = 0.3048                      # metres per foot
@@ -40,7 +50,6 @@ MAX_AIRSPEED_M_S = 40.0                # twice the maximum level speed
 MAX_BANK_RAD = math.radians(90.0)
 MAX_PITCH_RAD = math.radians(60.0)
 MAX_ALTITUDE_M = 3000.0                # above home
-GUST_FRAME_LOCAL_NED = 3               # JSBSim cosine-gust frame: local NED
 TURB_TYPE = {"none": 0, "milspec": 3, "tustin": 4}
 TURB_SEVERITY = {"light": 1, "moderate": 3, "severe": 4}
 
@@ -49,14 +58,17 @@ class JsbsimModel:
     name = "jsbsim"
     extra_channels = {
         "surfaces": ("aileron_rad", "elevator_rad", "rudder_rad", "throttle", "propeller_rpm"),
-        "air": ("alpha_rad", "beta_rad", "true_wind_north_m_s", "true_wind_east_m_s",
-                "true_wind_down_m_s"),
+        "air": AIR_FIELDS,
     }
 
     def __init__(self, *, north_m: float, east_m: float, altitude_m: float, heading_rad: float,
-                 airspeed_m_s: float, wind_ned_m_s=(0.0, 0.0, 0.0), turbulence=None, gust=None,
-                 wind_estimate_noise_m_s: float = 0.0, home=(53.2194, 6.5665, 10.0),
-                 fdm_rate_hz: float = 120.0, seed: int = 0, model: str = airframe.MODEL):
+                 airspeed_m_s: float, wind_ned_m_s=(0.0, 0.0, 0.0), turbulence=None,
+                 wind: WindModel | None = None, estimator: WindEstimator | None = None,
+                 home=(53.2194, 6.5665, 10.0), fdm_rate_hz: float = 120.0, seed: int = 0,
+                 model: str = airframe.MODEL):
+        """``wind``: the true wind without turbulence (default: constant ``wind_ned_m_s``);
+        ``turbulence``: the mission's Turbulence block, flown by JSBSim's own model;
+        ``estimator``: the wind estimate handed to guidance (default: the true steady wind)."""
         self.t_s = 0.0
         self._status: FlightStatus | None = None
         self._dt = 1.0 / fdm_rate_hz
@@ -65,25 +77,22 @@ class JsbsimModel:
         w = math.sqrt(1.0 - WGS84_E2 * math.sin(lat0) ** 2)
         self._r_north = WGS84_A_M * (1.0 - WGS84_E2) / w ** 3      # meridian radius
         self._r_east = WGS84_A_M / w * math.cos(lat0)              # prime vertical x cos(lat)
-        self.wind = tuple(float(v) for v in wind_ned_m_s)
-        self._noise = float(wind_estimate_noise_m_s)
-        self._rng = np.random.default_rng([seed, 7919])
-        self._gust = gust
-        self._gust_started = False
+        self.wind_model = wind if wind is not None else WindModel(wind_ned_m_s)
+        if self.wind_model.turbulence is not None:
+            raise UavguideError("JSBSim makes its own turbulence: build its WindModel without one")
+        self.estimator = estimator
         self._stall_s = 0.0
         self._last_cmd: AttitudeCommand | None = None
 
         self.fdm = fdm = _load(model, fdm_rate_hz)
         fdm["simulation/randomseed"] = int(seed)
         fdm["atmosphere/randomseed"] = int(seed)
-        self._set_ic(north_m, east_m, altitude_m, heading_rad, airspeed_m_s)
-        airframe.spin_up_motor(fdm)
-        self._set_ic(north_m, east_m, altitude_m, heading_rad, airspeed_m_s)
+        w0 = self.wind_model.deterministic_ned(0.0, altitude_m)
         try:
-            fdm["simulation/do_simple_trim"] = 1
+            _trim(fdm, lambda: self._set_ic(north_m, east_m, altitude_m, heading_rad, airspeed_m_s, w0))
         except Exception as exc:  # jsbsim.TrimFailureError
             raise UavguideError(f"JSBSim model {model!r} could not be trimmed at {airspeed_m_s} m/s "
-                                f"and {altitude_m} m: {exc}") from None
+                                f"and {altitude_m} m in a {math.hypot(w0[0], w0[1]):.1f} m/s wind: {exc}") from None
         self.pitch_offset_rad = fdm["aero/alpha-rad"]
         self.trim = {"alpha_rad": self.pitch_offset_rad, "pitch_rad": fdm["attitude/theta-rad"],
                      "throttle": fdm["fcs/throttle-pos-norm"],
@@ -94,39 +103,41 @@ class JsbsimModel:
             fdm["atmosphere/turb-type"] = TURB_TYPE[turbulence.type]
             fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = turbulence.w20_m_s / FT
             fdm["atmosphere/turbulence/milspec/severity"] = TURB_SEVERITY[turbulence.intensity]
-        if gust is not None:
-            vn, ve, vd = gust.velocity_ned_m_s
-            mag = math.sqrt(vn * vn + ve * ve + vd * vd)
-            fdm["atmosphere/cosine-gust/startup-duration-sec"] = gust.rise_s
-            fdm["atmosphere/cosine-gust/steady-duration-sec"] = gust.steady_s
-            fdm["atmosphere/cosine-gust/end-duration-sec"] = gust.fall_s
-            fdm["atmosphere/cosine-gust/magnitude-ft_sec"] = mag / FT
-            fdm["atmosphere/cosine-gust/frame"] = GUST_FRAME_LOCAL_NED
-            if mag > 0:
-                fdm["atmosphere/cosine-gust/X-velocity-ft_sec"] = vn / mag
-                fdm["atmosphere/cosine-gust/Y-velocity-ft_sec"] = ve / mag
-                fdm["atmosphere/cosine-gust/Z-velocity-ft_sec"] = vd / mag
+        pm = fdm.get_property_manager()
+        self._wind_nodes = tuple(pm.get_node(f"atmosphere/wind-{axis}-fps") for axis in ("north", "east", "down"))
+        self._h_node = pm.get_node("position/h-sl-meters")
+        self._set_wind(0.0)          # the vertical part (the IC carries only the horizontal one)
         self._g = fdm.get_property_value
 
     # ------------------------------------------------------------------ set-up
 
-    def _set_ic(self, north_m, east_m, altitude_m, heading_rad, airspeed_m_s) -> None:
+    def _set_ic(self, north_m, east_m, altitude_m, heading_rad, airspeed_m_s, wind_ned_m_s) -> None:
+        """Initial conditions in the air mass: the IC wind (JSBSim's ``vw-dir`` is the
+        direction the wind blows *to*, clockwise from North), then the ground velocity =
+        airspeed along the heading + wind, so the airspeed is ``airspeed_m_s`` with beta 0."""
         fdm = self.fdm
+        wn, we, _ = wind_ned_m_s
         fdm["ic/lat-geod-deg"] = self._home_lat + math.degrees(north_m / self._r_north)
         fdm["ic/long-gc-deg"] = self._home_lon + math.degrees(east_m / self._r_east)
         fdm["ic/terrain-elevation-ft"] = self._home_alt / FT
         fdm["ic/h-sl-ft"] = (self._home_alt + altitude_m) / FT
-        fdm["ic/vt-fps"] = airspeed_m_s / FT
-        fdm["ic/psi-true-deg"] = math.degrees(heading_rad)
-        fdm["ic/gamma-deg"] = 0.0
+        fdm["ic/vw-mag-fps"] = math.hypot(wn, we) / FT
+        fdm["ic/vw-dir-deg"] = math.degrees(math.atan2(we, wn))
         fdm["ic/phi-deg"] = 0.0
-        fdm["ic/beta-deg"] = 0.0
         fdm["ic/alpha-deg"] = 2.0
+        fdm["ic/psi-true-deg"] = math.degrees(heading_rad)
+        fdm["ic/vn-fps"] = (airspeed_m_s * math.cos(heading_rad) + wn) / FT
+        fdm["ic/ve-fps"] = (airspeed_m_s * math.sin(heading_rad) + we) / FT
+        fdm["ic/vd-fps"] = 0.0
         fdm["ic/p-rad_sec"] = fdm["ic/q-rad_sec"] = fdm["ic/r-rad_sec"] = 0.0
-        fdm["atmosphere/wind-north-fps"] = self.wind[0] / FT
-        fdm["atmosphere/wind-east-fps"] = self.wind[1] / FT
-        fdm["atmosphere/wind-down-fps"] = self.wind[2] / FT
         fdm.run_ic()
+
+    def _set_wind(self, t_s: float) -> None:
+        """Write the wind without turbulence at the aircraft to JSBSim (ft/s, NED)."""
+        alt = self._h_node.get_double_value() - self._home_alt
+        self.wind_now = w = self.wind_model.deterministic_ned(t_s, alt)
+        for node, v in zip(self._wind_nodes, w):
+            node.set_double_value(v / FT)
 
     # ------------------------------------------------------------- interface
 
@@ -142,10 +153,8 @@ class JsbsimModel:
             ap.set_attitude_target(fdm, cmd.roll_rad, cmd.pitch_rad, cmd.thrust, cmd.airspeed_cmd_m_s,
                                    cmd.flight_path_rad)
             self._last_cmd = cmd
-        g = self._gust
-        if g is not None and not self._gust_started and self.t_s + dt_s >= g.start_s:
-            fdm["atmosphere/cosine-gust/start"] = 1
-            self._gust_started = True
+        if not self.wind_model.is_constant:
+            self._set_wind(self.t_s)
         fdm.run()
         self.t_s += dt_s
         self._check(dt_s)
@@ -175,10 +184,9 @@ class JsbsimModel:
         g = self._g
         north = math.radians(g("position/lat-geod-deg") - self._home_lat) * self._r_north
         east = math.radians(g("position/long-gc-deg") - self._home_lon) * self._r_east
-        w = self.wind
-        if self._noise > 0:
-            dn, de, dd = self._rng.normal(0.0, self._noise, 3)
-            w = (w[0] + float(dn), w[1] + float(de), w[2] + float(dd))
+        alt = g("position/h-sl-meters") - self._home_alt
+        steady = self.wind_model.steady_ned(self.t_s, alt)
+        w = steady if self.estimator is None else self.estimator.estimate(self.t_s, steady, self.true_wind_ned())
         return VehicleState(
             self.t_s, north, east, -(g("position/h-sl-meters") - self._home_alt),
             g("velocities/v-north-fps") * FT, g("velocities/v-east-fps") * FT,
@@ -187,14 +195,42 @@ class JsbsimModel:
             g("velocities/p-rad_sec"), g("velocities/q-rad_sec"), g("velocities/r-rad_sec"),
             g("velocities/vt-fps") * FT, w[0], w[1], w[2])
 
+    def true_wind_ned(self) -> tuple[float, float, float]:
+        """JSBSim's total wind at the aircraft (turbulence included), NED, m/s."""
+        g = self._g
+        return (g("atmosphere/total-wind-north-fps") * FT, g("atmosphere/total-wind-east-fps") * FT,
+                g("atmosphere/total-wind-down-fps") * FT)
+
+    def air_velocity_ned(self) -> tuple[float, float, float]:
+        """Velocity relative to the air, NED, m/s: JSBSim's body-axis air velocity
+        (u, v, w-aero) rotated by the attitude (independent of JSBSim's wind figures)."""
+        g = self._g
+        u, v, w = g("velocities/u-aero-fps") * FT, g("velocities/v-aero-fps") * FT, g("velocities/w-aero-fps") * FT
+        va = math.sqrt(u * u + v * v + w * w)
+        if va <= 0.0:
+            return 0.0, 0.0, 0.0
+        return air_velocity_ned(va, math.atan2(w, u), math.asin(max(-1.0, min(1.0, v / va))),
+                                g("attitude/phi-rad"), g("attitude/theta-rad"), g("attitude/psi-rad"))
+
     def extra_values(self) -> dict[str, tuple[float, ...]]:
         g = self._g
         return {
             "surfaces": (g("fcs/left-aileron-pos-rad"), g("fcs/elevator-pos-rad"), g("fcs/rudder-pos-rad"),
                          g("fcs/throttle-pos-norm"), g("propulsion/engine/propeller-rpm")),
-            "air": (g("aero/alpha-rad"), g("aero/beta-rad"), g("atmosphere/total-wind-north-fps") * FT,
-                    g("atmosphere/total-wind-east-fps") * FT, g("atmosphere/total-wind-down-fps") * FT),
+            "air": (g("aero/alpha-rad"), g("aero/beta-rad")) + self.air_velocity_ned() + self.true_wind_ned(),
         }
+
+
+def _trim(fdm, set_ic) -> None:
+    """Spin up the motor and trim in level flight; ``set_ic()`` writes the ICs and runs run_ic."""
+    trim_level = getattr(airframe, "trim_level", None)
+    if trim_level is not None:
+        trim_level(fdm, set_ic)
+        return
+    set_ic()
+    airframe.spin_up_motor(fdm)
+    set_ic()
+    fdm["simulation/do_simple_trim"] = 1
 
 
 def _load(model: str, rate_hz: float):

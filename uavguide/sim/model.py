@@ -21,15 +21,20 @@ class FlightStatus(str, Enum):
     ENVELOPE_EXCEEDED = "envelope_exceeded"  # left the air the mission flies in (too high or too fast)
 
 
+#: The ``air`` log channel every model writes: angle of attack and sideslip, the velocity
+#: relative to the air (NED, m/s) and the true wind at the aircraft (NED, m/s).  The felt
+#: wind is the state's ground velocity minus the air velocity (a physics check that does
+#: not trust the model's own wind figure).
+AIR_FIELDS = ("alpha_rad", "beta_rad", "air_v_north_m_s", "air_v_east_m_s", "air_v_down_m_s",
+              "true_wind_north_m_s", "true_wind_east_m_s", "true_wind_down_m_s")
+
+
 class NoAngleOfAttack:
     """Defaults for the kinematic models (reduced-order, unicycle): no angle of attack, so
-    the pitch command is the flight-path command, and no extra log channels."""
+    the pitch command is the flight-path command; the ``air`` channel only."""
 
     pitch_offset_rad = 0.0
-    extra_channels: dict[str, tuple[str, ...]] = MappingProxyType({})  # read-only: shared by all
-
-    def extra_values(self) -> dict[str, tuple[float, ...]]:
-        return {}
+    extra_channels: dict[str, tuple[str, ...]] = MappingProxyType({"air": AIR_FIELDS})  # read-only
 
 
 class AircraftModel(Protocol):

@@ -19,8 +19,12 @@ Dynamics, with the commands held over a step:
               or va_eq = airspeed command when thrust is left to the autopilot
   n_dot = va cos(gamma) cos(psi) + w_n,  e_dot = va cos(gamma) sin(psi) + w_e,
   h_dot = va sin(gamma) - w_d
-Integrated by classical RK4 at a fixed step; limits are applied on the commands
-and, after each step, on the states.  Deterministic: no randomness, no clock.
+The wind w is the mission's :class:`~uavguide.sim.wind.WindModel` (mean, shear, turning
+direction, gusts, Dryden turbulence), evaluated at the aircraft at the start of each
+step and held over it; the aircraft flies in the air mass (its airspeed is relative
+to the air from the first step).  Integrated by classical RK4 at a fixed step; limits
+are applied on the commands and, after each step, on the states.  Deterministic: no
+clock, and the turbulence and estimate noise are seeded.
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ from dataclasses import dataclass
 
 from uavguide.commands import G_M_S2
 from uavguide.sim.model import FlightStatus, NoAngleOfAttack
+from uavguide.sim.wind import WindEstimator, WindModel
 from uavguide.types import AttitudeCommand, VehicleState
 
 
@@ -52,14 +57,21 @@ class ReducedOrderModel(NoAngleOfAttack):
     name = "reduced"
 
     def __init__(self, params: ReducedParams, *, north_m: float, east_m: float, altitude_m: float,
-                 heading_rad: float, airspeed_m_s: float, wind_ned_m_s=(0.0, 0.0, 0.0), t0_s: float = 0.0):
+                 heading_rad: float, airspeed_m_s: float, wind_ned_m_s=(0.0, 0.0, 0.0), t0_s: float = 0.0,
+                 wind: WindModel | None = None, estimator: WindEstimator | None = None):
         self.p = params
         self.t_s = t0_s
         self.x = [north_m, east_m, altitude_m, heading_rad, 0.0, 0.0, 0.0, airspeed_m_s]
-        self.wind = tuple(float(w) for w in wind_ned_m_s)
+        self.wind_model = wind if wind is not None else WindModel(wind_ned_m_s)
+        self.estimator = estimator
         self._status: FlightStatus | None = None
-        self._wn, self._we, self._wd = self.wind
+        self._wn, self._we, self._wd = self.wind_model.velocity_ned(t0_s, north_m, east_m, -altitude_m)
         self._cmd = (0.0, 0.0, airspeed_m_s)
+
+    @property
+    def wind(self) -> tuple[float, float, float]:
+        """The true wind (NED, m/s) acting on the aircraft now."""
+        return self._wn, self._we, self._wd
 
     @property
     def status(self) -> FlightStatus | None:
@@ -74,6 +86,8 @@ class ReducedOrderModel(NoAngleOfAttack):
         else:
             va_eq = cmd.airspeed_cmd_m_s
         n, e, h, psi, phi, pr, gamma, va = self.x
+        if not self.wind_model.is_constant:
+            self._wn, self._we, self._wd = self.wind_model.velocity_ned(self.t_s, n, e, -h)
         # Classical RK4 of the module docstring's equations.  Position does not feed
         # back into the derivatives, so only attitude/speed need stage values.
         g = G_M_S2
@@ -120,6 +134,8 @@ class ReducedOrderModel(NoAngleOfAttack):
         gamma_rate = p.flight_path_gain_1_s * (self._cmd[1] - gamma)
         cg = math.cos(gamma)
         w = self.wind
+        est = w if self.estimator is None else self.estimator.estimate(
+            self.t_s, self.wind_model.steady_ned(self.t_s, h), w)
         return VehicleState(
             t_s=self.t_s, north_m=n, east_m=e, down_m=-h,
             v_north_m_s=va * cg * math.cos(psi) + w[0], v_east_m_s=va * cg * math.sin(psi) + w[1],
@@ -127,4 +143,10 @@ class ReducedOrderModel(NoAngleOfAttack):
             roll_rad=phi, pitch_rad=gamma, yaw_rad=psi,
             # Euler-angle rates stand in for body rates (the model has no body axes)
             roll_rate_rad_s=pr, pitch_rate_rad_s=gamma_rate, yaw_rate_rad_s=yaw_rate,
-            airspeed_m_s=va, wind_north_m_s=w[0], wind_east_m_s=w[1], wind_down_m_s=w[2])
+            airspeed_m_s=va, wind_north_m_s=est[0], wind_east_m_s=est[1], wind_down_m_s=est[2])
+
+    def extra_values(self) -> dict[str, tuple[float, ...]]:
+        n, e, h, psi, phi, pr, gamma, va = self.x
+        cg = math.cos(gamma)
+        return {"air": (0.0, 0.0, va * cg * math.cos(psi), va * cg * math.sin(psi), -va * math.sin(gamma))
+                + self.wind}

@@ -74,10 +74,10 @@ def _noisy(state: VehicleState, rng: np.random.Generator, pos_m: float, vel_m_s:
 
 
 def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
-            wind_ned_m_s, seed: int, run_index: int = 0,
+            seed: int, run_index: int = 0,
             progress: Callable[[int], None] | None = None) -> RunResult:
-    """Fly one initial state; returns the record and its cost."""
-    aircraft = build_model(mission, initial, model, wind_ned_m_s, seed=(seed * 1009 + run_index) % 2147483647)
+    """Fly one initial state in the mission's wind; returns the record and its cost."""
+    aircraft = build_model(mission, initial, model, seed=(seed * 1009 + run_index) % 2147483647)
     law = build_law(mission, aircraft.pitch_offset_rad, initial)
     rate = mission.guidance.rate_hz
     sub = mission.model_steps_per_guidance(model)
@@ -168,8 +168,11 @@ def fly_mission(mission, opts: SimOptions = SimOptions(), progress_factory=None)
     """Fly every initial state of the mission; returns the FlightLog and per-run costs."""
     model = opts.model or mission.model
     duration = opts.duration_s if opts.duration_s is not None else mission.sim.duration_s
-    w = mission.wind
-    wind = opts.wind_ned_m_s if opts.wind_ned_m_s is not None else (w.north_m_s, w.east_m_s, w.down_m_s)
+    if opts.wind_ned_m_s is not None:           # --wind replaces the mission's mean wind
+        wn, we, wd = (float(v) for v in opts.wind_ned_m_s)
+        mission = mission.model_copy(update={"wind": mission.wind.model_copy(
+            update={"north_m_s": wn, "east_m_s": we, "down_m_s": wd})})
+    wind = mission.wind.ned_m_s
     seed = opts.seed if opts.seed is not None else mission.sim.seed
     if opts.turbulence is not None:
         turb = mission.wind.turbulence.model_copy(update=(
@@ -198,7 +201,7 @@ def fly_mission(mission, opts: SimOptions = SimOptions(), progress_factory=None)
     result = FlightResult(flight)
     for i, (name, init) in enumerate(mission.initial_states_map().items()):
         cb = progress_factory(name, int(round(duration * mission.guidance.rate_hz))) if progress_factory else None
-        r = fly_run(mission, name, init, model=model, duration_s=duration, wind_ned_m_s=wind, seed=seed,
+        r = fly_run(mission, name, init, model=model, duration_s=duration, seed=seed,
                     run_index=i, progress=cb)
         flight.runs.append(r.record)
         result.results.append(r)
