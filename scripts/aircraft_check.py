@@ -3,11 +3,12 @@
 
 Usage: python scripts/aircraft_check.py [--speed 11.5] [--alt 100]
 
-Prints the trim (alpha, elevator, throttle), the static-stability signs measured on the
-loaded model (Cm_alpha < 0, Cn_beta > 0), how many steps per second the model runs
-from Python (10 s of flight at 120 Hz) and the linear modes near trim (JSBSim's
-FGLinearization; the plausibility notes are informational). Exits non-zero if a trim or
-static-stability check fails.
+Prints the propeller + rotor inertia measured on the loaded model, the trim (trim_level:
+alpha, elevator, throttle), the static-stability signs measured on the loaded model
+(Cm_alpha < 0, Cn_beta > 0), how many steps per second the model runs from Python (10 s of
+flight at 120 Hz) and the linear modes near trim (numerical linearisation about the trim; the
+plausibility notes are informational). Exits non-zero if a trim or static-stability check
+fails.
 """
 
 from __future__ import annotations
@@ -17,8 +18,9 @@ import sys
 import time
 
 from uavguide.sim.jsbsim_airframe import (FT, MODEL, RATE_HZ, aircraft_dir, bare_airframe,
-                                         format_modes, init_level, linear_modes, load,
-                                         static_derivatives, trim)
+                                         format_modes, level_ic, linear_modes, load,
+                                         propeller_inertia_kg_m2, static_derivatives,
+                                         trim_level)
 
 # Plausible figures for a ~1 kg fixed-wing (informational, printed next to the table).
 PLAUSIBLE = {
@@ -37,10 +39,9 @@ PLAUSIBLE = {
 def print_modes(speed: float, alt: float) -> None:
     fdm = load()
     bare_airframe(fdm)
-    init_level(fdm, speed, alt)
-    trim(fdm)
+    trim_level(fdm, level_ic(fdm, speed, alt))
     modes = linear_modes(fdm)
-    print(f"linear modes near trim ({speed:g} m/s, {alt:g} m; JSBSim FGLinearization, "
+    print(f"linear modes near trim ({speed:g} m/s, {alt:g} m; numerical linearisation, "
           f"lon = longitudinal share of the eigenvector):")
     print(format_modes(modes))
     found = {m["mode"]: m for m in modes}
@@ -67,10 +68,9 @@ def main(argv=None) -> int:
     fdm = load()
     bare_airframe(fdm)
     print(f"model: {aircraft_dir() / MODEL / (MODEL + '.xml')}")
-    init_level(fdm, args.speed, args.alt)
     try:
-        t = trim(fdm)
-    except Exception as exc:  # jsbsim.TrimFailureError
+        t = trim_level(fdm, level_ic(fdm, args.speed, args.alt))
+    except Exception as exc:  # RuntimeError from trim_level
         print(f"TRIM FAILED: {exc}")
         return 1
     print(
@@ -79,6 +79,8 @@ def main(argv=None) -> int:
         f"(aileron {t['aileron_deg']:.3f} deg, rudder {t['rudder_deg']:.3f} deg, "
         f"prop {t['rpm']:.0f} rpm)"
     )
+    print(f"propeller + rotor inertia (measured on the loaded model): "
+          f"{propeller_inertia_kg_m2(fdm):.3g} kg m^2")
     # Free flight from trim; 10 s at 120 Hz, also timed.
     h0, v0 = t["alt_m"], t["airspeed_m_s"]
     t_start = fdm["simulation/sim-time-sec"]

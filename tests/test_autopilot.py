@@ -11,7 +11,8 @@ import pytest
 jsbsim = pytest.importorskip("jsbsim")
 
 from uavguide.sim import jsbsim_autopilot as ap
-from uavguide.sim.jsbsim_airframe import FT, aircraft_dir, MODEL, init_level, load, trim
+from uavguide.sim.jsbsim_airframe import FT, aircraft_dir, MODEL, init_level, level_ic, load, \
+    trim, trim_level
 
 V0 = 11.5
 H0 = 100.0
@@ -103,3 +104,23 @@ def test_outputs_are_clipped_and_integrators_reset_on_request():
     fdm.run()
     assert all(fdm[k] == 0.0 for k in ap.INTEGRATORS)
     assert fdm[ap.RESET_INTEGRATORS] == 0.0                 # a one-step request
+
+
+def test_trim_level_disengages_the_autopilot_and_it_holds_a_trim_made_in_a_crosswind():
+    """trim_level trims the bare airframe (an engaged autopilot is disengaged), keeps an
+    8 m/s crosswind, and the autopilot engaged on that trim holds it: wings level, altitude and
+    airspeed through the air mass."""
+    fdm = load()
+    fdm["ap/engage"] = 1.0
+    trim_level(fdm, level_ic(fdm, V0, H0, heading_deg=30.0, wind_ne_m_s=(-4.0, 6.93)))
+    assert fdm["ap/engage"] == 0.0
+    ap.engage(fdm, True)
+    ap.set_attitude_target(fdm, 0.0, fdm["attitude/theta-rad"], None, V0, 0.0)
+    h0 = fdm["position/h-sl-meters"]
+    o = _run(fdm, 20.0, ("position/h-sl-meters", "velocities/vt-fps", "attitude/phi-rad",
+                         "atmosphere/wind-east-fps"))
+    assert max(abs(h - h0) for h in o["position/h-sl-meters"]) < 0.5
+    assert max(abs(v * FT - V0) for v in o["velocities/vt-fps"]) < 0.1
+    assert max(abs(p) for p in o["attitude/phi-rad"]) < math.radians(0.5)
+    assert all(w * FT == pytest.approx(6.93, abs=1e-9) for w in o["atmosphere/wind-east-fps"])
+

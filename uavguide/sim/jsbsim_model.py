@@ -89,7 +89,7 @@ class JsbsimModel:
         fdm["atmosphere/randomseed"] = int(seed)
         w0 = self.wind_model.deterministic_ned(0.0, altitude_m)
         try:
-            _trim(fdm, lambda: self._set_ic(north_m, east_m, altitude_m, heading_rad, airspeed_m_s, w0))
+            airframe.trim_level(fdm, lambda: self._set_ic(north_m, east_m, altitude_m, heading_rad, airspeed_m_s, w0))
         except Exception as exc:  # jsbsim.TrimFailureError
             raise UavguideError(f"JSBSim model {model!r} could not be trimmed at {airspeed_m_s} m/s "
                                 f"and {altitude_m} m in a {math.hypot(w0[0], w0[1]):.1f} m/s wind: {exc}") from None
@@ -219,18 +219,6 @@ class JsbsimModel:
                          g("fcs/throttle-pos-norm"), g("propulsion/engine/propeller-rpm")),
             "air": (g("aero/alpha-rad"), g("aero/beta-rad")) + self.air_velocity_ned() + self.true_wind_ned(),
         }
-
-
-def _trim(fdm, set_ic) -> None:
-    """Spin up the motor and trim in level flight; ``set_ic()`` writes the ICs and runs run_ic."""
-    trim_level = getattr(airframe, "trim_level", None)
-    if trim_level is not None:
-        trim_level(fdm, set_ic)
-        return
-    set_ic()
-    airframe.spin_up_motor(fdm)
-    set_ic()
-    fdm["simulation/do_simple_trim"] = 1
 
 
 def _load(model: str, rate_hz: float):

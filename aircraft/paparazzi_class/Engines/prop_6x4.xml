@@ -3,9 +3,13 @@
      C_T: 0.078 at J = 0 falling linearly to 0 at J = 0.97 (REFERENCE.md section 7);
      beyond that, windmilling values are an assumption.
      C_P: 0.090 at J = 0 (REFERENCE.md section 7); the fall with J is an assumption
-     (see ../FIGURES.md). -->
+     (see ../FIGURES.md).
+     ixx: polar inertia of everything that turns, propeller 1.4e-5 (a 10 g two-blade 6x4:
+     8 g of tapered blades + a 2 g hub) + motor rotor 0.3e-5 (outrunner bell); derivation in
+     ../FIGURES.md. JSBSim's own trim cannot settle a propeller this light; trim with
+     uavguide.sim.jsbsim_airframe.trim_level. -->
 <propeller name="prop_6x4">
-  <ixx unit="KG*M2"> 2.5e-4 </ixx>
+  <ixx unit="KG*M2"> 1.7e-5 </ixx>
   <diameter unit="M"> 0.1524 </diameter>
   <numblades> 2 </numblades>
   <gearratio> 1.0 </gearratio>
