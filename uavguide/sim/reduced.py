@@ -64,6 +64,10 @@ class ReducedOrderModel(NoAngleOfAttack):
         self.x = [north_m, east_m, altitude_m, heading_rad, 0.0, 0.0, 0.0, airspeed_m_s]
         self.wind_model = wind if wind is not None else WindModel(wind_ned_m_s)
         self.estimator = estimator
+        # the estimate when it needs no computing: None (call the estimator), else a vector
+        # (a true estimate of a constant steady wind is that wind)
+        self._fixed_estimate = None if estimator is None or not estimator.is_truth \
+            or not self.wind_model.steady_is_constant else self.wind_model.mean_ned_m_s
         self._status: FlightStatus | None = None
         self._wn, self._we, self._wd = self.wind_model.velocity_ned(t0_s, north_m, east_m, -altitude_m)
         self._cmd = (0.0, 0.0, airspeed_m_s)
@@ -97,19 +101,36 @@ class ReducedOrderModel(NoAngleOfAttack):
         cos, sin, tan = math.cos, math.sin, math.tan
         h2 = 0.5 * dt_s
 
-        def stage(psi_, phi_, pr_, gam_, va_):
-            vg = va_ * cos(gam_)
-            return (vg * cos(psi_) + wn, vg * sin(psi_) + we, va_ * sin(gam_) - wd,
-                    g * tan(phi_) / (va_ if va_ > vmin else vmin), pr_,
-                    kp * (phi_c - phi_) - kd * pr_, kg * (gamma_c - gam_), kv * (va_eq - va_))
+        # The four stages written out (no calls: this is the simulator's hot path).
+        # Stage i evaluates the derivatives at (psi, phi, p, gamma, va) + c_i k_{i-1}.
+        vg = va * cos(gamma)
+        n1, e1, h1 = vg * cos(psi) + wn, vg * sin(psi) + we, va * sin(gamma) - wd
+        s1 = g * tan(phi) / (va if va > vmin else vmin)
+        f1, p1, g1, v1 = pr, kp * (phi_c - phi) - kd * pr, kg * (gamma_c - gamma), kv * (va_eq - va)
 
-        k1 = stage(psi, phi, pr, gamma, va)
-        k2 = stage(psi + h2 * k1[3], phi + h2 * k1[4], pr + h2 * k1[5], gamma + h2 * k1[6], va + h2 * k1[7])
-        k3 = stage(psi + h2 * k2[3], phi + h2 * k2[4], pr + h2 * k2[5], gamma + h2 * k2[6], va + h2 * k2[7])
-        k4 = stage(psi + dt_s * k3[3], phi + dt_s * k3[4], pr + dt_s * k3[5], gamma + dt_s * k3[6],
-                   va + dt_s * k3[7])
+        ps, ph, pq, ga, vv = psi + h2 * s1, phi + h2 * f1, pr + h2 * p1, gamma + h2 * g1, va + h2 * v1
+        vg = vv * cos(ga)
+        n2, e2, h2_ = vg * cos(ps) + wn, vg * sin(ps) + we, vv * sin(ga) - wd
+        s2 = g * tan(ph) / (vv if vv > vmin else vmin)
+        f2, p2, g2, v2 = pq, kp * (phi_c - ph) - kd * pq, kg * (gamma_c - ga), kv * (va_eq - vv)
+
+        ps, ph, pq, ga, vv = psi + h2 * s2, phi + h2 * f2, pr + h2 * p2, gamma + h2 * g2, va + h2 * v2
+        vg = vv * cos(ga)
+        n3, e3, h3 = vg * cos(ps) + wn, vg * sin(ps) + we, vv * sin(ga) - wd
+        s3 = g * tan(ph) / (vv if vv > vmin else vmin)
+        f3, p3, g3, v3 = pq, kp * (phi_c - ph) - kd * pq, kg * (gamma_c - ga), kv * (va_eq - vv)
+
+        ps, ph, pq, ga, vv = psi + dt_s * s3, phi + dt_s * f3, pr + dt_s * p3, gamma + dt_s * g3, va + dt_s * v3
+        vg = vv * cos(ga)
+        n4, e4, h4 = vg * cos(ps) + wn, vg * sin(ps) + we, vv * sin(ga) - wd
+        s4 = g * tan(ph) / (vv if vv > vmin else vmin)
+        f4, p4, g4, v4 = pq, kp * (phi_c - ph) - kd * pq, kg * (gamma_c - ga), kv * (va_eq - vv)
+
         h6 = dt_s / 6.0
-        xn = [a + h6 * (b + 2.0 * c + 2.0 * d + q) for a, b, c, d, q in zip(self.x, k1, k2, k3, k4)]
+        xn = [n + h6 * (n1 + 2.0 * n2 + 2.0 * n3 + n4), e + h6 * (e1 + 2.0 * e2 + 2.0 * e3 + e4),
+              h + h6 * (h1 + 2.0 * h2_ + 2.0 * h3 + h4), psi + h6 * (s1 + 2.0 * s2 + 2.0 * s3 + s4),
+              phi + h6 * (f1 + 2.0 * f2 + 2.0 * f3 + f4), pr + h6 * (p1 + 2.0 * p2 + 2.0 * p3 + p4),
+              gamma + h6 * (g1 + 2.0 * g2 + 2.0 * g3 + g4), va + h6 * (v1 + 2.0 * v2 + 2.0 * v3 + v4)]
         # state limits: roll rate, roll, flight-path angle
         rr = p.roll_rate_limit_rad_s
         xn[5] = max(-rr, min(rr, xn[5]))
@@ -134,8 +155,10 @@ class ReducedOrderModel(NoAngleOfAttack):
         gamma_rate = p.flight_path_gain_1_s * (self._cmd[1] - gamma)
         cg = math.cos(gamma)
         w = self.wind
-        est = w if self.estimator is None else self.estimator.estimate(
-            self.t_s, self.wind_model.steady_ned(self.t_s, h), w)
+        est = self._fixed_estimate
+        if est is None:
+            est = w if self.estimator is None else self.estimator.estimate(
+                self.t_s, self.wind_model.steady_ned(self.t_s, h), w)
         return VehicleState(
             t_s=self.t_s, north_m=n, east_m=e, down_m=-h,
             v_north_m_s=va * cg * math.cos(psi) + w[0], v_east_m_s=va * cg * math.sin(psi) + w[1],

@@ -30,6 +30,10 @@ class UnicycleModel(NoAngleOfAttack):
         self.s = speed_m_s
         self.wind_model = wind if wind is not None else WindModel(wind_ned_m_s)
         self.estimator = estimator
+        # the estimate when it needs no computing: None (call the estimator), else a vector
+        # (a true estimate of a constant steady wind is that wind)
+        self._fixed_estimate = None if estimator is None or not estimator.is_truth \
+            or not self.wind_model.steady_is_constant else self.wind_model.mean_ned_m_s
         #: the true wind (NED, m/s) acting now
         self.wind = self.wind_model.velocity_ned(t0_s, north_m, east_m, -altitude_m)
         self.u = 0.0
@@ -60,8 +64,10 @@ class UnicycleModel(NoAngleOfAttack):
 
     def state(self) -> VehicleState:
         a, s, w = self.alpha, self.s, self.wind
-        est = w if self.estimator is None else self.estimator.estimate(
-            self.t_s, self.wind_model.steady_ned(self.t_s, self.h), w)
+        est = self._fixed_estimate
+        if est is None:
+            est = w if self.estimator is None else self.estimator.estimate(
+                self.t_s, self.wind_model.steady_ned(self.t_s, self.h), w)
         return VehicleState(
             t_s=self.t_s, north_m=self.n, east_m=self.e, down_m=-self.h,
             v_north_m_s=s * math.cos(a) + w[0], v_east_m_s=s * math.sin(a) + w[1], v_down_m_s=0.0,

@@ -97,6 +97,21 @@ class Shear:
         return math.log(h / z0) / math.log(self.reference_altitude_m / z0) if h > z0 else 0.0
 
 
+def _first_order_block(a: float, b: float, u: np.ndarray, y0: float) -> np.ndarray:
+    """y_k = a y_{k-1} + b u_k over a block (y_{-1} = y0), vectorised: within chunks short
+    enough that a^-m stays below e^20, y_k = a^k (a y0 + b sum_j<=k a^-j u_j)."""
+    n = len(u)
+    out = np.empty(n)
+    m = n if a >= 1.0 else max(1, min(n, int(20.0 / -math.log(a))))
+    for start in range(0, n, m):
+        seg = u[start:start + m]
+        p = a ** np.arange(len(seg))
+        y = p * (a * y0 + b * np.cumsum(seg / p))
+        out[start:start + m] = y
+        y0 = float(y[-1])
+    return out
+
+
 class DrydenTurbulence:
     """MIL-F-8785C low-altitude Dryden turbulence, as a time series at the aircraft.
 
@@ -106,10 +121,16 @@ class DrydenTurbulence:
     L_w = h, L_u = L_v = h / (0.177 + 0.000823 h)^1.2, and the forming filters (V the
     airspeed; Taylor's frozen field, the aircraft flies through it at V):
     H_u(s) ~ 1 / (1 + T_u s),  H_v,w(s) ~ (1 + sqrt(3) T s) / (1 + T s)^2,  T = L / V.
-    Each filter is discretised exactly (zero-order hold of the state, the driving white
-    noise integrated exactly: Van Loan), and its output scaled so that the discrete
-    process has the standard deviation sigma exactly.  Components: u along the mean
-    wind's direction (North when calm), v 90 deg clockwise of it, w down.
+    u is discretised exactly (a first-order Gauss-Markov process, a = exp(-dt / T_u)).
+    v and w use the partial fractions (1 + sqrt(3) T s) / (1 + T s)^2 =
+    sqrt(3) F + (1 - sqrt(3)) F^2 with F = 1 / (1 + T s), each F a first-order step
+    x_k = a x_{k-1} + (1 - a) in_k; their spectra match Dryden's well below the Nyquist
+    frequency.  Each output is scaled so that the discrete process has the standard
+    deviation sigma exactly (from the filter's impulse response), and it starts from its
+    stationary distribution (a burn-in of 20 correlation times, discarded).  The series
+    is made in blocks of ``_NOISE_BLOCK`` steps with numpy, so a step costs a list
+    look-up.  Components: u along the mean wind's direction (North when calm), v 90 deg
+    clockwise of it, w down.
     """
 
     def __init__(self, w20_m_s: float, airspeed_m_s: float, dt_s: float, seed: int = 0):
@@ -119,15 +140,14 @@ class DrydenTurbulence:
         self.airspeed_m_s = float(airspeed_m_s)
         self.dt_s = float(dt_s)
         self._rng = np.random.default_rng([int(seed), 104729])
-        self._noise = np.empty(0)
-        self._ni = 0
-        self._x = [0.0, 0.0, 0.0, 0.0, 0.0]      # u; v1, v2; w1, w2
+        self._coef: tuple = ()
+        self._x: list[float] | None = None   # u; v: F, F^2; w: F, F^2 (filter states)
+        self._block: list[tuple[float, float, float]] = []
+        self._i = 0                          # index in the block of the value at self.t_s
         self._altitude_m = math.nan
-        self._started = False
         self.t_s = 0.0
         self.value_uvw = (0.0, 0.0, 0.0)
 
-    # ------------------------------------------------------------- scales
     @staticmethod
     def scales(w20_m_s: float, altitude_m: float) -> tuple[float, float, float, float]:
         """(sigma_uv_m_s, sigma_w_m_s, L_uv_m, L_w_m) at ``altitude_m`` above ground."""
@@ -136,79 +156,72 @@ class DrydenTurbulence:
         sigma_w = 0.1 * w20_m_s
         return sigma_w / k ** 0.4, sigma_w, h / k ** 1.2 * FT, h * FT
 
-    def _configure(self, altitude_m: float) -> None:
-        from scipy.linalg import cholesky, expm, solve_discrete_lyapunov
+    @staticmethod
+    def _second_order_gain(a: float) -> float:
+        """1 / std of sqrt(3) F + (1 - sqrt(3)) F^2 driven by unit white noise."""
+        n = int(60.0 / max(1.0 - a, 1e-9)) + 10
+        k = np.arange(n, dtype=float)
+        h1 = (1.0 - a) * a ** k                                   # impulse response of F
+        h2 = (1.0 - a) ** 2 * (k + 1.0) * a ** k                  # ... of F^2 (one step later)
+        h = math.sqrt(3.0) * h1 + (1.0 - math.sqrt(3.0)) * np.concatenate(([0.0], h2[:-1]))
+        return 1.0 / math.sqrt(float(np.dot(h, h)))
 
+    def _configure(self, altitude_m: float) -> None:
         s_uv, s_w, l_uv, l_w = self.scales(self.w20_m_s, altitude_m)
         v, dt = self.airspeed_m_s, self.dt_s
-        self._a_u = math.exp(-v * dt / l_uv)
-        self._b_u = s_uv * math.sqrt(1.0 - self._a_u ** 2)
-        self._second = []
+        a_u = math.exp(-v * dt / l_uv)
+        coef = [(a_u, s_uv * math.sqrt(1.0 - a_u * a_u))]
         for sigma, length in ((s_uv, l_uv), (s_w, l_w)):
-            T = length / v
-            A = np.array([[0.0, 1.0], [-1.0 / T ** 2, -2.0 / T]])
-            B = np.array([[0.0], [1.0 / T ** 2]])
-            # Van Loan: exp([[-A, B B^T], [0, A^T]] dt) gives Ad and the noise covariance Qd
-            M = np.zeros((4, 4))
-            M[:2, :2], M[:2, 2:], M[2:, 2:] = -A, B @ B.T, A.T
-            E = expm(M * dt)
-            Ad = E[2:, 2:].T
-            Qd = Ad @ E[:2, 2:]
-            Qd = 0.5 * (Qd + Qd.T)
-            P = solve_discrete_lyapunov(Ad, Qd)
-            C = np.array([1.0, math.sqrt(3.0) * T])
-            scale = sigma / math.sqrt(float(C @ P @ C)) if sigma > 0 else 0.0
-            try:
-                Lq = cholesky(Qd + 1e-18 * np.eye(2), lower=True)
-            except np.linalg.LinAlgError:
-                w, V = np.linalg.eigh(Qd)
-                Lq = V @ np.diag(np.sqrt(np.clip(w, 0, None)))
-            self._second.append((tuple(Ad.ravel()), tuple(Lq.ravel()), C[0] * scale, C[1] * scale,
-                                 P))
-        if not self._started:          # start from the stationary distribution (no warm-up)
-            self._started = True
-            self._x[0] = s_uv * self._gauss()
-            for i, (_, _, _, _, P) in enumerate(self._second):
-                Lp = np.linalg.cholesky(P + 1e-18 * np.eye(2))
-                z = Lp @ np.array([self._gauss(), self._gauss()])
-                self._x[1 + 2 * i], self._x[2 + 2 * i] = float(z[0]), float(z[1])
+            a = math.exp(-v * dt / length)
+            coef.append((a, sigma * self._second_order_gain(a)))
+        self._coef = tuple(coef)
         self._altitude_m = altitude_m
-        self.value_uvw = self._output()
+        if self._x is None:                      # burn in to the stationary distribution
+            self._x = [0.0] * 5
+            n = int(20.0 * max(l_uv, l_w) / v / dt) + 10
+            while n > 0:
+                self._generate(min(n, _NOISE_BLOCK))
+                n -= _NOISE_BLOCK
+        self._block = self._generate(_NOISE_BLOCK)
+        self._i = 0
 
-    def _gauss(self) -> float:
-        if self._ni >= len(self._noise):
-            self._noise = self._rng.standard_normal(_NOISE_BLOCK)
-            self._ni = 0
-        z = self._noise[self._ni]
-        self._ni += 1
-        return float(z)
-
-    def _output(self) -> tuple[float, float, float]:
+    def _generate(self, n: int) -> list[tuple[float, float, float]]:
+        """The next n values, advancing the filter states."""
         x = self._x
-        (_, _, cv1, cv2, _), (_, _, cw1, cw2, _) = self._second
-        return (x[0], cv1 * x[1] + cv2 * x[2], cw1 * x[3] + cw2 * x[4])
-
-    def _advance_one(self) -> None:
-        x = self._x
-        x[0] = self._a_u * x[0] + self._b_u * self._gauss()
-        for i, (ad, lq, _, _, _) in enumerate(self._second):
-            j = 1 + 2 * i
-            x1, x2 = x[j], x[j + 1]
-            n1, n2 = self._gauss(), self._gauss()
-            x[j] = ad[0] * x1 + ad[1] * x2 + lq[0] * n1 + lq[1] * n2
-            x[j + 1] = ad[2] * x1 + ad[3] * x2 + lq[2] * n1 + lq[3] * n2
+        (a_u, b_u), (a_v, g_v), (a_w, g_w) = self._coef
+        noise = self._rng.standard_normal((3, n))
+        u = _first_order_block(a_u, b_u, noise[0], x[0])
+        cols = [u]
+        x[0] = float(u[-1])
+        r3 = math.sqrt(3.0)
+        for j, (a, g) in ((1, (a_v, g_v)), (3, (a_w, g_w))):
+            f1 = _first_order_block(a, 1.0 - a, noise[(j + 1) // 2], x[j])
+            f2 = _first_order_block(a, 1.0 - a, np.concatenate(([x[j]], f1[:-1])), x[j + 1])
+            x[j], x[j + 1] = float(f1[-1]), float(f2[-1])
+            cols.append(g * (r3 * f1 + (1.0 - r3) * f2))
+        return list(zip(*(c.tolist() for c in cols)))
 
     def at(self, t_s: float, altitude_m: float) -> tuple[float, float, float]:
         """(u, v, w) turbulence (m/s) at ``t_s``: the process is advanced in steps of
         ``dt_s`` up to ``t_s`` (held between steps; time never runs backwards)."""
-        if not self._started or abs(altitude_m - self._altitude_m) > DRYDEN_RESCALE_M:
+        if self._x is None:
             self._configure(altitude_m)
+            self.value_uvw = self._block[0]
         n = int((t_s - self.t_s) / self.dt_s + 1e-9)
         if n > 0:
-            for _ in range(n):
-                self._advance_one()
+            if abs(altitude_m - self._altitude_m) > DRYDEN_RESCALE_M:
+                # new scales: the rest of the block is remade from the filters' state at
+                # the end of the block (statistically the same process, new scales)
+                self._configure(altitude_m)
+                n -= 1
+                self.t_s += self.dt_s
+            i = self._i + n
+            while i >= len(self._block):
+                i -= len(self._block)
+                self._block = self._generate(_NOISE_BLOCK)
+            self._i = i
             self.t_s += n * self.dt_s
-            self.value_uvw = self._output()
+            self.value_uvw = self._block[i]
         return self.value_uvw
 
 
@@ -225,8 +238,9 @@ class WindModel:
         self.turbulence = turbulence
         #: True when the wind is the same everywhere and always (the models then skip
         #: evaluating it every step)
-        self.is_constant = shear is None and self.direction_rate_rad_s == 0.0 and not self.gusts \
-            and turbulence is None
+        #: the steady part (mean, shear, turning) is one constant vector
+        self.steady_is_constant = shear is None and self.direction_rate_rad_s == 0.0
+        self.is_constant = self.steady_is_constant and not self.gusts and turbulence is None
         mn, me, _ = self.mean_ned_m_s
         self._mean_dir = math.atan2(me, mn) if math.hypot(mn, me) > 1e-9 else 0.0
 
