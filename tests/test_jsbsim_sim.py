@@ -21,16 +21,27 @@ MINI = ("name: mini\nmodel: jsbsim\n"
 def test_seed000_sinusoid_on_jsbsim_in_light_turbulence_converges():
     mission = load_mission("seed000_sinusoid")
     assert mission.model == "jsbsim" and mission.wind.turbulence.type == "milspec"
-    s = flight_summary(fly_mission(mission, SimOptions()))
+    res = fly_mission(mission, SimOptions())
+    s = flight_summary(res)
     assert s["status"] == "completed"
-    assert s["steady_cross_track_rms_m"] <= 2.0
-    assert s["altitude_rms_m"] < 3.0
+    assert s["steady_cross_track_rms_m"] <= 1.0          # issue 8 target
+    assert s["altitude_rms_m"] <= 1.0
+    # The felt wind (ground minus air velocity) is JSBSim's total wind, turbulence included.
+    # Its 150 s mean is not the 4 m/s mean wind to better than ~+-2 m/s: sigma_u ~ 1.2 m/s is
+    # correlated over L_u / V ~ 17 s at 50 m (1200 s means over six seeds: within 0.45 m/s).
+    air = res.log.runs[0].channels["air"]
+    steady = air["t_s"] >= s["steady_after_s"]
+    felt = s["felt_wind_ned_m_s"]
+    for i, axis in enumerate(("north", "east", "down")):
+        assert felt[i] == pytest.approx(np.mean(air[f"true_wind_{axis}_m_s"][steady]), abs=0.05)
+    assert np.std(air["true_wind_east_m_s"]) > 0.5                # the turbulence is there
 
 
 def test_seed000_sinusoid_on_jsbsim_in_steady_wind():
     s = flight_summary(fly_mission(load_mission("seed000_sinusoid"), SimOptions(turbulence="none")))
     assert s["status"] == "completed"
-    assert s["steady_cross_track_rms_m"] <= 1.0
+    assert s["steady_cross_track_rms_m"] <= 0.6          # measured 0.41 m
+    assert s["felt_wind_ned_m_s"] == pytest.approx([0.0, 4.0, 0.0], abs=0.05)
 
 
 def test_same_seed_same_turbulence_gives_identical_results():

@@ -30,6 +30,8 @@ class OuterLoopConfig:
     thrust_trim: float = 0.5             # throttle at airspeed_cmd_m_s in level flight
     airspeed_gain: float = 0.05          # throttle per m/s of airspeed error
     pitch_offset_rad: float = 0.0        # trim angle of attack added to gamma (0 for kinematic models)
+    climb_rate_gain: float = 1.5         # AltitudeLoop k_p (dimensionless): climb-rate error feedback
+    climb_rate_integral_1_s: float = 0.25  # AltitudeLoop k_i (1/s): integral of the climb-rate error
 
 
 def roll_from_heading_rate(heading_rate_rad_s: float, airspeed_m_s: float,
@@ -51,6 +53,55 @@ def flight_path_for_altitude(altitude_ref_m: float, altitude_m: float, airspeed_
     raw = math.asin(s)
     gamma = clamp(raw, -limit_rad, limit_rad)
     return gamma, gamma != raw
+
+
+class AltitudeLoop:
+    """The height channel of a TECS-like energy controller: altitude -> flight-path angle.
+
+    Sign convention: altitudes and climb rates are positive up (h = -down, h_dot = -v_down).
+    Each call, at time ``t_s`` (seconds; the loop keeps its own last time, no clock)::
+
+        h_dot_dem = k_h (h_ref - h) + h_dot_ref      (demanded climb rate, +-Va sin(gamma_max))
+        e         = h_dot_dem - h_dot                (climb-rate error, m/s)
+        gamma_c   = asin((h_dot_dem + k_p e + I) / Va),   I += k_i e dt
+
+    ``h_dot_ref`` is the path's own climb rate (feed-forward; 0 on a level path), k_p
+    feeds the measured climb rate back, so a vertical gust is met at once instead of after
+    it has built an altitude error, and the integral removes the steady offset that a
+    pitch-attitude autopilot leaves in turns (more lift needed at bank).  Anti-windup: the
+    integral only grows while the command is unsaturated or the error drives it back.
+    With k_p = k_i = 0 this is the first-order loop ``flight_path_for_altitude``.
+    """
+
+    __slots__ = ("k_h", "k_p", "k_i", "limit_rad", "integral_m_s", "_t_s")
+
+    def __init__(self, gain_1_s: float, climb_rate_gain: float, integral_1_s: float, limit_rad: float):
+        self.k_h, self.k_p, self.k_i, self.limit_rad = gain_1_s, climb_rate_gain, integral_1_s, limit_rad
+        self.integral_m_s = 0.0
+        self._t_s: float | None = None
+
+    def step(self, t_s: float, altitude_ref_m: float, altitude_m: float, climb_rate_m_s: float,
+             airspeed_m_s: float, climb_rate_ref_m_s: float = 0.0) -> tuple[float, bool]:
+        """(gamma_rad, saturated) for this step."""
+        va = max(airspeed_m_s, 1e-3)
+        h_dot_max = va * math.sin(self.limit_rad)
+        wanted = self.k_h * (altitude_ref_m - altitude_m) + climb_rate_ref_m_s
+        h_dot_dem = clamp(wanted, -h_dot_max, h_dot_max)
+        err = h_dot_dem - climb_rate_m_s
+        dt = 0.0 if self._t_s is None else max(t_s - self._t_s, 0.0)
+        self._t_s = t_s
+        raw = math.asin(clamp((h_dot_dem + self.k_p * err + self.integral_m_s) / va, -1.0, 1.0))
+        gamma = clamp(raw, -self.limit_rad, self.limit_rad)
+        saturated = gamma != raw or h_dot_dem != wanted
+        if not saturated or (raw > 0.0) != (err > 0.0):
+            self.integral_m_s = clamp(self.integral_m_s + self.k_i * err * dt, -h_dot_max, h_dot_max)
+        return gamma, saturated
+
+
+def altitude_loop(cfg: OuterLoopConfig) -> AltitudeLoop:
+    """A fresh :class:`AltitudeLoop` with the gains and limit of ``cfg``."""
+    return AltitudeLoop(cfg.altitude_gain_1_s, cfg.climb_rate_gain, cfg.climb_rate_integral_1_s,
+                        cfg.flight_path_limit_rad)
 
 
 def thrust_for_airspeed(cfg: OuterLoopConfig, airspeed_m_s: float) -> float | None:

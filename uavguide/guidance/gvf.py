@@ -25,12 +25,54 @@ Measured inputs: p and p_dot are the state's position and *ground* velocity (wha
 GPS gives, = s m + w), alpha is the yaw (heading), s the airspeed.
 
 Singular points (documented rule): where |v| < SINGULAR_V (the field is
-undefined: grad phi = 0), where |r_dot| < MIN_REL_SPEED_M_S (no relative course)
-or where s m_r^T R^T m < MIN_DENOMINATOR_M_S (eq. 18 ill-posed: Assumption 1
-violated), the law commands zero turn rate (hold heading), keeps the last
-desired course for the diagnostics and sets ``singular = True``.  Holding a
-heading leaves an isolated singular point within one step, and at a figure-8
-crossing it flies straight through, which is the intended behaviour.
+undefined: grad phi = 0), the law commands zero turn rate (hold heading), keeps
+the last desired course for the diagnostics and sets ``singular = True``.
+Holding a heading leaves an isolated singular point within one step, and at a
+figure-8 crossing it flies straight through, which is the intended behaviour.
+
+Excess wind (documented rule): let w_r = r_dot - s R^T m be the wind relative
+to the frame as the law sees it (ground velocity minus air velocity, path
+axes; R^T (w - v_T) in model (1)).  Where |w_r| >= s (the paper's Assumption 1
+violated: wind at or above the airspeed, or the frame outrunning the
+aircraft), and also where |r_dot| < MIN_REL_SPEED_M_S (no relative course) or
+s m_r^T R^T m < MIN_DENOMINATOR_M_S (eq. 18 ill-posed), the law leaves eq. 18
+for the rule below.  With |w_r| < s the denominator is
+s (s + w_r^T R^T m) / |r_dot| >= s (s - |w_r|) / |r_dot| > 0, so in ordinary
+wind none of this happens and the law is eqs. 8-24 unchanged.  (Switching on
+the sign of the denominator alone is not enough: in excess wind eq. 18 drives
+the heading towards the boundary m perpendicular to r_dot and the two rules
+then fight there, a bang-bang roll.)  No heading can then make the course
+follow m_d, but the cross-track part of the field is often still achievable,
+so the law gives up the along-track part and keeps the cross-track one
+(``excess_wind_heading``): with n^ = n / |n| (pointing towards increasing
+phi) and t^ = d E n^ (the path's travel direction at the vehicle's level set,
+E (a, b) = (b, -a)), the target air direction is
+
+  m* = m_a t^ + m_n n^,  m_n = clip(m_d^T n^ - w_r^T n^ / s, -1, 1),
+  m_a = +sqrt(1 - m_n^2),
+
+i.e. the heading whose ground velocity s m* + w_r crosses the level sets at
+s m_d^T n^, the rate the field asks for in still air, and of the two such
+headings the one that makes the most progress along t^ (it points up the path,
+into a headwind).  If the cross-wind component w_r^T n^ is too strong for that
+(|m_n| clipped to 1) it heads straight across the path against it, which
+minimises the drift.  In a pure headwind along the path (w_r^T n^ = 0) this is
+m* = m_d: the heading that maximises the progress m_d^T (s m + w_r) along the
+field.  Unlike that pure progress rule (always m* = m_d, blind to the wind) it
+also cancels a cross-wind, and unlike choosing the heading that minimises the
+angle between the ground velocity and m_d (the idea behind NPFG's bearing
+feasibility, Stastny & Siegwart 2019) it is continuous when m_d points
+straight into the wind (on the path in a pure headwind): there two mirror-image
+headings, one each side of the wind, minimise that angle, and a law that picks
+one switches sides each time it crosses the path.  The turn rate is proportional:
+
+  u = -k_delta wrap(alpha - alpha*),  |u| <= g tan(roll limit) / s,
+
+alpha* the heading of m* (world frame, clockwise from North; wrap to
+(-pi, pi]; a positive error, heading to the right of alpha*, gives a left
+turn).  These steps keep ``singular = True`` (so summaries can count them) and
+report eq. 22's u* and delta as usual (0 where |r_dot| ~ 0).  With
+s < MIN_REL_SPEED_M_S nothing is achievable and the law holds the heading.
 """
 
 from __future__ import annotations
@@ -40,7 +82,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uavguide.commands import OuterLoopConfig, flight_path_for_altitude, roll_from_heading_rate, \
+from uavguide.commands import G_M_S2, OuterLoopConfig, altitude_loop, roll_from_heading_rate, \
     thrust_for_airspeed
 from uavguide.paths.spec import Path2D
 from uavguide.types import AttitudeCommand, GuidanceDiagnostics, GuidanceOutput, VehicleState
@@ -88,13 +130,14 @@ class GvfLaw:
         f = path.frame
         self._c, self._s = math.cos(f.rotation_rad), math.sin(f.rotation_rad)
         self._last_course = 0.0
+        self._altitude = altitude_loop(outer)
 
     def field(self, st: VehicleState):
         """Evaluate eqs. (8)-(24) at the state.
 
         Returns ``(e, terms)``: ``terms`` is None at a singular point, else
-        ``(desired_course_rad, u_star, u, delta)`` with ``u`` None where eq. 18 is
-        ill-posed.
+        ``(desired_course_rad, u_star, u, delta)`` with ``u`` None in excess wind
+        (Assumption 1 violated) or where eq. 18 is ill-posed.
         """
         f = self.path.frame
         c, s = self._c, self._s
@@ -134,28 +177,79 @@ class GvfLaw:
         cos_d = mrx * mdx + mry * mdy
         delta = math.atan2(sin_d, cos_d)
         u_star = omega_d - g.k_delta * delta                      # (22)
-        denom = st.airspeed_m_s * (mrx * mx + mry * my)
+        sa = st.airspeed_m_s
+        denom = sa * (mrx * mx + mry * my)
         desired_course = math.atan2(mdy, mdx) + f.rotation_rad
-        if denom < MIN_DENOMINATOR_M_S:
+        # Assumption 1: |w_r| < s, w_r = r_dot - s R^T m (the relative wind the law sees)
+        excess = math.hypot(rdx - sa * mx, rdy - sa * my) >= sa
+        if excess or denom < MIN_DENOMINATOR_M_S:
             return e, (desired_course, u_star, None, delta)
         u = u_star * rspeed / denom                              # (18), (24)
         return e, (desired_course, u_star, u, delta)
+
+    def excess_wind_heading(self, st: VehicleState) -> float | None:
+        """Target heading alpha* (rad, world, clockwise from North) of the excess-wind
+        rule (module docstring), or None where it is undefined (|v| or |grad phi| ~ 0,
+        airspeed below MIN_REL_SPEED_M_S).  Defined at every state, but the law uses it
+        only in excess wind (``field`` returns u None)."""
+        s_air = st.airspeed_m_s
+        if not s_air >= MIN_REL_SPEED_M_S:
+            return None
+        f = self.path.frame
+        c, s = self._c, self._s
+        t = st.t_s
+        dn = st.north_m - (f.origin_north_m + f.velocity_north_m_s * t)
+        de = st.east_m - (f.origin_east_m + f.velocity_east_m_s * t)
+        rx, ry = c * dn + s * de, -s * dn + c * de
+        wn, we = st.v_north_m_s - f.velocity_north_m_s, st.v_east_m_s - f.velocity_east_m_s
+        rdx, rdy = c * wn + s * we, -s * wn + c * we
+        phi, nx, ny = self.path.curve.eval(rx, ry)[:3]
+        g = self.gains
+        e, _ = _psi(g, phi)
+        d = self.path.direction
+        kne = g.k_n * e
+        vx, vy = d * ny - kne * nx, -d * nx - kne * ny
+        vnorm = math.hypot(vx, vy)
+        nnorm = math.hypot(nx, ny)
+        if vnorm < SINGULAR_V or not nnorm > 0.0:
+            return None
+        ux, uy = nx / nnorm, ny / nnorm                  # n^
+        tx, ty = d * uy, -d * ux                          # t^ = d E n^
+        ha = st.yaw_rad - f.rotation_rad                  # heading in the path frame
+        # w_r = r_dot - s R^T m: the wind relative to the frame, in path axes
+        wrx, wry = rdx - s_air * math.cos(ha), rdy - s_air * math.sin(ha)
+        m_n = ((vx * ux + vy * uy) / vnorm) - (wrx * ux + wry * uy) / s_air
+        m_n = max(-1.0, min(1.0, m_n))
+        m_a = math.sqrt(1.0 - m_n * m_n)
+        hx, hy = m_a * tx + m_n * ux, m_a * ty + m_n * uy
+        return math.atan2(hy, hx) + f.rotation_rad
+
+    def _excess_wind_turn_rate(self, st: VehicleState) -> float:
+        """u = -k_delta wrap(alpha - alpha*), limited to the coordinated-turn rate at the
+        roll limit; 0 (hold heading) where alpha* is undefined."""
+        target = self.excess_wind_heading(st)
+        if target is None:
+            return 0.0
+        u = -self.gains.k_delta * math.remainder(st.yaw_rad - target, 2.0 * math.pi)
+        u_max = G_M_S2 * math.tan(self.outer.roll_limit_rad) / st.airspeed_m_s
+        return max(-u_max, min(u_max, u))
 
     def step(self, state: VehicleState) -> GuidanceOutput:
         e, terms = self.field(state)
         singular = terms is None or terms[2] is None
         if terms is None:
             desired, u_star, u, delta = self._last_course, 0.0, 0.0, 0.0
+            # |r_dot| ~ 0 with a defined field: wind at the airspeed (module docstring)
+            u = self._excess_wind_turn_rate(state)
         else:
             desired, u_star, u, delta = terms
             self._last_course = desired
-            if u is None:
-                u = 0.0
+            if u is None:                                    # eq. 18 ill-posed: excess wind
+                u = self._excess_wind_turn_rate(state)
         out = self.outer
         roll, roll_sat = roll_from_heading_rate(u, state.airspeed_m_s, out.roll_limit_rad)
-        gamma, gamma_sat = flight_path_for_altitude(self.path.altitude_m, -state.down_m,
-                                                    state.airspeed_m_s, out.altitude_gain_1_s,
-                                                    out.flight_path_limit_rad)
+        gamma, gamma_sat = self._altitude.step(state.t_s, self.path.altitude_m, -state.down_m,
+                                               -state.v_down_m_s, state.airspeed_m_s)
         cmd = AttitudeCommand(
             t_s=state.t_s, roll_rad=roll, pitch_rad=gamma + out.pitch_offset_rad,
             flight_path_rad=gamma, thrust=thrust_for_airspeed(out, state.airspeed_m_s),

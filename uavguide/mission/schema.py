@@ -375,7 +375,9 @@ class WaypointsPath(_Model):
     """3-D waypoints joined by Dubins-airplane paths (``law: hgvf``).  ``headings_deg``:
     one per waypoint, or None to let the planner choose; ``turn_radius_m`` None means
     R_min = Va^2 / (g tan(roll limit)); ``guidance_path``: also plan a Dubins-airplane
-    guidance path from the initial pose to the first waypoint."""
+    guidance path from the initial pose to the first waypoint; ``climb_margin``: the
+    fraction of ``airframe.flight_path_limit_deg`` the planner may use for climbs and
+    descents (the rest is left to the altitude loop)."""
 
     type: Literal["waypoints"]
     waypoints_m: Annotated[list[Point3], Field(min_length=2)]
@@ -383,6 +385,7 @@ class WaypointsPath(_Model):
     closed: bool = False
     turn_radius_m: Positive | None = None
     guidance_path: bool = True
+    climb_margin: Annotated[Num, Field(gt=0, le=1)] = 0.7   # = paths.dubins_airplane.DEFAULT_CLIMB_MARGIN
 
     @model_validator(mode="after")
     def _one_heading_each(self) -> "WaypointsPath":
@@ -453,7 +456,11 @@ class Guidance(_Model):
     psi: Literal["identity", "atan"] = "identity"
     psi_scale: Positive = 1.0
     rate_hz: Annotated[Num, Field(gt=0, le=1000)] = 60.0
-    altitude_gain_1_s: Positive = 0.3
+    #: altitude loop (``uavguide.commands.AltitudeLoop``, TECS-like): climb rate demanded per m
+    #: of altitude error, climb-rate error feedback, and its integral gain
+    altitude_gain_1_s: Positive = 0.5
+    climb_rate_gain: Annotated[Num, Field(ge=0, le=20)] = 1.5
+    climb_rate_integral_1_s: Annotated[Num, Field(ge=0, le=10)] = 0.25
     airspeed_gain: NonNegative = 0.05
 
     @property
@@ -617,6 +624,24 @@ class Mission(_Model):
         data = self.model_dump(mode="json")
         data["path"] = self.path_spec()
         return data
+
+    # ------------------------------------------------- the airframe can fly the path
+
+    @model_validator(mode="after")
+    def _segments_within_flight_path_limit(self) -> "Mission":
+        """A ``primitives`` line or helix steeper (climbing or descending) than the
+        airframe's flight-path limit cannot be flown: reject it.  (Waypoint legs are
+        planned under the limit by the Dubins-airplane planner.)"""
+        if self.path.type != "primitives":
+            return self
+        limit = self.airframe.flight_path_limit_deg
+        problems = [(("path", "segments", i, "flight_path_deg"),
+                     f"{_num(seg.flight_path_deg)} deg is steeper than airframe.flight_path_limit_deg "
+                     f"({_num(limit)} deg)")
+                    for i, seg in enumerate(self.path.segments) if abs(seg.flight_path_deg) > limit]
+        if problems:
+            raise FieldProblems(problems)
+        return self
 
 
 def initial_state_problems(has_single: bool, has_map: bool) -> list[tuple[tuple[str, ...], str]]:

@@ -19,6 +19,7 @@ def outer_loop_config(mission, pitch_offset_rad: float = 0.0) -> OuterLoopConfig
     return OuterLoopConfig(
         roll_limit_rad=af.roll_limit_rad, flight_path_limit_rad=af.flight_path_limit_rad,
         airspeed_cmd_m_s=af.airspeed_m_s, altitude_gain_1_s=g.altitude_gain_1_s,
+        climb_rate_gain=g.climb_rate_gain, climb_rate_integral_1_s=g.climb_rate_integral_1_s,
         thrust_mode=af.thrust_mode, thrust_trim=af.thrust_trim, airspeed_gain=g.airspeed_gain,
         pitch_offset_rad=pitch_offset_rad)
 
@@ -71,14 +72,14 @@ def primitives_for(mission, initial=None):
     radius = path.turn_radius_m or dub.min_turn_radius_m(af.airspeed_m_s, af.roll_limit_rad)
     wps = [(n, e, -alt) for n, e, alt in path.waypoints_m]
     headings = None if path.headings_deg is None else [math.radians(h) for h in path.headings_deg]
-    prims = list(dub.plan_waypoints(wps, radius_m=radius, max_climb_rad=af.flight_path_limit_rad,
+    prims = list(dub.plan_waypoints(wps, radius_m=radius, max_climb_rad=af.flight_path_limit_rad * path.climb_margin,
                                     headings_rad=headings, closed=path.closed))
     loop_start = 0
     if path.guidance_path and initial is not None:
         first = prims[0]
         lead = dub.plan((initial.north_m, initial.east_m, -initial.altitude_m), initial.heading_rad,
                         tuple(first.start_ned_m), _start_course(first), radius_m=radius,
-                        max_climb_rad=af.flight_path_limit_rad)
+                        max_climb_rad=af.flight_path_limit_rad * path.climb_margin)
         loop_start = len(lead.primitives)
         prims = list(lead.primitives) + prims
     return prims, path.closed, loop_start
