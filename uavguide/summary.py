@@ -37,52 +37,74 @@ def _f(x: float) -> float | None:
 def run_summary(run, path, steady_after_s: float, wall_s: float, xt: np.ndarray,
                 components=None) -> dict[str, Any]:
     """Figures of one run; ``xt`` is its cross-track error at each state sample (m);
-    ``components`` (3-D paths) = (distance, lateral, vertical) arrays."""
+    ``components`` (3-D paths) = (distance, lateral, vertical) arrays.  A run that ended
+    before ``steady_after_s`` has every steady figure None (``steady_window_reached``
+    False), never the whole-flight figures under the steady name."""
     st, cmd, dg = run.channels["state"], run.channels["command"], run.channels["diagnostics"]
     t = st["t_s"]
     steady = t >= steady_after_s
-    if not np.any(steady):
-        steady = np.ones_like(t, bool)
+    reached = bool(np.any(steady))
+
+    def over_steady(fn, a):
+        return _f(fn(a[steady])) if reached else None
+
     alt_err = components[2] if components is not None else -st["down_m"] - path.altitude_m
     roll = cmd["roll_rad"]
     sat = cmd["roll_saturated"]
     te = dg["tracking_error"]
     step_us = dg["guidance_step_us"][np.isfinite(dg["guidance_step_us"])]
     sim_s = float(t[-1] - t[0])
-    extra = {}
+    extra: dict[str, Any] = {}
     air = run.channels.get("air")
     if air is not None and "air_v_north_m_s" in air:
         felt = [st[f"v_{a}_m_s"] - air[f"air_v_{a}_m_s"] for a in ("north", "east", "down")]
-        extra["felt_wind_ned_m_s"] = [_f(np.mean(f[steady])) for f in felt]
+        extra["felt_wind_ned_m_s"] = [over_steady(np.mean, f) for f in felt]
         wind_h = np.hypot(air["true_wind_north_m_s"], air["true_wind_east_m_s"])
         extra["wind_above_airspeed_fraction"] = _f(np.mean(wind_h >= st["airspeed_m_s"]))
     if components is not None:
         _, lat, vert = components
-        extra = {
-            "steady_lateral_rms_m": _f(rms(lat[steady])), "steady_lateral_max_m": _f(np.max(lat[steady])),
-            "steady_vertical_rms_m": _f(rms(vert[steady])), "steady_vertical_max_m": _f(np.max(np.abs(vert[steady]))),
+        extra.update({
+            "steady_lateral_rms_m": over_steady(rms, lat), "steady_lateral_max_m": over_steady(np.max, lat),
+            "steady_vertical_rms_m": over_steady(rms, vert),
+            "steady_vertical_max_m": over_steady(lambda a: np.max(np.abs(a)), vert),
             "flight_path_cmd_saturated_fraction": _f(np.mean(cmd["pitch_saturated"])),
-            "steady_flight_path_cmd_saturated_fraction": _f(np.mean(cmd["pitch_saturated"][steady])),
+            "steady_flight_path_cmd_saturated_fraction": over_steady(np.mean, cmd["pitch_saturated"]),
             "roll_rate_rms_rad_s": _f(rms(st["roll_rate_rad_s"])),
             "pitch_rate_rms_rad_s": _f(rms(st["pitch_rate_rad_s"])),
-        }
+        })
     return extra | {
         "status": run.status,
         "duration_s": _f(sim_s),
+        "steady_window_reached": reached,
         "cross_track_rms_m": _f(rms(xt)),
         "cross_track_max_m": _f(np.max(xt)),
-        "steady_cross_track_rms_m": _f(rms(xt[steady])),
-        "steady_cross_track_max_m": _f(np.max(xt[steady])),
-        "steady_tracking_error_max": _f(np.max(np.abs(te[steady]))),
-        "altitude_rms_m": _f(rms(alt_err[steady])),
+        "steady_cross_track_rms_m": over_steady(rms, xt),
+        "steady_cross_track_max_m": over_steady(np.max, xt),
+        "steady_tracking_error_max": over_steady(lambda a: np.max(np.abs(a)), te),
+        "altitude_rms_m": over_steady(rms, alt_err),
         "roll_cmd_rms_rad": _f(rms(roll)),
         "roll_cmd_saturated_fraction": _f(np.mean(sat)),
-        "steady_roll_cmd_saturated_fraction": _f(np.mean(sat[steady])),
+        "steady_roll_cmd_saturated_fraction": over_steady(np.mean, sat),
         "singular_steps": int(np.sum(dg["singular"])),
         "realtime_factor": _f(sim_s / wall_s) if wall_s > 0 else None,
         "guidance_step_us_p50": _f(np.percentile(step_us, 50)) if step_us.size else None,
         "guidance_step_us_p99": _f(np.percentile(step_us, 99)) if step_us.size else None,
     }
+
+
+def run_warnings(name: str, figures: dict[str, Any], steady_after_s: float) -> list[dict[str, str]]:
+    """Warnings a finished run earns: {"code", "text"} records (``summary.json`` ``warnings``)."""
+    out = []
+    if not figures["steady_window_reached"]:
+        out.append({"code": "steady_window_not_reached",
+                    "text": f"run {name} ended at {figures['duration_s']:g} s ({figures['status']}), before the "
+                            f"steady window starting at {steady_after_s:g} s: its steady figures are null"})
+    frac = figures.get("wind_above_airspeed_fraction")
+    if frac:
+        out.append({"code": "wind_above_airspeed",
+                    "text": f"run {name}: the true wind was at or above the airspeed in {100 * frac:.1f} % of "
+                            "the samples (the path cannot be held against it there)"})
+    return out
 
 
 WORST_MAX = ("wind_above_airspeed_fraction", "steady_lateral_rms_m", "steady_lateral_max_m", "steady_vertical_rms_m", "steady_vertical_max_m",
@@ -133,6 +155,10 @@ def flight_summary(result, cross_track: dict[str, np.ndarray] | None = None) -> 
     out["realtime_factor"] = _f(total_sim / total_wall) if total_wall > 0 else None
     out["singular_steps"] = sum(v["singular_steps"] for v in vals)
     out["rejected_commands"] = sum(r.rejected_commands for r in result.results)
+    warnings = list(log.meta.get("warnings", []))          # the mission's, from load time
+    for name, v in runs.items():
+        warnings += run_warnings(name, v, steady_after)
+    out["warnings"] = warnings
     out["runs"] = runs
     return out
 

@@ -91,6 +91,24 @@ def _print_table(summary: dict) -> None:
           f"{fmt(summary['guidance_step_us_p50'], '.1f')}/{fmt(summary['guidance_step_us_p99'], '.1f')} us)")
 
 
+def _warn_mission(mission) -> None:
+    """Load-time warnings on stderr (they also go to the log and summary.json)."""
+    from uavguide.mission.checks import mission_warnings
+
+    for w in mission_warnings(mission):
+        print(f"warning: {w.code}: {w.text}", file=sys.stderr)
+
+
+def _warn_flight(summary: dict) -> None:
+    """The warnings a flight earned (after the load-time ones, which were printed already)."""
+    for w in summary.get("warnings", []):
+        if w.get("code") in _FLIGHT_WARNING_CODES:
+            print(f"warning: {w['code']}: {w['text']}", file=sys.stderr)
+
+
+_FLIGHT_WARNING_CODES = ("steady_window_not_reached", "wind_above_airspeed")
+
+
 def cmd_sim(args) -> int:
     from uavguide.log.mcap_log import write_flight_log
     from uavguide.metrics import cross_track_by_run
@@ -100,6 +118,7 @@ def cmd_sim(args) -> int:
     from uavguide.summary import flight_summary
 
     mission = load_mission(args.mission)
+    _warn_mission(mission)
     out = Path(args.out) if args.out else Path("runs") / mission.name
     out.mkdir(parents=True, exist_ok=True)
     opts = SimOptions(model=args.model, duration_s=args.duration, wind_ned_m_s=args.wind, seed=args.seed,
@@ -109,6 +128,8 @@ def cmd_sim(args) -> int:
     cross_track = cross_track_by_run(result.log)
     summary = flight_summary(result, cross_track)
     summary["mission_file"] = str(args.mission)
+    result.log.meta["warnings"] = summary["warnings"]      # every warning is in the log too
+    _warn_flight(summary)
     write_flight_log(result.log, out / "flight.mcap")
     figures = plot_all(result.log, out, cross_track)
     (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n")
@@ -148,6 +169,7 @@ def cmd_fly(args) -> int:
     from uavguide.mission.loader import load_mission
 
     mission = load_mission(args.mission)
+    _warn_mission(mission)
     key = load_signing_key(args.signing_key) if args.signing_key else None
     out = Path(args.log) if args.log else Path("runs") / f"{mission.name}-fly"
     kwargs = {}

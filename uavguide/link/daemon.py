@@ -67,6 +67,7 @@ from uavguide.guidance.base import law_geometry_ned
 from uavguide.link import protocol as P
 from uavguide.link.connection import LinkError, open_connection
 from uavguide.link.telemetry import STALE_AFTER_S, TelemetryDecoder
+from uavguide.mission.checks import mission_warnings
 from uavguide.types import AttitudeCommand
 
 DEFAULT_PITCH_OFFSET_RAD = math.radians(2.25)   # trim alpha of the Paparazzi-class airframe
@@ -551,6 +552,7 @@ class Companion:
                      "geofence_radius_m": self.geofence_radius_m,
                      "geofence_alt_band_m": list(self.geofence_alt_band_m) if self.geofence_alt_band_m else None},
             "mission_spec": m.to_dict(),
+            "warnings": [w._asdict() for w in mission_warnings(m)],
         } | ({"geometry_ned_m": {"main": geometry}} if (geometry := law_geometry_ned(self.law)) else {})
 
     def run(self, stop_event: threading.Event | None = None, duration_s: float | None = None,

@@ -35,12 +35,23 @@ classes of REFERENCE.md section 3 (seed: hybrid-gradient-vector-fields-zhao-2023
 
 So for medium and high paths the 3-D length is ``|dh| / sin(gamma_max)``.  The shortest car
 word is used (the 3-D length is non-decreasing in ``L_car`` in every class).
+
+Lengthened paths: a medium or high path is longer than the 2-D Dubins car path, because the
+altitude change does not fit under ``gamma_max`` over ``L_car``.  ``plan`` records that in
+``DubinsAirplanePath.lengthening`` (a :class:`Lengthening`: the manoeuvre, the car length, the
+horizontal length flown, the extra length and a one-line reason; None for a low path), and
+``plan_waypoints`` adds the leg and waypoint indices to it (``lengthened_legs`` lists them).
+
+Climb margin: ``gamma_max`` (``max_climb_rad``) is whatever the caller passes.  A mission
+plans with a fraction of the airframe's flight-path limit, ``planning_climb_rad(limit,
+margin)`` = ``margin * limit`` (``DEFAULT_CLIMB_MARGIN`` = 0.7), so that the altitude loop
+keeps room to correct errors (and wind) on a planned climb without saturating.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Sequence
 
 from uavguide.errors import PathError
@@ -51,6 +62,9 @@ _ANG_EPS = 1e-9          # arc angles within this of 0 or 2 pi are taken as 0
 _LEN_EPS = 1e-9          # segments shorter than this (m) are dropped
 WORDS = ("RSR", "RSL", "LSR", "LSL")
 _DIR = {"R": 1, "L": -1}
+#: Fraction of the airframe's flight-path limit the planner may use for a mission's climbs
+#: (``WaypointsPath.climb_margin``'s default).
+DEFAULT_CLIMB_MARGIN = 0.7
 
 
 class DubinsPlanError(PathError, ValueError):
@@ -112,6 +126,17 @@ def min_turn_radius_m(airspeed_m_s: float, bank_limit_rad: float) -> float:
     if not 0.0 < bank_limit_rad < math.pi / 2.0:
         raise DubinsPlanError(f"bank_limit_rad must be in (0, pi/2), got {bank_limit_rad}")
     return airspeed_m_s ** 2 / (G_M_S2 * math.tan(bank_limit_rad))
+
+
+def planning_climb_rad(flight_path_limit_rad: float, climb_margin: float = DEFAULT_CLIMB_MARGIN) -> float:
+    """The ``max_climb_rad`` to plan with: ``climb_margin * flight_path_limit_rad``, the margin
+    a fraction in (0, 1] of the airframe's flight-path limit (both positive, radians)."""
+    _check_finite("flight_path_limit_rad/climb_margin", (flight_path_limit_rad, climb_margin))
+    if not 0.0 < flight_path_limit_rad < math.pi / 2.0:
+        raise DubinsPlanError(f"flight_path_limit_rad must be in (0, pi/2), got {flight_path_limit_rad}")
+    if not 0.0 < climb_margin <= 1.0:
+        raise DubinsPlanError(f"climb_margin must be in (0, 1], got {climb_margin}")
+    return flight_path_limit_rad * climb_margin
 
 
 # --------------------------------------------------------------------------- Dubins car
@@ -184,6 +209,68 @@ def shortest_car(start_ne, start_course, end_ne, end_course, radius) -> DubinsCa
 
 
 # --------------------------------------------------------------------------- airplane
+_MANEUVER_TEXT = {
+    "helix_start": "{turns} helix turn(s) of radius {rh:.1f} m added at the start",
+    "helix_end": "{turns} helix turn(s) of radius {rh:.1f} m added at the end",
+    "arc_start": "an extra arc of {arc:.0f} deg at radius {r:.1f} m flown first",
+    "arc_end": "an extra arc of {arc:.0f} deg at radius {r:.1f} m flown last",
+    "bump": "an S-bump of arcs at radius {r:.1f} m added in the straight segment",
+    "circle_start": "one extra full circle of radius {r:.1f} m at the start, flown at {gamma:.1f} deg",
+    "circle_end": "one extra full circle of radius {r:.1f} m at the end, flown at {gamma:.1f} deg",
+}
+
+
+@dataclass(frozen=True)
+class Lengthening:
+    """Why and by how much a planned path is longer than its 2-D Dubins car path.
+
+    ``maneuver`` / ``altitude_class`` as in :class:`DubinsAirplanePath`;
+    ``altitude_change_m`` the altitude gain ``dh`` (positive climbs); ``car_length_m`` the
+    shortest 2-D Dubins car length; ``horizontal_length_m`` the horizontal length flown;
+    ``max_climb_rad`` the planning limit; ``flight_path_rad`` the signed angle flown;
+    ``radius_m`` the turn radius, ``helix_radius_m`` / ``helix_turns`` / ``extra_arc_rad`` of
+    the added manoeuvre.  ``leg``, ``from_index``, ``to_index``: set by ``plan_waypoints``
+    (leg k joins waypoint ``from_index`` to ``to_index``); None for a single ``plan``.
+    """
+
+    maneuver: str
+    altitude_class: str
+    altitude_change_m: float
+    car_length_m: float
+    horizontal_length_m: float
+    max_climb_rad: float
+    flight_path_rad: float
+    radius_m: float
+    helix_radius_m: float | None = None
+    helix_turns: int = 0
+    extra_arc_rad: float = 0.0
+    leg: int | None = None
+    from_index: int | None = None
+    to_index: int | None = None
+
+    @property
+    def extra_m(self) -> float:
+        """Horizontal length added to the Dubins car path (m, >= 0)."""
+        return self.horizontal_length_m - self.car_length_m
+
+    @property
+    def required_horizontal_m(self) -> float:
+        """Horizontal length the altitude change needs at ``max_climb_rad``: |dh| / tan."""
+        return abs(self.altitude_change_m) / math.tan(self.max_climb_rad)
+
+    @property
+    def reason(self) -> str:
+        """One line: why the path was lengthened and how."""
+        verb = "climbs" if self.altitude_change_m > 0.0 else "descends"
+        how = _MANEUVER_TEXT.get(self.maneuver, self.maneuver).format(
+            turns=self.helix_turns, rh=self.helix_radius_m or 0.0, arc=math.degrees(self.extra_arc_rad),
+            r=self.radius_m, gamma=math.degrees(abs(self.flight_path_rad)))
+        return (f"{verb} {abs(self.altitude_change_m):.1f} m, which needs "
+                f"{self.required_horizontal_m:.1f} m of horizontal path at "
+                f"{math.degrees(self.max_climb_rad):.1f} deg, but the Dubins car path is "
+                f"{self.car_length_m:.1f} m: {how} (+{self.extra_m:.1f} m)")
+
+
 @dataclass
 class DubinsAirplanePath:
     """A planned Dubins-airplane path.
@@ -191,7 +278,9 @@ class DubinsAirplanePath:
     ``word``: the car word flown (of the car part); ``maneuver``: "none", "helix_start",
     "helix_end", "arc_start", "arc_end", "bump", "circle_start" or "circle_end" (fallbacks);
     ``flight_path_rad``: signed constant flight-path angle of every primitive;
-    ``length_m``: 3-D length; ``horizontal_length_m``: its horizontal projection.
+    ``length_m``: 3-D length; ``horizontal_length_m``: its horizontal projection;
+    ``lengthening``: the record of a path longer than its Dubins car path (medium and high
+    altitude classes), None when the car path is flown as it is (low).
     """
 
     word: str
@@ -212,6 +301,12 @@ class DubinsAirplanePath:
     start_course_rad: float = 0.0
     end_course_rad: float = 0.0
     meta: dict[str, Any] = field(default_factory=dict)
+    lengthening: Lengthening | None = None
+
+    @property
+    def lengthened(self) -> bool:
+        """True when the planner made the path longer than its 2-D Dubins car path."""
+        return self.lengthening is not None
 
 
 def _primitives_module():
@@ -322,7 +417,22 @@ def _validate_pose(name, ned, course):
 
 def plan(start_ned_m, start_course_rad, end_ned_m, end_course_rad, *, radius_m,
          max_climb_rad) -> DubinsAirplanePath:
-    """Shortest Dubins-airplane path between two oriented 3-D poses (see module doc)."""
+    """Shortest Dubins-airplane path between two oriented 3-D poses (see module doc);
+    ``lengthening`` records a path longer than its Dubins car path."""
+    p = _plan(start_ned_m, start_course_rad, end_ned_m, end_course_rad, radius_m=radius_m,
+              max_climb_rad=max_climb_rad)
+    if p.maneuver != "none":
+        p.lengthening = Lengthening(
+            maneuver=p.maneuver, altitude_class=p.altitude_class,
+            altitude_change_m=-(p.end_ned_m[2] - p.start_ned_m[2]), car_length_m=p.car_length_m,
+            horizontal_length_m=p.horizontal_length_m, max_climb_rad=float(max_climb_rad),
+            flight_path_rad=p.flight_path_rad, radius_m=float(radius_m),
+            helix_radius_m=p.helix_radius_m, helix_turns=p.helix_turns, extra_arc_rad=p.extra_arc_rad)
+    return p
+
+
+def _plan(start_ned_m, start_course_rad, end_ned_m, end_course_rad, *, radius_m,
+          max_climb_rad) -> DubinsAirplanePath:
     _validate_pose("start_ned_m", start_ned_m, start_course_rad)
     _validate_pose("end_ned_m", end_ned_m, end_course_rad)
     _check_finite("radius_m/max_climb_rad", (radius_m, max_climb_rad))
@@ -485,7 +595,8 @@ def plan_waypoints(waypoints, *, radius_m, max_climb_rad, headings_rad=None, clo
 
     ``headings_rad``: one course per waypoint, or None (bisector of the legs, see
     ``choose_headings``).  ``closed``: also plan from the last waypoint back to the first.
-    ``return_paths``: return ``(primitives, [DubinsAirplanePath, ...])``.
+    ``return_paths``: return ``(primitives, [DubinsAirplanePath, ...])``; each path's
+    ``lengthening`` (if any) carries its leg index and waypoint indices.
     """
     pts = [tuple(float(x) for x in w) for w in waypoints]
     if len(pts) < 2:
@@ -503,15 +614,24 @@ def plan_waypoints(waypoints, *, radius_m, max_climb_rad, headings_rad=None, clo
     idx = list(range(len(pts))) + ([0] if closed else [])
     prims: list = []
     paths: list[DubinsAirplanePath] = []
-    for i, j in zip(idx[:-1], idx[1:]):
+    for k, (i, j) in enumerate(zip(idx[:-1], idx[1:])):
         try:
             p = plan(pts[i], heads[i], pts[j], heads[j], radius_m=radius_m, max_climb_rad=max_climb_rad)
         except DubinsPlanError as exc:
             raise DubinsPlanError(f"leg {i} -> {j}: {exc}") from None
+        if p.lengthening is not None:
+            p.lengthening = replace(p.lengthening, leg=k, from_index=i, to_index=j)
         paths.append(p)
         prims.extend(p.primitives)
     return (prims, paths) if return_paths else prims
 
 
-__all__ = ["DubinsAirplanePath", "DubinsCarWord", "DubinsPlanError", "WORDS", "choose_headings",
-           "dubins_car", "min_turn_radius_m", "plan", "plan_waypoints", "shortest_car"]
+def lengthened_legs(paths) -> list[Lengthening]:
+    """The :class:`Lengthening` records of the lengthened paths among ``paths`` (e.g. the
+    paths of ``plan_waypoints(..., return_paths=True)``), in order."""
+    return [p.lengthening for p in paths if p.lengthening is not None]
+
+
+__all__ = ["DEFAULT_CLIMB_MARGIN", "DubinsAirplanePath", "DubinsCarWord", "DubinsPlanError", "Lengthening",
+           "WORDS", "choose_headings", "dubins_car", "lengthened_legs", "min_turn_radius_m", "plan",
+           "plan_waypoints", "planning_climb_rad", "shortest_car"]

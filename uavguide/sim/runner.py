@@ -23,6 +23,7 @@ from uavguide.log.record import COMMAND_FIELDS, DIAGNOSTIC_FIELDS, STATE_FIELDS,
     RunRecord
 from uavguide.errors import UavguideError
 from uavguide.guidance.base import law_geometry_ned
+from uavguide.mission.checks import mission_warnings
 from uavguide.sim.build import build_law, build_model
 from uavguide.sim.model import FlightStatus
 from uavguide.types import AttitudeCommand, VehicleState
@@ -101,10 +102,11 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
     def record(st, cmd, out, step_us):
         states.append(st)
         commands.append(cmd)
-        diags.append((st.t_s,) + tuple(out.diagnostics) + (step_us,))
+        t = st.t_s
+        diags.append((t, *out.diagnostics, step_us))
         for src in sources:
             for name, vals in src.extra_values().items():
-                extras[name].append((st.t_s,) + tuple(vals))
+                extras[name].append((t, *vals))
 
     last_cmd = None
     rejected = 0
@@ -196,6 +198,8 @@ def fly_mission(mission, opts: SimOptions = SimOptions(), progress_factory=None)
                      "k_delta": mission.guidance.k_delta, "psi": mission.guidance.psi,
                      "psi_scale": mission.guidance.psi_scale},
         "mission_spec": mission.to_dict(),
+        # load-time warnings (summary.json adds those the flight earns)
+        "warnings": [w._asdict() for w in mission_warnings(mission)],
     }
     flight = FlightLog(meta=meta, path=mission.path_spec())
     result = FlightResult(flight)
