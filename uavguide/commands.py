@@ -83,18 +83,22 @@ class AltitudeLoop:
     def step(self, t_s: float, altitude_ref_m: float, altitude_m: float, climb_rate_m_s: float,
              airspeed_m_s: float, climb_rate_ref_m_s: float = 0.0) -> tuple[float, bool]:
         """(gamma_rad, saturated) for this step."""
-        va = max(airspeed_m_s, 1e-3)
-        h_dot_max = va * math.sin(self.limit_rad)
+        # (the clamps are written out: this runs every guidance step)
+        va = airspeed_m_s if airspeed_m_s > 1e-3 else 1e-3
+        lim = self.limit_rad
+        h_dot_max = va * math.sin(lim)
         wanted = self.k_h * (altitude_ref_m - altitude_m) + climb_rate_ref_m_s
-        h_dot_dem = clamp(wanted, -h_dot_max, h_dot_max)
+        h_dot_dem = h_dot_max if wanted > h_dot_max else -h_dot_max if wanted < -h_dot_max else wanted
         err = h_dot_dem - climb_rate_m_s
-        dt = 0.0 if self._t_s is None else max(t_s - self._t_s, 0.0)
+        dt = 0.0 if self._t_s is None or t_s < self._t_s else t_s - self._t_s
         self._t_s = t_s
-        raw = math.asin(clamp((h_dot_dem + self.k_p * err + self.integral_m_s) / va, -1.0, 1.0))
-        gamma = clamp(raw, -self.limit_rad, self.limit_rad)
+        x = (h_dot_dem + self.k_p * err + self.integral_m_s) / va
+        raw = math.asin(1.0 if x > 1.0 else -1.0 if x < -1.0 else x)
+        gamma = lim if raw > lim else -lim if raw < -lim else raw
         saturated = gamma != raw or h_dot_dem != wanted
         if not saturated or (raw > 0.0) != (err > 0.0):
-            self.integral_m_s = clamp(self.integral_m_s + self.k_i * err * dt, -h_dot_max, h_dot_max)
+            i = self.integral_m_s + self.k_i * err * dt
+            self.integral_m_s = h_dot_max if i > h_dot_max else -h_dot_max if i < -h_dot_max else i
         return gamma, saturated
 
 

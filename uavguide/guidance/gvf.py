@@ -250,15 +250,12 @@ class GvfLaw:
         roll, roll_sat = roll_from_heading_rate(u, state.airspeed_m_s, out.roll_limit_rad)
         gamma, gamma_sat = self._altitude.step(state.t_s, self.path.altitude_m, -state.down_m,
                                                -state.v_down_m_s, state.airspeed_m_s)
-        cmd = AttitudeCommand(
-            t_s=state.t_s, roll_rad=roll, pitch_rad=gamma + out.pitch_offset_rad,
-            flight_path_rad=gamma, thrust=thrust_for_airspeed(out, state.airspeed_m_s),
-            airspeed_cmd_m_s=out.airspeed_cmd_m_s, heading_rate_cmd_rad_s=u,
-            roll_saturated=roll_sat, pitch_saturated=gamma_sat)
-        diag = GuidanceDiagnostics(
-            tracking_error=e, desired_course_rad=math.remainder(desired, 2 * math.pi),
-            course_rate_cmd_rad_s=u_star, heading_rate_cmd_rad_s=u, course_error_rad=delta,
-            singular=singular)
+        # positional, in field order (t_s, roll, pitch, gamma, thrust, airspeed, u, sat, sat)
+        cmd = AttitudeCommand(state.t_s, roll, gamma + out.pitch_offset_rad, gamma,
+                              thrust_for_airspeed(out, state.airspeed_m_s), out.airspeed_cmd_m_s, u,
+                              roll_sat, gamma_sat)
+        # (tracking error, desired course, course rate u*, heading rate u, course error, singular)
+        diag = GuidanceDiagnostics(e, math.remainder(desired, 2 * math.pi), u_star, u, delta, singular)
         return GuidanceOutput(cmd, diag)
 
 

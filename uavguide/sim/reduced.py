@@ -159,14 +159,14 @@ class ReducedOrderModel(NoAngleOfAttack):
         if est is None:
             est = w if self.estimator is None else self.estimator.estimate(
                 self.t_s, self.wind_model.steady_ned(self.t_s, h), w)
+        # positional (the field order of VehicleState): a third of the keyword cost
         return VehicleState(
-            t_s=self.t_s, north_m=n, east_m=e, down_m=-h,
-            v_north_m_s=va * cg * math.cos(psi) + w[0], v_east_m_s=va * cg * math.sin(psi) + w[1],
-            v_down_m_s=-va * math.sin(gamma) + w[2],
-            roll_rad=phi, pitch_rad=gamma, yaw_rad=psi,
+            self.t_s, n, e, -h,
+            va * cg * math.cos(psi) + w[0], va * cg * math.sin(psi) + w[1], -va * math.sin(gamma) + w[2],
+            phi, gamma, psi,
             # Euler-angle rates stand in for body rates (the model has no body axes)
-            roll_rate_rad_s=pr, pitch_rate_rad_s=gamma_rate, yaw_rate_rad_s=yaw_rate,
-            airspeed_m_s=va, wind_north_m_s=est[0], wind_east_m_s=est[1], wind_down_m_s=est[2])
+            pr, gamma_rate, yaw_rate,
+            va, est[0], est[1], est[2])
 
     def extra_values(self) -> dict[str, tuple[float, ...]]:
         n, e, h, psi, phi, pr, gamma, va = self.x

@@ -31,6 +31,7 @@ Pure numpy/math: no clock, no I/O; time is an argument; randomness is seeded.
 from __future__ import annotations
 
 import math
+from array import array
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -42,7 +43,8 @@ FT = 0.3048                      # metres per foot
 DRYDEN_MAX_ALTITUDE_FT = 1000.0
 DRYDEN_MIN_ALTITUDE_FT = 10.0    # the scale lengths vanish at the ground
 DRYDEN_RESCALE_M = 5.0           # recompute the forming filters after this altitude change
-_NOISE_BLOCK = 4096              # normal deviates drawn at once (cheap per step)
+_NOISE_BLOCK = 1024              # turbulence steps made at once (17 s at 60 Hz); the scales
+                                 # follow the altitude from block to block
 
 
 @dataclass(frozen=True, slots=True)
@@ -140,13 +142,24 @@ class DrydenTurbulence:
         self.airspeed_m_s = float(airspeed_m_s)
         self.dt_s = float(dt_s)
         self._rng = np.random.default_rng([int(seed), 104729])
+        self._rate_hz = 1.0 / self.dt_s
         self._coef: tuple = ()
         self._x: list[float] | None = None   # u; v: F, F^2; w: F, F^2 (filter states)
-        self._block: list[tuple[float, float, float]] = []
-        self._i = 0                          # index in the block of the value at self.t_s
         self._altitude_m = math.nan
-        self.t_s = 0.0
-        self.value_uvw = (0.0, 0.0, 0.0)
+        # the current block: step index of its first value, its length, u/v/w columns and
+        # the same in NED (rotated by the output frame, plus its offset)
+        self._k0 = 0
+        self._n = 0
+        self._uvw: tuple[array, array, array] = (array("d"), array("d"), array("d"))
+        self._ned: tuple[array, array, array] = (array("d"), array("d"), array("d"))
+        self._frame = (1.0, 0.0, (0.0, 0.0, 0.0))
+
+    def set_output_frame(self, direction_rad: float, offset_ned_m_s=(0.0, 0.0, 0.0)) -> None:
+        """u points along ``direction_rad`` (clockwise from North), v 90 deg clockwise of it;
+        :meth:`ned_at` returns offset + the rotated (u, v, w)."""
+        self._frame = (math.cos(direction_rad), math.sin(direction_rad), tuple(float(v) for v in offset_ned_m_s))
+        if self._n:
+            self._ned = self._rotate(self._uvw)
 
     @staticmethod
     def scales(w20_m_s: float, altitude_m: float) -> tuple[float, float, float, float]:
@@ -180,13 +193,12 @@ class DrydenTurbulence:
             self._x = [0.0] * 5
             n = int(20.0 * max(l_uv, l_w) / v / dt) + 10
             while n > 0:
-                self._generate(min(n, _NOISE_BLOCK))
-                n -= _NOISE_BLOCK
-        self._block = self._generate(_NOISE_BLOCK)
-        self._i = 0
+                self._generate(min(n, 8 * _NOISE_BLOCK))
+                n -= 8 * _NOISE_BLOCK
 
-    def _generate(self, n: int) -> list[tuple[float, float, float]]:
-        """The next n values, advancing the filter states."""
+    def _generate(self, n: int) -> tuple[array, array, array]:
+        """The next n values (u, v, w columns: compact arrays of floats), advancing the
+        filter states."""
         x = self._x
         (a_u, b_u), (a_v, g_v), (a_w, g_w) = self._coef
         noise = self._rng.standard_normal((3, n))
@@ -199,30 +211,49 @@ class DrydenTurbulence:
             f2 = _first_order_block(a, 1.0 - a, np.concatenate(([x[j]], f1[:-1])), x[j + 1])
             x[j], x[j + 1] = float(f1[-1]), float(f2[-1])
             cols.append(g * (r3 * f1 + (1.0 - r3) * f2))
-        return list(zip(*(c.tolist() for c in cols)))
+        return tuple(array("d", c.tobytes()) for c in cols)
+
+    def _rotate(self, uvw):
+        """NED columns as lists of floats (indexing a list hands out existing float objects,
+        which measured faster in the loop than an array's fresh ones)."""
+        c, s, (on, oe, od) = self._frame
+        u, v, w = (np.frombuffer(col, dtype=float) for col in uvw)
+        return ((on + c * u - s * v).tolist(), (oe + s * u + c * v).tolist(), (od + w).tolist())
+
+    def _seek(self, t_s: float, altitude_m: float) -> int:
+        """Index in the current block of the value at ``t_s`` (step k = floor(t / dt)),
+        making the blocks up to it; a new block takes the scales at ``altitude_m``."""
+        k = int(t_s * self._rate_hz + 1e-6)
+        if self._x is None:                         # the process starts at t = 0
+            self._configure(altitude_m)
+            self._k0, self._n = 0, 0
+        j = k - self._k0
+        if j < 0:                                   # time never runs backwards: hold the first
+            return 0
+        while j >= self._n:
+            if abs(altitude_m - self._altitude_m) > DRYDEN_RESCALE_M:
+                self._configure(altitude_m)         # new scales, the filter state carried over
+            self._k0 += self._n
+            j -= self._n
+            self._uvw = self._generate(_NOISE_BLOCK)
+            self._ned = self._rotate(self._uvw)
+            self._n = _NOISE_BLOCK
+        return j
 
     def at(self, t_s: float, altitude_m: float) -> tuple[float, float, float]:
-        """(u, v, w) turbulence (m/s) at ``t_s``: the process is advanced in steps of
-        ``dt_s`` up to ``t_s`` (held between steps; time never runs backwards)."""
-        if self._x is None:
-            self._configure(altitude_m)
-            self.value_uvw = self._block[0]
-        n = int((t_s - self.t_s) / self.dt_s + 1e-9)
-        if n > 0:
-            if abs(altitude_m - self._altitude_m) > DRYDEN_RESCALE_M:
-                # new scales: the rest of the block is remade from the filters' state at
-                # the end of the block (statistically the same process, new scales)
-                self._configure(altitude_m)
-                n -= 1
-                self.t_s += self.dt_s
-            i = self._i + n
-            while i >= len(self._block):
-                i -= len(self._block)
-                self._block = self._generate(_NOISE_BLOCK)
-            self._i = i
-            self.t_s += n * self.dt_s
-            self.value_uvw = self._block[i]
-        return self.value_uvw
+        """(u, v, w) turbulence (m/s) at ``t_s`` (held over each step of ``dt_s``)."""
+        j = self._seek(t_s, altitude_m)
+        u, v, w = self._uvw
+        return u[j], v[j], w[j]
+
+    def ned_at(self, t_s: float, altitude_m: float) -> tuple[float, float, float]:
+        """The output frame's offset plus the turbulence rotated to NED (m/s) at ``t_s``;
+        the hot path of every simulated step (an index into the current block)."""
+        j = int(t_s * self._rate_hz + 1e-6) - self._k0
+        if not 0 <= j < self._n:
+            j = self._seek(t_s, altitude_m)
+        n, e, d = self._ned
+        return n[j], e[j], d[j]
 
 
 class WindModel:
@@ -243,6 +274,12 @@ class WindModel:
         self.is_constant = self.steady_is_constant and not self.gusts and turbulence is None
         mn, me, _ = self.mean_ned_m_s
         self._mean_dir = math.atan2(me, mn) if math.hypot(mn, me) > 1e-9 else 0.0
+        # the common turbulent case, constant mean and no gusts: the turbulence's blocks carry
+        # the mean too, so a step is one look-up
+        self._mean_plus_turbulence = self.steady_is_constant and not self.gusts and turbulence is not None
+        if turbulence is not None:
+            turbulence.set_output_frame(self._mean_dir, self.mean_ned_m_s if self._mean_plus_turbulence
+                                        else (0.0, 0.0, 0.0))
 
     def steady_ned(self, t_s: float, altitude_m: float) -> tuple[float, float, float]:
         """Mean wind with its shear and turning direction (no gusts, no turbulence)."""
@@ -268,12 +305,12 @@ class WindModel:
 
     def velocity_ned(self, t_s: float, north_m: float, east_m: float, down_m: float) -> tuple[float, float, float]:
         """The true wind (m/s, NED) at a time and place: everything included."""
-        alt = -down_m
-        n, e, d = self.deterministic_ned(t_s, alt)
+        if self._mean_plus_turbulence:
+            return self.turbulence.ned_at(t_s, -down_m)
+        n, e, d = self.deterministic_ned(t_s, -down_m)
         if self.turbulence is not None:
-            u, v, w = self.turbulence.at(t_s, alt)
-            c, s = math.cos(self._mean_dir), math.sin(self._mean_dir)
-            n, e, d = n + c * u - s * v, e + s * u + c * v, d + w
+            tn, te, td = self.turbulence.ned_at(t_s, -down_m)
+            n, e, d = n + tn, e + te, d + td
         return n, e, d
 
     @property
