@@ -33,8 +33,8 @@ def main() -> None:
     models = [m for m in args.models.split(",") if m]
     print("| mission | law | model | status | steady cross-track RMS (m) | steady max (m) "
           "| steady lateral / vertical RMS (m) | altitude RMS (m) | roll sat. (all / steady) "
-          "| real-time factor |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "| mean wind N, E (m/s) | felt wind N, E (m/s) | real-time factor |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in list_shipped_missions():
         m = load_mission(name)
         own_only = m.model in KINEMATIC or m.airframe.airspeed_m_s > JSBSIM_MAX_AIRSPEED_M_S
@@ -45,7 +45,22 @@ def main() -> None:
             print(f"| {name} | {s['law']} | {s['model']} | {s['status']} | {_f(s['steady_cross_track_rms_m'], '.3f')} | "
                   f"{_f(s['steady_cross_track_max_m'], '.3f')} | {lat_vert} | {_f(s['altitude_rms_m'], '.3f')} | "
                   f"{_f(s['roll_cmd_saturated_fraction'], '.3f')} / {_f(s['steady_roll_cmd_saturated_fraction'], '.3f')} | "
+                  f"{m.wind.north_m_s:g}, {m.wind.east_m_s:g} | {_felt(s)} | "
                   f"{_f(s['realtime_factor'], '.0f')}x |", flush=True)
+
+
+def _felt(s) -> str:
+    """The felt wind (ground minus air velocity, steady window) of a one-run mission; the
+    runs' spread of it for several runs."""
+    felts = [r.get("felt_wind_ned_m_s") for r in s["runs"].values()]
+    felts = [f for f in felts if f and f[0] is not None]
+    if not felts:
+        return "-"
+    n = [f[0] for f in felts]
+    e = [f[1] for f in felts]
+    if len(felts) == 1:
+        return f"{n[0]:.2f}, {e[0]:.2f}"
+    return f"{min(n):.2f}..{max(n):.2f}, {min(e):.2f}..{max(e):.2f}"
 
 
 if __name__ == "__main__":

@@ -40,6 +40,8 @@ def test_headwind_beyond_airspeed_is_warned_and_the_offset_still_corrected(tmp_p
     assert [w["code"] for w in log.meta["warnings"]] == codes
     st = log.runs[0].channels["state"]
     assert st["north_m"][-1] < -50.0                              # blown back, as physics demands
+    png = tmp_path / "out" / "wind.png"                           # felt wind, estimate and mean
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
 
 
 def test_a_flight_ending_before_the_steady_window_reports_null_steady_figures(tmp_path, capsys, monkeypatch):

@@ -3,7 +3,8 @@
 Prints figures; asserts nothing (timing goals are read, not tested).
 Targets: GVF step p99 <= 50 us and reduced-order simulation >= 1000x real time
 (foundation issue); JSBSim with its autopilot and GVF in the loop >= 100x (JSBSim
-issue).  The JSBSim line flies seed000_sinusoid as shipped (light turbulence).
+issue).  seed000_sinusoid flies as shipped (light turbulence, on every model since
+issue 8) and, on the reduced model, also in steady wind.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ STEP_TARGET_P99_US = 50.0
 RTF_TARGET = 1000.0
 JSBSIM_RTF_TARGET = 100.0
 STEP3D_TARGET_P99_US = 100.0
+RTF_REPEATS = 3            # the fastest of this many flights: the machine is shared and noisy
 
 BENCH_PATHS = {
     "line": {"type": "line", "angle_deg": 45},
@@ -100,19 +102,26 @@ def bench_steps(samples: int = 20000, sim_seconds: float = 300.0) -> int:
         us = time_mission_law_steps(load_mission(mission_name), samples)
         print(f"{mission_name:<34} {np.percentile(us, 50):8.2f} {np.percentile(us, 99):8.2f} {us.max():9.1f}")
 
-    print(f"\nsimulation real-time factor, {sim_seconds:.0f} s simulated (targets: reduced >= "
-          f"{RTF_TARGET:.0f}x, JSBSim with autopilot and GVF >= {JSBSIM_RTF_TARGET:.0f}x; "
-          "loop and recording only)")
-    for mission_name, model in (("seed000_sinusoid", "reduced"), ("seed000_sinusoid", "jsbsim"),
-                                ("seed000_cassini_moving", "unicycle")):
+    print(f"\nsimulation real-time factor, {sim_seconds:.0f} s simulated, best of {RTF_REPEATS} "
+          f"(targets: reduced >= {RTF_TARGET:.0f}x, JSBSim with autopilot and GVF >= "
+          f"{JSBSIM_RTF_TARGET:.0f}x; loop and recording only)")
+    for mission_name, model, turbulence in (("seed000_sinusoid", "reduced", None),
+                                            ("seed000_sinusoid", "reduced", "none"),
+                                            ("seed000_sinusoid", "jsbsim", None),
+                                            ("seed000_cassini_moving", "unicycle", None)):
         m = load_mission(mission_name)
-        res = fly_mission(m, SimOptions(model=model, duration_s=sim_seconds))
-        wall = sum(r.wall_s for r in res.results)
+        walls = []
+        for _ in range(RTF_REPEATS):
+            res = fly_mission(m, SimOptions(model=model, duration_s=sim_seconds, turbulence=turbulence))
+            walls.append(sum(r.wall_s for r in res.results))
+        wall = min(walls)
         sim = sum(r.sim_s for r in res.results)
         rate = m.guidance.rate_hz
         steps = sim * rate
         phys = m.sim.fdm_rate_hz if model == "jsbsim" else m.sim.physics_rate_hz
-        print(f"{mission_name:<24} {model:<9} guidance {rate:g} Hz, physics {phys:g} Hz: "
+        air = "steady wind" if turbulence == "none" else (
+            f"{m.wind.turbulence.intensity} turbulence" if m.wind.turbulence.type != "none" else "steady wind")
+        print(f"{mission_name:<24} {model:<9} {air:<18} guidance {rate:g} Hz, physics {phys:g} Hz: "
               f"{sim / wall:6.0f}x real time ({steps / wall:,.0f} guidance steps/s)")
     return 0
 

@@ -33,15 +33,15 @@ is mapped into the path frame at its own time, which preserves distances.
 Accuracy measured (tests/test_metrics.py: points from independent parametrisations of
 every shipped 2-D path, line, circle, ellipse, superellipse expression, figure-8, sinusoid
 and the moving Cassini oval, in flights spanning 60 s, 300 s and 1200 s at 11.5 m/s):
-points on the path report < 1e-12 m (the figure-8 crossing included), points offset along
-the normal report the offset to < 2e-12 m, at every span; random points around each curve
-agree with a dense independent projection to < 1e-13 m.  Bound in the worst case (a sample
-equidistant from two parts of the curve to within ``CHORD_TOL_M``): 2 * ``CHORD_TOL_M``.
-Limitation: a curve without an extent hint can lose features smaller than about two grid
-cells (``BAND_CELL_M`` near the track, the coarse cell far from it), as any sampling would.
-Cost (shared 2-core machine): about 0.15-0.25 s for 18,000 samples (300 s at 60 Hz) and
-0.6-0.7 s for 72,000 (1200 s) on the seed sinusoid; linear in the samples and in the
-length of curve within reach of the flight.
+points on the path report < 2e-12 m (the figure-8 crossing included), points offset along
+the normal report the offset to < 2e-12 m, at every span (floating point at coordinates
+of kilometres); random points around each curve agree with a dense independent projection
+to < 2e-13 m.  Bound in the worst case (a sample equidistant from two parts of the curve to
+within ``CHORD_TOL_M``): 2 * ``CHORD_TOL_M``.  Limitation: a curve without an extent hint
+can lose features smaller than about two grid cells (``BAND_CELL_M`` near the track, the
+coarse cell far from it), as any sampling would.  Cost, seed sinusoid flight on a shared
+2-core machine: about 0.13 s for 18,000 samples (300 s at 60 Hz), 0.5 s for 72,000
+(1200 s), i.e. linear in the samples (and in the length of curve within reach).
 
 3-D paths are measured against the polylines the flight log stores (``geometry_ned_m``,
 from :func:`uavguide.guidance.base.law_geometry_ned`: exact points of the path, about 1 m
@@ -51,8 +51,8 @@ the cubic through four neighbouring vertices (chord-length parameter, one-sided 
 of a segment, wrapped on a closed curve), and the distance is minimised on each by a
 bounded Newton iteration on its parameter.  Interpolation error O(h^4 / R^3): measured
 < 4e-7 m on the shipped 3-D paths (HGVF lines and helices, parametric ellipse, figure-8 and
-trefoil) from exact vertices, < 1e-6 m with the stored rounding; about 0.1 s for 18,000
-samples.
+trefoil) from exact vertices, < 1e-6 m with the stored 1e-6 m rounding, for points on the
+path and offset along a normal.  Cost about 0.1 s for 18,000 samples, 0.5 s for 72,000.
 """
 
 from __future__ import annotations

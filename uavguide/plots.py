@@ -429,18 +429,59 @@ def plot_errors3d(flight: FlightLog, out_png, components: dict | None = None) ->
     return out_png
 
 
+def plot_wind(flight: FlightLog, out_png) -> Path | None:
+    """The wind of the flight, North, East and Down (m/s) against t (s), per run: the wind the
+    aircraft felt (ground velocity minus air velocity, from the log), the wind estimate
+    guidance was handed, and the mission's mean wind. None when the log has no ``air``
+    channel (a log of a real flight). Returns the PNG path."""
+    runs = [r for r in flight.runs if "air_v_north_m_s" in r.channels.get("air", {})]
+    if not runs:
+        return None
+    plt = _pyplot()
+    out_png = Path(out_png)
+    mission, law, model = _labels(flight.meta)
+    mean = flight.meta.get("wind_ned_m_s") or [0.0, 0.0, 0.0]
+    fig, axes = plt.subplots(3, 1, figsize=(9.0, 7.5), sharex=True)
+    try:
+        colors = plt.rcParams["axes.prop_cycle"].by_key().get("color", ["C0"])
+        for k, run in enumerate(runs):
+            c = colors[k % len(colors)]
+            st, air = run.channels["state"], run.channels["air"]
+            for ax, axis in zip(axes, ("north", "east", "down")):
+                ax.plot(st["t_s"], st[f"v_{axis}_m_s"] - air[f"air_v_{axis}_m_s"], color=c, lw=0.8,
+                        label=f"{run.name} felt (ground - air velocity)")
+                ax.plot(st["t_s"], st[f"wind_{axis}_m_s"], color=c, lw=1.2, ls="--",
+                        label=f"{run.name} estimate handed to guidance")
+        for ax, axis, m in zip(axes, ("North", "East", "Down"), mean):
+            ax.axhline(m, color="k", lw=0.8, ls=":", label="mission mean wind")
+            ax.set_ylabel(f"wind {axis} [m/s]")
+            ax.grid(True, alpha=0.3)
+            ax.legend(loc="upper right", fontsize=7, ncol=3)
+        axes[-1].set_xlabel("t [s]")
+        axes[0].set_title(f"{mission}: wind, law {law}, model {model}")
+        fig.tight_layout()
+        fig.savefig(out_png, dpi=DPI)
+    finally:
+        plt.close(fig)
+    return out_png
+
+
 def plot_all(flight: FlightLog, out_dir, cross_track: dict | None = None) -> list[Path]:
     """Write the figures into ``out_dir`` (created if needed): ``track.png``, ``errors.png`` and
-    ``attitude.png``; for 3-D paths ``track.png`` is the top view and ``track3d.png`` is added."""
+    ``attitude.png``, and ``wind.png`` for simulated flights; for 3-D paths ``track.png`` is the
+    top view and ``track3d.png`` is added."""
     from uavguide.metrics import is_3d
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     if is_3d(flight.path):
-        return plot_track3d(flight, out_dir / "track.png", out_dir / "track3d.png") + [
+        out = plot_track3d(flight, out_dir / "track.png", out_dir / "track3d.png") + [
             plot_errors3d(flight, out_dir / "errors.png"), plot_attitude(flight, out_dir / "attitude.png")]
-    return [plot_track(flight, out_dir / "track.png"), plot_errors(flight, out_dir / "errors.png", cross_track),
-            plot_attitude(flight, out_dir / "attitude.png")]
+    else:
+        out = [plot_track(flight, out_dir / "track.png"), plot_errors(flight, out_dir / "errors.png", cross_track),
+               plot_attitude(flight, out_dir / "attitude.png")]
+    wind = plot_wind(flight, out_dir / "wind.png")
+    return out + ([wind] if wind is not None else [])
 
 
-__all__ = ["plot_track", "plot_errors", "plot_attitude", "plot_track3d", "plot_errors3d", "plot_all"]
+__all__ = ["plot_track", "plot_errors", "plot_attitude", "plot_track3d", "plot_errors3d", "plot_wind", "plot_all"]
