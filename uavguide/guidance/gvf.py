@@ -132,6 +132,17 @@ class GvfLaw:
         self._last_course = 0.0
         self._altitude = altitude_loop(outer)
 
+    def _in_path_frame(self, st: VehicleState) -> tuple[float, float, float, float]:
+        """Eq. (8): (r_x, r_y, r_dot_x, r_dot_y), the position and ground velocity relative to
+        the moving frame, in its axes (m, m/s)."""
+        f = self.path.frame
+        c, s = self._c, self._s
+        t = st.t_s
+        dn = st.north_m - (f.origin_north_m + f.velocity_north_m_s * t)
+        de = st.east_m - (f.origin_east_m + f.velocity_east_m_s * t)
+        wn, we = st.v_north_m_s - f.velocity_north_m_s, st.v_east_m_s - f.velocity_east_m_s
+        return c * dn + s * de, -s * dn + c * de, c * wn + s * we, -s * wn + c * we
+
     def field(self, st: VehicleState):
         """Evaluate eqs. (8)-(24) at the state.
 
@@ -140,15 +151,7 @@ class GvfLaw:
         (Assumption 1 violated) or where eq. 18 is ill-posed.
         """
         f = self.path.frame
-        c, s = self._c, self._s
-        t = st.t_s
-        # (8): path-frame position and velocity
-        dn = st.north_m - (f.origin_north_m + f.velocity_north_m_s * t)
-        de = st.east_m - (f.origin_east_m + f.velocity_east_m_s * t)
-        rx, ry = c * dn + s * de, -s * dn + c * de
-        wn, we = st.v_north_m_s - f.velocity_north_m_s, st.v_east_m_s - f.velocity_east_m_s
-        rdx, rdy = c * wn + s * we, -s * wn + c * we
-
+        rx, ry, rdx, rdy = self._in_path_frame(st)
         phi, nx, ny, hxx, hxy, hyy = self.path.curve.eval(rx, ry)
         g = self.gains
         e, dpsi = _psi(g, phi)
@@ -196,13 +199,7 @@ class GvfLaw:
         if not s_air >= MIN_REL_SPEED_M_S:
             return None
         f = self.path.frame
-        c, s = self._c, self._s
-        t = st.t_s
-        dn = st.north_m - (f.origin_north_m + f.velocity_north_m_s * t)
-        de = st.east_m - (f.origin_east_m + f.velocity_east_m_s * t)
-        rx, ry = c * dn + s * de, -s * dn + c * de
-        wn, we = st.v_north_m_s - f.velocity_north_m_s, st.v_east_m_s - f.velocity_east_m_s
-        rdx, rdy = c * wn + s * we, -s * wn + c * we
+        rx, ry, rdx, rdy = self._in_path_frame(st)
         phi, nx, ny = self.path.curve.eval(rx, ry)[:3]
         g = self.gains
         e, _ = _psi(g, phi)
