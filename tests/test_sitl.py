@@ -410,3 +410,20 @@ def test_the_wind_shows_in_the_ground_velocity_over_mavlink(model):
     assert len(felt) > 100
     fn, fe = (sum(f[i] for f in felt) / len(felt) for i in (0, 1))
     assert abs(fn) < 0.4 and abs(fe - 4.0) < 0.4, (fn, fe)
+
+
+def test_the_wind_message_carries_the_estimate_guidance_is_handed():
+    """The SITL's WIND message is the mission's wind *estimate* (here the mean plus a bias),
+    not the true wind: the same estimate `uavguide sim` hands guidance."""
+    text = CALM.replace("wind: {north_m_s: 0, east_m_s: 0}",
+                        "wind: {north_m_s: 0, east_m_s: 4, estimate: {bias_ned_m_s: [1.0, 0, 0]}}")
+    mission = load_mission_text(text, "bias.yaml")
+    with vehicle_and_client(mission, speedup=10.0) as (vehicle, c, _):
+        c.hello()
+        c.mav.request_data_stream_send(1, 1, 12, 2, 1)            # EXTRA3: WIND
+        got = c.collect(1.0, types=("WIND",))
+    assert got
+    w = got[-1]
+    # (n, e) = (1, 4): 4.12 m/s, coming FROM the south-west quadrant (the wind blows to NE)
+    assert abs(w.speed - math.hypot(1.0, 4.0)) < 1e-3
+    assert abs(w.direction - (math.degrees(math.atan2(-4.0, -1.0)) % 360.0)) < 1e-2
