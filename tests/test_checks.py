@@ -87,7 +87,7 @@ def test_gusts_count_at_their_peak():
     assert codes(mission(line, wind={"east_m_s": 4.0, "gusts": [against]})) == []
 
 
-def test_peak_wind_adds_overlapping_gusts_and_reads_a_single_gust():
+def test_peak_wind_adds_overlapping_gusts():
     def g(start, n, e):
         return SimpleNamespace(start_s=start, velocity_ned_m_s=(n, e, 0.0), rise_s=1.0, steady_s=2.0, fall_s=1.0)
 
@@ -95,9 +95,9 @@ def test_peak_wind_adds_overlapping_gusts_and_reads_a_single_gust():
     assert peak_horizontal_wind_m_s(apart) == (pytest.approx(5.0), 1)
     overlapping = SimpleNamespace(north_m_s=1.0, east_m_s=0.0, gusts=[g(0.0, 3.0, 0.0), g(2.0, 4.0, 0.0)])
     assert peak_horizontal_wind_m_s(overlapping)[0] == pytest.approx(8.0)
-    single = SimpleNamespace(north_m_s=0.0, east_m_s=2.0, gust=g(0.0, 0.0, 8.0))
+    single = SimpleNamespace(north_m_s=0.0, east_m_s=2.0, gusts=[g(0.0, 0.0, 8.0)])
     assert peak_horizontal_wind_m_s(single) == (pytest.approx(10.0), 0)
-    calm = SimpleNamespace(north_m_s=3.0, east_m_s=4.0, gust=None)
+    calm = SimpleNamespace(north_m_s=3.0, east_m_s=4.0, gusts=[])
     assert peak_horizontal_wind_m_s(calm) == (pytest.approx(5.0), None)
 
 

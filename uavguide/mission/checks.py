@@ -61,8 +61,8 @@ def mission_warnings(mission) -> list[MissionWarning]:
 
 
 def _gusts(wind) -> list:
-    """The wind block's discrete gusts (a ``gusts`` list, or a single ``gust``)."""
-    return list(getattr(wind, "gusts", None) or ([wind.gust] if getattr(wind, "gust", None) else []))
+    """The wind block's discrete gusts."""
+    return list(wind.gusts)
 
 
 def _gust_window(g) -> tuple[float, float]:

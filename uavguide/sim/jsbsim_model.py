@@ -135,8 +135,7 @@ class JsbsimModel:
     def _set_wind(self, t_s: float) -> None:
         """Write the wind without turbulence at the aircraft to JSBSim (ft/s, NED)."""
         alt = self._h_node.get_double_value() - self._home_alt
-        self.wind_now = w = self.wind_model.deterministic_ned(t_s, alt)
-        for node, v in zip(self._wind_nodes, w):
+        for node, v in zip(self._wind_nodes, self.wind_model.deterministic_ned(t_s, alt)):
             node.set_double_value(v / FT)
 
     # ------------------------------------------------------------- interface
