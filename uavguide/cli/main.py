@@ -142,7 +142,12 @@ def cmd_plot(args) -> int:
     from uavguide.log.mcap_log import read_flight_log
     from uavguide.plots import plot_all
 
-    log = read_flight_log(args.log)
+    log = read_flight_log(args.log, recover=True)     # a log cut by kill -9 still plots
+    rec = log.meta.get("recovered")
+    if rec:
+        from uavguide.log.mcap_log import Recovery
+
+        print(f"warning: log_cut: {args.log}: {Recovery(**rec)}", file=sys.stderr)
     out = Path(args.out) if args.out else Path(args.log).resolve().parent
     out.mkdir(parents=True, exist_ok=True)
     for p in plot_all(log, out):

@@ -51,6 +51,7 @@ import json
 import math
 import os
 import re
+from dataclasses import asdict, dataclass
 from typing import IO, Any, Iterable, Union
 
 import numpy as np
@@ -544,38 +545,102 @@ def _column(values: list, field: str, channel: str, name: str) -> np.ndarray:
         return np.array(values, dtype=object)
 
 
-def read_flight_log(src: PathOrStream) -> FlightLog:
+#: status of a run whose log was cut before its status record (recovered logs only)
+STATUS_LOG_CUT = "log_cut"
+
+
+@dataclass
+class Recovery:
+    """What :func:`read_flight_log` recovered from a cut or damaged log (``recover=True``):
+    ``messages`` read, ``bytes_used`` of ``file_bytes`` (up to the end of the last complete
+    record, chunks included), and why reading stopped."""
+
+    messages: int
+    bytes_used: int
+    file_bytes: int
+    reason: str
+
+    def __str__(self) -> str:
+        pct = 100.0 * self.bytes_used / self.file_bytes if self.file_bytes else 0.0
+        return (f"recovered {self.messages} messages from the first {self.bytes_used} of "
+                f"{self.file_bytes} bytes ({pct:.1f} %): {self.reason}")
+
+
+def _indexed_messages(stream: IO[bytes]):
+    """(topic, message_encoding, data, log_time_ns) of a complete, indexed MCAP file."""
+    from mcap.reader import make_reader
+
+    reader = make_reader(stream, validate_crcs=True)
+    for _schema, channel, message in reader.iter_messages(log_time_order=False):
+        yield channel.topic, channel.message_encoding, message.data, message.log_time
+
+
+def _streamed_messages(stream: IO[bytes], out: dict):
+    """The same from a stream read front to back, stopping cleanly at the first incomplete
+    or damaged record (a log cut by kill -9 or a power loss: everything up to the last
+    complete chunk). ``out`` receives ``messages``, ``bytes_used`` and ``reason``."""
+    from mcap.records import Channel, Message
+    from mcap.stream_reader import StreamReader
+
+    channels: dict[int, Channel] = {}
+    out.update(messages=0, bytes_used=0, reason="the file ends after its last complete record")
+    start = stream.tell()
+    try:
+        for record in StreamReader(stream, validate_crcs=True).records:
+            if isinstance(record, Channel):
+                channels[record.id] = record
+            elif isinstance(record, Message):
+                ch = channels.get(record.channel_id)
+                if ch is not None:
+                    out["messages"] += 1
+                    yield ch.topic, ch.message_encoding, record.data, record.log_time
+            out["bytes_used"] = stream.tell() - start
+    except Exception as exc:          # the cut: EOF inside a record, a bad CRC, garbage
+        out["reason"] = f"reading stopped at a cut or damaged record ({type(exc).__name__})"
+
+
+def read_flight_log(src: PathOrStream, *, recover: bool = False) -> FlightLog:
     """Read a uavguide MCAP log (path or readable binary stream) back into a FlightLog.
 
     Raises :class:`LogError` naming the file for a missing file, a file that is
     not MCAP, a truncated file (no footer, cut chunk) and an MCAP file without
     ``/uavguide/meta`` or ``/uavguide/path``.
-    """
-    from mcap.reader import make_reader
 
+    ``recover=True`` reads a truncated or damaged log (a flight killed by kill -9 or a
+    power loss) front to back and keeps everything up to its last complete record; the
+    log's ``meta["recovered"]`` then says how much (:class:`Recovery`, as a dict) and a run
+    without its status record gets the status ``log_cut``.  A complete log reads the same
+    either way.
+    """
     stream, name, owned = _open_source(src)
     try:
-        _check_framing(stream, name)
+        recovery: dict | None = None
+        try:
+            _check_framing(stream, name)
+            messages: Iterable = _indexed_messages(stream)
+        except LogError as exc:
+            if not recover or "truncated" not in str(exc):
+                raise
+            stream.seek(0)
+            recovery = {}
+            messages = _streamed_messages(stream, recovery)
         meta: dict[str, Any] | None = None
         path: dict[str, Any] | None = None
         rows: dict[str, dict[str, list[dict[str, Any]]]] = {}   # run -> channel -> rows
         status: dict[str, str] = {}
         prefix_len = len(TOPIC_PREFIX)
         try:
-            reader = make_reader(stream, validate_crcs=True)
-            messages: Iterable = reader.iter_messages(log_time_order=False)
-            for schema, channel, message in messages:
-                topic = channel.topic
+            for topic, encoding, data, log_time in messages:
                 if not topic.startswith(TOPIC_PREFIX):
                     continue
-                if channel.message_encoding != MESSAGE_ENCODING:
+                if encoding != MESSAGE_ENCODING:
                     raise LogError(f"{name}: topic {topic} has message encoding "
-                                   f"{channel.message_encoding!r}, expected 'json'")
+                                   f"{encoding!r}, expected 'json'")
                 try:
-                    payload = json.loads(message.data)
+                    payload = json.loads(data)
                 except ValueError as exc:
                     raise LogError(f"{name}: message on {topic} at log time "
-                                   f"{message.log_time} ns is not valid JSON: {exc}") from None
+                                   f"{log_time} ns is not valid JSON: {exc}") from None
                 if topic == LOCATION_TOPIC:
                     continue
                 if topic == META_TOPIC:
@@ -598,9 +663,11 @@ def read_flight_log(src: PathOrStream) -> FlightLog:
             # The mcap library and its decompressors raise many types on a cut or
             # damaged file (McapError, struct.error, EOFError, zstd errors, ...).
             raise LogError(f"{name}: truncated or corrupt MCAP file "
-                           f"({type(exc).__name__}: {exc})") from None
+                           f"({type(exc).__name__}: {exc}); read it with recover=True "
+                           "(uavguide plot does) to keep what is complete") from None
         if meta is None:
-            raise LogError(f"{name}: not a uavguide log (no {META_TOPIC} message)")
+            raise LogError(f"{name}: not a uavguide log (no {META_TOPIC} message"
+                           f"{'; nothing recoverable' if recovery is not None else ''})")
         if path is None:
             raise LogError(f"{name}: not a complete uavguide log (no {PATH_TOPIC} message)")
         if not isinstance(meta, dict) or not isinstance(path, dict):
@@ -618,7 +685,16 @@ def read_flight_log(src: PathOrStream) -> FlightLog:
             rec = RunRecord(name=run_name, channels=channels)
             if run_name in status:
                 rec.status = status[run_name]
+            elif recovery is not None:
+                rec.status = STATUS_LOG_CUT
             runs.append(rec)
+        if recovery is not None:
+            size = stream.seek(0, io.SEEK_END)
+            if recovery["bytes_used"] >= size:
+                recovery["reason"] = "the file ends after its last complete record (no footer: the writer was not closed)"
+            meta = dict(meta)
+            meta["recovered"] = asdict(Recovery(recovery["messages"], recovery["bytes_used"], size,
+                                                recovery["reason"]))
         return FlightLog(meta=meta, path=path, runs=runs)
     finally:
         if owned:
@@ -626,6 +702,6 @@ def read_flight_log(src: PathOrStream) -> FlightLog:
 
 
 __all__ = [
-    "McapFlightWriter", "write_flight_log", "read_flight_log",
+    "McapFlightWriter", "write_flight_log", "read_flight_log", "Recovery", "STATUS_LOG_CUT",
     "META_TOPIC", "PATH_TOPIC", "STATUS_TOPIC", "LOCATION_TOPIC", "TOPIC_PREFIX",
 ]
