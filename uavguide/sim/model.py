@@ -19,6 +19,7 @@ class FlightStatus(str, Enum):
     STALL = "stall"                          # angle of attack past stall, or airspeed far below it
     INVERTED = "inverted"                    # bank beyond 90 deg or pitch beyond 60 deg: loss of control
     ENVELOPE_EXCEEDED = "envelope_exceeded"  # left the air the mission flies in (too high or too fast)
+    STOPPED = "stopped"                      # interrupted (Ctrl-C, SIGTERM): the flight so far is kept
 
 
 #: The ``air`` log channel every model writes: angle of attack and sideslip, the velocity

@@ -115,36 +115,45 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
     step = law.step
     t_start = perf()
     chunk = max(1, n_steps // 100)
-    for k in range(n_steps + 1):
-        # exact step clock: t = k / rate (no float drift from repeated additions)
-        aircraft.t_s = k / rate
-        truth = aircraft.state()
-        seen = _noisy(truth, rng, nz.position_m, vel_m_s=nz.velocity_m_s,
-                      heading_rad=heading_noise_rad) if noisy else truth
-        t0 = perf()
-        out = step(seen)
-        t1 = perf()
-        cmd = out.command
-        if not cmd.is_finite():
-            rejected += 1
-            cmd = last_cmd if last_cmd is not None else AttitudeCommand(
-                truth.t_s, 0.0, 0.0, 0.0, None, truth.airspeed_m_s, 0.0)
-        last_cmd = cmd
-        record(truth, cmd, out, (t1 - t0) / 1000.0)
-        if getattr(law, "finished", False):        # an open 3-D path flown to its end
-            status = FlightStatus.PATH_COMPLETE
-            break
-        if k == n_steps:
-            break
-        for _ in range(sub):
-            aircraft.step(cmd, dt_phys)
-        if aircraft.status is not None:
-            status = aircraft.status
-            aircraft.t_s = (k + 1) / rate
-            record(aircraft.state(), cmd, out, float("nan"))
-            break
-        if progress is not None and k % chunk == 0:
-            progress(k)
+    try:
+        for k in range(n_steps + 1):
+            # exact step clock: t = k / rate (no float drift from repeated additions)
+            aircraft.t_s = k / rate
+            truth = aircraft.state()
+            seen = _noisy(truth, rng, nz.position_m, vel_m_s=nz.velocity_m_s,
+                          heading_rad=heading_noise_rad) if noisy else truth
+            t0 = perf()
+            out = step(seen)
+            t1 = perf()
+            cmd = out.command
+            if not cmd.is_finite():
+                rejected += 1
+                cmd = last_cmd if last_cmd is not None else AttitudeCommand(
+                    truth.t_s, 0.0, 0.0, 0.0, None, truth.airspeed_m_s, 0.0)
+            last_cmd = cmd
+            record(truth, cmd, out, (t1 - t0) / 1000.0)
+            if getattr(law, "finished", False):        # an open 3-D path flown to its end
+                status = FlightStatus.PATH_COMPLETE
+                break
+            if k == n_steps:
+                break
+            for _ in range(sub):
+                aircraft.step(cmd, dt_phys)
+            if aircraft.status is not None:
+                status = aircraft.status
+                aircraft.t_s = (k + 1) / rate
+                record(aircraft.state(), cmd, out, float("nan"))
+                break
+            if progress is not None and k % chunk == 0:
+                progress(k)
+    except KeyboardInterrupt:              # Ctrl-C or SIGTERM: keep what was flown
+        status = FlightStatus.STOPPED
+        # the interrupt may land between two appends of one record: keep whole steps only
+        n = min([len(states), len(commands), len(diags)] + [len(v) for v in extras.values()])
+        for rows in (states, commands, diags, *extras.values()):
+            del rows[n:]
+        if n == 0:
+            raise
     wall_s = (perf() - t_start) / 1e9
     channels = {
         "state": _columns(states, STATE_FIELDS),
@@ -211,4 +220,6 @@ def fly_mission(mission, opts: SimOptions = SimOptions(), progress_factory=None)
         result.results.append(r)
         if r.geometry is not None:
             flight.meta.setdefault("geometry_ned_m", {})[name] = r.geometry
+        if r.record.status == FlightStatus.STOPPED.value:    # interrupted: fly no more runs
+            break
     return result
