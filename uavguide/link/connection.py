@@ -10,11 +10,24 @@ Signing (MAVLink 2): the key file holds a passphrase (text, as MAVProxy's
 ``signing setup`` takes one) whose SHA-256 is the 32-byte secret key, or exactly 64
 hex digits used as the key itself.  With a key set, outgoing messages are signed and
 unsigned incoming ones are refused (pymavlink drops them before we see them).
+
+Incoming signatures are checked by :class:`SignatureCheck` (installed in place of
+pymavlink's ``MAVLink.check_signature``): the 48-bit signature (SHA-256 of key + header +
+payload + CRC + link id + timestamp, truncated) is verified first, in constant time, and
+only a packet that passes it may move a stream's timestamp.  pymavlink's own check records
+the timestamp before verifying the signature, so a single forged packet (no key needed)
+with timestamp 2^48-1 would make every later genuine packet of that stream "too old".
+The other rules are the MAVLink 2 ones: a known stream (link id, system, component) must
+move its timestamp forward (replays are refused), and a new stream may be at most one
+minute behind the newest timestamp seen.  Refused packets come out of pymavlink as BAD_DATA
+("Invalid signature") and are counted by reason in ``SignatureCheck.rejects`` and by source
+in ``SignatureCheck.bad_signature_by_source``.
 """
 
 from __future__ import annotations
 
 import hashlib
+import hmac
 import os
 import re
 from pathlib import Path
@@ -26,6 +39,92 @@ DIALECT = "ardupilotmega"
 
 class LinkError(UavguideError):
     """A MAVLink connection could not be opened or configured."""
+
+
+#: how far (10 us units) a new stream's timestamp may be behind the newest one seen: one minute
+NEW_STREAM_WINDOW = 60 * 100_000
+_SIGNATURE_LEN = 6
+_SIGNATURE_BLOCK_LEN = 13       # link id (1) + timestamp (6) + signature (6)
+
+
+class SignatureCheck:
+    """Checks the signature block of an incoming signed MAVLink 2 frame for one ``MAVLink`` object.
+
+    Called by pymavlink's decoder as ``check_signature(msgbuf, src_system, src_component)``
+    with the whole frame (header ... CRC, link id, timestamp, signature); True accepts it.
+    The signing state (key, ``timestamp``, ``stream_timestamps``) is pymavlink's ``mav.signing``,
+    so ``setup_signing`` and pymavlink's counters keep working.
+    """
+
+    REASONS = ("bad_signature", "replayed", "stale_new_stream", "malformed")
+
+    def __init__(self, mav):
+        self.mav = mav
+        self.rejects: dict[str, int] = {r: 0 for r in self.REASONS}
+        #: (src_system, src_component) -> number of frames whose signature did not verify
+        self.bad_signature_by_source: dict[tuple[int, int], int] = {}
+        self.accepted = 0
+
+    def _reject(self, reason: str) -> bool:
+        self.rejects[reason] += 1
+        return False
+
+    def __call__(self, msgbuf, src_system: int, src_component: int) -> bool:
+        signing = self.mav.signing
+        key = signing.secret_key
+        buf = bytes(msgbuf)
+        if key is None or len(buf) < 12 + _SIGNATURE_BLOCK_LEN:
+            return self._reject("malformed")
+        # 1. the signature, before anything else is believed or stored
+        expected = hashlib.sha256(key + buf[:-_SIGNATURE_LEN]).digest()[:_SIGNATURE_LEN]
+        if not hmac.compare_digest(expected, buf[-_SIGNATURE_LEN:]):
+            src = (src_system, src_component)
+            self.bad_signature_by_source[src] = self.bad_signature_by_source.get(src, 0) + 1
+            return self._reject("bad_signature")
+        # 2. the timestamp: replay protection per stream, one-minute window for a new stream
+        link_id = buf[-_SIGNATURE_BLOCK_LEN]
+        timestamp = int.from_bytes(buf[-12:-_SIGNATURE_LEN], "little")
+        stream = (link_id, src_system, src_component)
+        last = signing.stream_timestamps.get(stream)
+        if last is not None:
+            if timestamp <= last:
+                return self._reject("replayed")
+        elif timestamp + NEW_STREAM_WINDOW < signing.timestamp:
+            return self._reject("stale_new_stream")
+        # 3. only now the state changes
+        signing.stream_timestamps[stream] = timestamp
+        signing.timestamp = max(signing.timestamp, timestamp)
+        self.accepted += 1
+        return True
+
+
+def install_signature_check(mav) -> SignatureCheck:
+    """Replace ``mav.check_signature`` (a pymavlink ``MAVLink``) with a :class:`SignatureCheck`."""
+    check = SignatureCheck(mav)
+    mav.check_signature = check
+    return check
+
+
+def signature_check(conn) -> SignatureCheck | None:
+    """The :class:`SignatureCheck` of a connection opened by :func:`open_connection` (None if unsigned)."""
+    check = getattr(getattr(conn, "mav", None), "check_signature", None)
+    return check if isinstance(check, SignatureCheck) else None
+
+
+def refused_unsigned_source(msg) -> tuple[int, int] | None:
+    """(system, component) of an *unsigned* frame that pymavlink refused because a key is set
+    (a BAD_DATA "Invalid signature" message), else None."""
+    try:
+        if msg.get_type() != "BAD_DATA" or msg.reason != "Invalid signature":
+            return None
+        data = bytes(msg.data)
+    except (AttributeError, TypeError):
+        return None
+    if len(data) >= 7 and data[0] == 0xFD and not data[2] & 0x01:
+        return data[5], data[6]
+    if len(data) >= 5 and data[0] == 0xFE:
+        return data[3], data[4]
+    return None
 
 
 def load_signing_key(path: str | os.PathLike) -> bytes:
@@ -60,4 +159,5 @@ def open_connection(url: str, *, source_system: int, source_component: int,
         if len(signing_key) != 32:
             raise LinkError("a MAVLink 2 signing key must be 32 bytes")
         conn.setup_signing(signing_key, sign_outgoing=True, allow_unsigned_callback=None)
+        install_signature_check(conn.mav)
     return conn

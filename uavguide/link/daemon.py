@@ -65,7 +65,7 @@ import numpy as np
 
 from uavguide.guidance.base import law_geometry_ned
 from uavguide.link import protocol as P
-from uavguide.link.connection import LinkError, open_connection
+from uavguide.link.connection import LinkError, open_connection, refused_unsigned_source, signature_check
 from uavguide.link.telemetry import STALE_AFTER_S, TelemetryDecoder
 from uavguide.mission.checks import mission_warnings
 from uavguide.types import AttitudeCommand
@@ -205,6 +205,8 @@ class Companion:
         self._stream_acks: dict[int, int] = {}
         self._fallback_streams_sent = False
         self.acks: list[tuple[int, int]] = []
+        self._unsigned_refused: dict[tuple[int, int], int] = {}   # (system, component) -> count
+        self._signing_warned = False
         self._start_wall = time.monotonic()
         self._boot_perf = time.perf_counter()
         self._attitude_has_thrust_body = False
@@ -313,6 +315,10 @@ class Companion:
         mtype = msg.get_type()
         self.msgs_in_by_type[mtype] = self.msgs_in_by_type.get(mtype, 0) + 1
         dec = self.decoder
+        if mtype == "BAD_DATA" and self.signing_key is not None:
+            src = refused_unsigned_source(msg)
+            if src is not None:
+                self._unsigned_refused[src] = self._unsigned_refused.get(src, 0) + 1
         if mtype == "COMMAND_ACK" and self.vehicle_found and msg.get_srcSystem() == dec.vehicle_system_id:
             accepted, reason = True, None
             self.acks.append((msg.command, msg.result))
@@ -349,6 +355,29 @@ class Companion:
             self._event("vehicle", f"warning: autopilot {msg.autopilot} is not the {self.profile.value} "
                                    f"profile's ({self.facts.vehicle_autopilot})")
         self._request_streams()
+
+    def _signing_problem(self, min_count: int = 1) -> str | None:
+        """Why the vehicle's messages are refused, when signing is the reason (None otherwise)."""
+        check = signature_check(self.conn)
+        if check is not None and check.bad_signature_by_source:
+            (sysid, comp), n = max(check.bad_signature_by_source.items(), key=lambda kv: kv[1])
+            if n >= min_count:
+                return (f"signed messages from the vehicle (system {sysid} component {comp}, {n} so far) "
+                        f"fail the signature check: wrong --signing-key?")
+        if self._unsigned_refused:
+            (sysid, comp), n = max(self._unsigned_refused.items(), key=lambda kv: kv[1])
+            if n >= min_count:
+                return (f"unsigned messages from system {sysid} component {comp} ({n} so far) are refused "
+                        f"because a signing key is set: is signing set up on the vehicle?")
+        return None
+
+    def _check_signing_while_waiting(self) -> None:
+        if self._signing_warned or self.vehicle_found or self.signing_key is None:
+            return
+        why = self._signing_problem(min_count=3)
+        if why is not None:
+            self._signing_warned = True
+            self._event("waiting", why)
 
     # ---------------------------------------------------------------- the guidance cycle
     def _in_guided(self) -> bool:
@@ -606,8 +635,12 @@ class Companion:
                 next_flush = now + 1.0
             if not self.vehicle_found and now >= found_deadline:
                 self.status = "no_vehicle"
-                self._event("stop", f"no vehicle heartbeat within {self.connect_timeout_s:g} s on {self.url}")
-                raise LinkError(f"no vehicle heartbeat within {self.connect_timeout_s:g} s on {self.url}")
+                why = f"no vehicle heartbeat within {self.connect_timeout_s:g} s on {self.url}"
+                signing = self._signing_problem() if self.signing_key is not None else None
+                if signing is not None:
+                    why = f"{why}: {signing}"
+                self._event("stop", why)
+                raise LinkError(why)
             if (self._stream_request_wall is not None and not self._stream_acks
                     and not self._fallback_streams_sent and now - self._stream_request_wall >= STREAM_ACK_WAIT_S):
                 self._request_data_streams()
@@ -621,6 +654,8 @@ class Companion:
             if wait > 0.0005:
                 self.conn.select(min(wait, 0.05))
             self._drain()
+            if not self.vehicle_found:
+                self._check_signing_while_waiting()
             if dec.vehicle_time_s is None or not self.vehicle_found:
                 continue
             if next_vt is None:
@@ -653,6 +688,7 @@ class Companion:
             rate = self.decoder.clock_rate
             jitter = np.abs(dw - dv / rate) * 1e3
         sig = getattr(self.conn.mav, "signing", None) if self.conn is not None else None
+        check = signature_check(self.conn) if self.conn is not None else None
         ignored = {k: v for k, v in self.decoder.counters.items() if k != "accepted"}
         return {
             "messages_in": self.msgs_in, "messages_in_by_type": dict(self.msgs_in_by_type),
@@ -671,7 +707,9 @@ class Companion:
             "vehicle_clock_rate": self.decoder.clock_rate,
             "signing": None if sig is None or sig.secret_key is None else {
                 "good": sig.goodsig_count, "bad": sig.badsig_count, "unsigned": sig.unsigned_count,
-                "rejected": sig.reject_count},
+                "rejected": sig.reject_count,
+                "rejected_by_reason": dict(check.rejects) if check is not None else {},
+                "unsigned_refused": sum(self._unsigned_refused.values())},
             "status": self.status,
         }
 

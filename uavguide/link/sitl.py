@@ -57,7 +57,8 @@ AUTO.LOITER and loiters around its current position.
 
 Robustness: garbage, truncated frames, bad signatures and unknown messages are counted
 and skipped (pymavlink robust parsing); with a signing key, unsigned messages are
-refused.  Over UDP (udpin) the vehicle answers every peer it has heard from.
+refused, and a signature is verified before its timestamp may move the stream's
+(:class:`uavguide.link.connection.SignatureCheck`).  Over UDP (udpin) the vehicle answers every peer it has heard from.
 """
 
 from __future__ import annotations
