@@ -10,7 +10,12 @@ for example::
     m.yaml: airframe.airspeed_m_s: must be > 0 (got -3)
     m.yaml: line 4, column 3: YAML syntax error: mapping values are not allowed here
 
-Bad input never produces a traceback.
+Bad input never produces a traceback, and never hangs: a file larger than
+:data:`MAX_MISSION_BYTES` is refused before it is parsed, and a document that
+expands (through YAML anchors and aliases, the "billion laughs") past
+:data:`MAX_YAML_NODES` values or nests deeper than :data:`MAX_YAML_DEPTH` is
+refused before anything is built from it.  Quoted input in messages is cut at
+about 60 characters.
 """
 
 from __future__ import annotations
@@ -40,6 +45,13 @@ __all__ = ["load_mission", "load_mission_text", "mission_from_data", "list_shipp
 MISSIONS_PACKAGE = "uavguide.missions_data"
 MISSION_SUFFIXES = (".yaml", ".yml")
 _MAX_SHOWN = 60
+#: Largest mission file read (bytes / characters): a mission is a few kB.
+MAX_MISSION_BYTES = 1 << 20
+#: Most YAML nodes a mission may hold once aliases are expanded ("billion laughs" guard);
+#: 1000 waypoints of 3 numbers take about 4000.
+MAX_YAML_NODES = 20_000
+#: Deepest nesting of YAML collections accepted.
+MAX_YAML_DEPTH = 50
 
 
 # ------------------------------------------------------------------ public API
@@ -70,20 +82,27 @@ def load_mission(source: str | Path) -> Mission:
 
 def load_mission_text(text: str, source_name: str) -> Mission:
     """Parse and validate mission YAML ``text``; ``source_name`` names it in errors."""
+    if not isinstance(text, str):
+        raise MissionError(source_name, [f"{source_name}: top level: mission text must be a string"])
+    if len(text) > MAX_MISSION_BYTES:
+        raise MissionError(source_name, [f"{source_name}: file too large ({len(text)} characters; "
+                                         f"a mission may have at most {MAX_MISSION_BYTES})"])
     try:
         data = yaml.load(text, Loader=_MissionYamlLoader)  # noqa: S506 - a SafeLoader subclass
+    except _TooBigError as exc:
+        raise MissionError(source_name, [f"{source_name}: {_mark(exc.problem_mark)}{exc.problem}"]) from None
     except _DuplicateKeyError as exc:
         raise MissionError(source_name, [f"{source_name}: {_mark(exc.problem_mark)}duplicate key "
-                                         f"{exc.key!r} (each key may appear only once)"]) from None
+                                         f"{_show(exc.key)} (each key may appear only once)"]) from None
     except yaml.MarkedYAMLError as exc:
-        what = exc.problem or str(exc)
+        what = _cap(exc.problem or str(exc))
         if exc.context:
-            what = f"{what} ({exc.context})"
+            what = f"{what} ({_cap(exc.context)})"
         mark = exc.problem_mark or exc.context_mark
         kind = "YAML error" if isinstance(exc, yaml.constructor.ConstructorError) else "YAML syntax error"
         raise MissionError(source_name, [f"{source_name}: {_mark(mark)}{kind}: {what}"]) from None
     except yaml.YAMLError as exc:
-        raise MissionError(source_name, [f"{source_name}: YAML error: {exc}"]) from None
+        raise MissionError(source_name, [f"{source_name}: YAML error: {_cap(str(exc))}"]) from None
     except RecursionError:
         raise MissionError(source_name, [f"{source_name}: YAML document is nested too deeply"]) from None
     return mission_from_data(data, source_name)
@@ -146,7 +165,15 @@ def _is_bare_name(text: str) -> bool:
 
 def _read_file(path: Path, display: str) -> str:
     try:
-        return path.read_text(encoding="utf-8")
+        size = path.stat().st_size
+        if size > MAX_MISSION_BYTES:
+            raise MissionError(display, [f"{display}: file too large ({size} bytes; a mission may have "
+                                         f"at most {MAX_MISSION_BYTES})"])
+        with path.open("rb") as fh:          # never read more than the bound, whatever stat said
+            raw = fh.read(MAX_MISSION_BYTES + 1)
+        if len(raw) > MAX_MISSION_BYTES:
+            raise MissionError(display, [f"{display}: file too large (more than {MAX_MISSION_BYTES} bytes)"])
+        return raw.decode("utf-8")
     except FileNotFoundError:
         reason = "file not found"
     except IsADirectoryError:
@@ -162,13 +189,24 @@ def _read_file(path: Path, display: str) -> str:
 
 class _DuplicateKeyError(yaml.constructor.ConstructorError):
     def __init__(self, key: Any, mark: Any):
-        super().__init__(None, None, f"duplicate key {key!r}", mark)
+        super().__init__(None, None, f"duplicate key {_show(key)}", mark)
         self.key = key
 
 
+class _TooBigError(yaml.MarkedYAMLError):
+    """The document expands past :data:`MAX_YAML_NODES` nodes or :data:`MAX_YAML_DEPTH` levels."""
+
+
 class _MissionYamlLoader(yaml.SafeLoader):
-    """SafeLoader that rejects duplicate keys and reads ``1e-3`` as a number
-    (YAML 1.2 style; plain PyYAML reads it as a string)."""
+    """SafeLoader that rejects duplicate keys, refuses documents that expand (through
+    anchors and aliases) past :data:`MAX_YAML_NODES` nodes or nest deeper than
+    :data:`MAX_YAML_DEPTH`, and reads ``1e-3`` as a number (YAML 1.2 style; plain
+    PyYAML reads it as a string)."""
+
+    def compose_document(self):
+        node = super().compose_document()
+        _check_size(node)
+        return node
 
     def construct_mapping(self, node, deep=False):
         if isinstance(node, yaml.MappingNode):
@@ -191,6 +229,47 @@ _MissionYamlLoader.add_implicit_resolver(
     re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
     list("-+0123456789"),
 )
+
+
+def _check_size(root: Any) -> None:
+    """Count the nodes of the composed document with every alias expanded (each shared
+    node counts once per reference), without expanding anything; refuse cycles."""
+    sizes: dict[int, int] = {}
+    active: set[int] = set()
+
+    def walk(node: Any, depth: int) -> int:
+        key = id(node)
+        if key in sizes:
+            return sizes[key]
+        if key in active:
+            raise _TooBigError(None, None, "YAML alias refers to its own anchor (a recursive document)",
+                               node.start_mark)
+        if depth > MAX_YAML_DEPTH:
+            raise _TooBigError(None, None, f"YAML document is nested too deeply (more than {MAX_YAML_DEPTH} "
+                                           "levels)", node.start_mark)
+        total = 1
+        if isinstance(node, yaml.SequenceNode):
+            children = node.value
+        elif isinstance(node, yaml.MappingNode):
+            children = [n for pair in node.value for n in pair]
+        else:
+            children = []
+        active.add(key)
+        for child in children:
+            total += walk(child, depth + 1)
+            if total > MAX_YAML_NODES:
+                raise _TooBigError(None, None, f"YAML document too large: more than {MAX_YAML_NODES} values "
+                                               "once anchors and aliases are expanded", child.start_mark)
+        active.discard(key)
+        sizes[key] = total
+        return total
+
+    if root is not None:
+        walk(root, 0)
+
+
+def _cap(text: str) -> str:
+    return text if len(text) <= 200 else text[:197] + "..."
 
 
 def _mark(mark: Any) -> str:
@@ -228,7 +307,7 @@ def _explain(err: dict) -> list[tuple[tuple, str]]:
         return [(loc, msg)]
     if loc and loc[-1] == "[key]":
         if typ == "string_pattern_mismatch":
-            return [(loc[:-1], f"invalid name {value!r} (allowed characters: {_charset(ctx['pattern'])})")]
+            return [(loc[:-1], f"invalid name {_show(value)} (allowed characters: {_charset(ctx['pattern'])})")]
         return [(loc[:-1], f"invalid key{got}")]
     if typ == "missing":
         return [(loc, "field required")]
@@ -239,7 +318,7 @@ def _explain(err: dict) -> list[tuple[tuple, str]]:
     if typ == "union_tag_invalid":
         disc = ctx.get("discriminator", "").strip("'")
         label = f"{loc[-1]} {disc}" if loc else disc
-        return [(loc + (disc,), f"unknown {label} {ctx.get('tag')!r} "
+        return [(loc + (disc,), f"unknown {label} {_show(ctx.get('tag'))} "
                                 f"(expected one of {ctx.get('expected_tags', '').replace(chr(39), '')})")]
     if typ == "union_tag_not_found":
         disc = ctx.get("discriminator", "").strip("'")

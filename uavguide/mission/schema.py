@@ -8,6 +8,15 @@ the rest of the package never converts.
 
 Every model forbids unknown fields and is frozen.  Numbers are validated
 strictly (``true`` or ``"12"`` is not a number; NaN and infinity are rejected).
+
+Every number is bounded so that a mission, however hostile, loads quickly and flies
+inside memory and time: magnitudes (positions, lengths, angles, gains) at most
+:data:`MAX_MAGNITUDE` (1e6), speeds and winds at most :data:`MAX_SPEED_M_S` (100 m/s),
+durations at most one day, rates at most :data:`MAX_RATE_HZ`, at most
+:data:`MAX_PHYSICS_STEPS` physics steps per run, at most :data:`MAX_WAYPOINTS`
+waypoints, :data:`MAX_SEGMENTS` segments and :data:`MAX_INITIAL_STATES` initial
+states; names at most :data:`MAX_NAME_CHARS` characters (never starting with ``.``),
+descriptions at most :data:`MAX_DESCRIPTION_CHARS`.
 Build a :class:`Mission` from a mapping with ``Mission.model_validate(data)``;
 :mod:`uavguide.mission.loader` does that for files and turns validation errors
 into one readable line per problem.
@@ -21,6 +30,9 @@ relative to the model it was raised in, so the loader can name the exact field.
 from __future__ import annotations
 
 import math
+import os
+import re
+from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
 from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, StringConstraints, ValidationInfo, field_validator,
@@ -36,10 +48,31 @@ __all__ = [
 
 # --------------------------------------------------------------------------- types
 
-#: A finite number; ints are accepted, bools and strings are not.
-Num = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+#: Bounds that keep any mission inside memory and time (see the module docstring).
+MAX_MAGNITUDE = 1e6
+MAX_SPEED_M_S = 100.0
+MAX_DURATION_S = 86400.0
+MAX_RATE_HZ = 5000.0
+MAX_PHYSICS_STEPS = 25_000_000
+MAX_WAYPOINTS = 1000
+MAX_SEGMENTS = 1000
+MAX_INITIAL_STATES = 100
+MAX_NAME_CHARS = 100
+MAX_DESCRIPTION_CHARS = 10_000
+MAX_PATH_CHARS = 4096
+
+#: A finite number of magnitude at most MAX_MAGNITUDE; ints are accepted, bools and strings are not.
+Num = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-MAX_MAGNITUDE, le=MAX_MAGNITUDE)]
 Positive = Annotated[Num, Field(gt=0)]
 NonNegative = Annotated[Num, Field(ge=0)]
+#: A speed component (wind, frame velocity, gust), |v| <= MAX_SPEED_M_S.
+Speed = Annotated[Num, Field(ge=-MAX_SPEED_M_S, le=MAX_SPEED_M_S)]
+#: An airspeed, in (0, MAX_SPEED_M_S].
+Airspeed = Annotated[Num, Field(gt=0, le=MAX_SPEED_M_S)]
+#: A time in seconds, in [0, MAX_DURATION_S].
+Seconds = Annotated[Num, Field(ge=0, le=MAX_DURATION_S)]
+#: A rate, in (0, MAX_RATE_HZ].
+Rate = Annotated[Num, Field(gt=0, le=MAX_RATE_HZ)]
 #: A 2-vector [north, east] (or [x, y] in the path frame).
 Pair = tuple[Num, Num]
 
@@ -55,8 +88,45 @@ Direction = Annotated[int, Field(strict=True), AfterValidator(_plus_minus_one)]
 
 MISSION_NAME_PATTERN = r"^[A-Za-z0-9_.-]+$"
 RUN_NAME_PATTERN = r"^[A-Za-z0-9_-]+$"
-MissionName = Annotated[str, StringConstraints(pattern=MISSION_NAME_PATTERN, strict=True)]
-RunName = Annotated[str, StringConstraints(pattern=RUN_NAME_PATTERN, strict=True)]
+
+
+def _no_leading_dot(v: str) -> str:
+    if v.startswith("."):
+        raise ValueError(f"must not start with '.' (the name is a folder name under the output directory; "
+                         f"got {v[:60]!r})")
+    return v
+
+
+#: Also the output folder's name: no '/', never '.', '..' or a hidden name.
+MissionName = Annotated[str, StringConstraints(pattern=MISSION_NAME_PATTERN, strict=True, max_length=MAX_NAME_CHARS),
+                        AfterValidator(_no_leading_dot)]
+RunName = Annotated[str, StringConstraints(pattern=RUN_NAME_PATTERN, strict=True, max_length=MAX_NAME_CHARS)]
+
+
+def _jsbsim_model(v: str) -> str:
+    """A shipped model name (``aircraft/<name>/<name>.xml``) or a readable ``<dir>/<name>/<name>.xml``."""
+    shown = repr(v) if len(v) <= 60 else repr(v[:57]) + "..."
+    if "/" not in v and "\\" not in v and not v.endswith(".xml"):
+        from uavguide.sim.jsbsim_airframe import aircraft_dir
+
+        root = aircraft_dir()
+        if re.fullmatch(r"[A-Za-z0-9_-]+", v) and (root / v / f"{v}.xml").is_file():
+            return v
+        shipped = sorted(p.name for p in root.iterdir() if (p / f"{p.name}.xml").is_file()) \
+            if root.is_dir() else []
+        raise ValueError(f"JSBSim model {shown} is not shipped (shipped: {', '.join(shipped) or 'none'}; "
+                         "or give the path of a model file <dir>/<name>/<name>.xml)")
+    p = Path(v)
+    if p.suffix != ".xml":
+        raise ValueError(f"a JSBSim model path must name an .xml file (got {shown})")
+    if not p.is_file():
+        raise ValueError(f"JSBSim model file {shown} not found")
+    if not os.access(p, os.R_OK):
+        raise ValueError(f"JSBSim model file {shown} cannot be read (permission denied)")
+    if p.resolve().parent.name != p.stem:
+        raise ValueError(f"JSBSim model file {shown} must sit in a folder of its own name "
+                         "(<dir>/<name>/<name>.xml, JSBSim's layout)")
+    return v
 
 #: Run name used by :meth:`Mission.initial_states_map` for a single ``initial_state``.
 MAIN_RUN = "main"
@@ -85,15 +155,16 @@ class Airframe(_Model):
     """Aircraft limits and reduced-order model gains (defaults: Paparazzi-class
     0.85 kg, 1.2 m span, 11.5 m/s nominal)."""
 
-    airspeed_m_s: Positive = 11.5
+    airspeed_m_s: Airspeed = 11.5
     roll_limit_deg: Annotated[Num, Field(gt=0, le=80)] = 45.0
     roll_rate_limit_deg_s: Positive = 180.0
     flight_path_limit_deg: Annotated[Num, Field(gt=0, le=45)] = 15.0
     thrust_trim: Annotated[Num, Field(ge=0, le=1)] = 0.5
-    airspeed_per_thrust_m_s: Positive = 20.0
+    airspeed_per_thrust_m_s: Airspeed = 20.0
     thrust_mode: Literal["direct", "autopilot"] = "autopilot"
     #: JSBSim model: the name of a shipped model (aircraft/<name>/<name>.xml) or a path to one
-    jsbsim_model: Annotated[str, StringConstraints(strict=True, min_length=1)] = "paparazzi_class"
+    jsbsim_model: Annotated[str, StringConstraints(strict=True, min_length=1, max_length=MAX_PATH_CHARS),
+                            AfterValidator(_jsbsim_model)] = "paparazzi_class"
     roll_kp: Positive = 36.0
     roll_kd: Positive = 10.8
     flight_path_gain_1_s: Positive = 2.0
@@ -120,7 +191,7 @@ class InitialState(_Model):
     east_m: Num
     altitude_m: Num
     heading_deg: Num
-    airspeed_m_s: Positive | None = None
+    airspeed_m_s: Airspeed | None = None
 
     @property
     def heading_rad(self) -> float:
@@ -161,11 +232,11 @@ class Gust(_Model):
     """One discrete (1 - cos) gust in the local NED frame (JSBSim's cosine-gust shape):
     rises over ``rise_s``, holds ``velocity_ned_m_s`` for ``steady_s``, falls over ``fall_s``."""
 
-    start_s: NonNegative
-    velocity_ned_m_s: tuple[Num, Num, Num]
-    rise_s: Positive = 1.0
-    steady_s: NonNegative = 2.0
-    fall_s: Positive = 1.0
+    start_s: Seconds
+    velocity_ned_m_s: tuple[Speed, Speed, Speed]
+    rise_s: Annotated[Seconds, Field(gt=0)] = 1.0
+    steady_s: Seconds = 2.0
+    fall_s: Annotated[Seconds, Field(gt=0)] = 1.0
 
 
 class Shear(_Model):
@@ -195,7 +266,7 @@ class WindEstimate(_Model):
     added, then Gaussian noise of ``noise_m_s`` per axis."""
 
     noise_m_s: Annotated[Num, Field(ge=0, le=20)] = 0.0
-    bias_ned_m_s: tuple[Num, Num, Num] = (0.0, 0.0, 0.0)
+    bias_ned_m_s: tuple[Speed, Speed, Speed] = (0.0, 0.0, 0.0)
     lag_s: Annotated[Num, Field(ge=0, le=600)] = 0.0
 
 
@@ -213,9 +284,9 @@ class Wind(_Model):
     on every model and on the SITL vehicle (:mod:`uavguide.sim.wind`).
     """
 
-    north_m_s: Num = 0.0
-    east_m_s: Num = 0.0
-    down_m_s: Num = 0.0
+    north_m_s: Speed = 0.0
+    east_m_s: Speed = 0.0
+    down_m_s: Speed = 0.0
     shear: Shear | None = None
     direction_rate_deg_s: Annotated[Num, Field(ge=-10, le=10)] = 0.0
     gusts: Annotated[list[Gust], Field(max_length=MAX_GUSTS)] = Field(default_factory=list)
@@ -234,9 +305,9 @@ class Wind(_Model):
 class Noise(_Model):
     """Standard deviations of the measurement noise on the state guidance sees."""
 
-    position_m: NonNegative = 0.0
-    velocity_m_s: NonNegative = 0.0
-    heading_deg: NonNegative = 0.0
+    position_m: Annotated[NonNegative, Field(le=1000)] = 0.0
+    velocity_m_s: Annotated[NonNegative, Field(le=MAX_SPEED_M_S)] = 0.0
+    heading_deg: Annotated[NonNegative, Field(le=180)] = 0.0
 
     @property
     def heading_rad(self) -> float:
@@ -248,7 +319,7 @@ class Frame(_Model):
     velocity, fixed rotation (clockwise from North)."""
 
     origin_m: Pair = (0.0, 0.0)
-    velocity_m_s: Pair = (0.0, 0.0)
+    velocity_m_s: tuple[Speed, Speed] = (0.0, 0.0)
     rotation_deg: Num = 0.0
 
     @property
@@ -325,7 +396,7 @@ class ExpressionPath(_PathBase):
         except PathError as exc:
             raise ValueError(str(exc)) from None
         except Exception as exc:  # sympy on hostile or absurd text: never a traceback
-            raise ValueError(f"cannot use expression {text[:60]!r}: {type(exc).__name__}: {exc}") from None
+            raise ValueError(f"cannot use expression {text[:60]!r}: {type(exc).__name__}: {str(exc)[:100]}") from None
         return text
 
 
@@ -367,7 +438,7 @@ class PrimitivesPath(_Model):
     """An ordered list of 3-D primitives flown by the hybrid GVF (``law: hgvf``)."""
 
     type: Literal["primitives"]
-    segments: Annotated[list[Segment], Field(min_length=1)]
+    segments: Annotated[list[Segment], Field(min_length=1, max_length=MAX_SEGMENTS)]
     closed: bool = False
 
 
@@ -380,8 +451,8 @@ class WaypointsPath(_Model):
     descents (the rest is left to the altitude loop)."""
 
     type: Literal["waypoints"]
-    waypoints_m: Annotated[list[Point3], Field(min_length=2)]
-    headings_deg: list[Num] | None = None
+    waypoints_m: Annotated[list[Point3], Field(min_length=2, max_length=MAX_WAYPOINTS)]
+    headings_deg: Annotated[list[Num], Field(max_length=MAX_WAYPOINTS)] | None = None
     closed: bool = False
     turn_radius_m: Positive | None = None
     guidance_path: bool = True
@@ -395,9 +466,53 @@ class WaypointsPath(_Model):
         return self
 
 
+#: Bounds on a parametric curve's frequencies (dimensionless): |f| <= 100, and 0 or |f| >= 1e-3.
+MAX_CURVE_FREQUENCY = 100.0
+MIN_CURVE_FREQUENCY = 1e-3
+_CURVE_FREQUENCY_KEYS = ("frequencies", "altitude_frequency")
+
+
+def _curve_problems(curve: dict) -> list[tuple[tuple[str | int, ...], str]]:
+    """Every value of a parametric curve spec is ``type`` (a string), a finite number of
+    magnitude at most MAX_MAGNITUDE, or a list of at most 3 such numbers."""
+    problems: list[tuple[tuple[str | int, ...], str]] = []
+    if len(curve) > 20:
+        return [((), f"too many keys ({len(curve)})")]
+
+    def number(v: Any, loc: tuple, key: str) -> None:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            problems.append((loc, f"must be a number (got {type(v).__name__})"))
+        elif not math.isfinite(v):
+            problems.append((loc, "must be a finite number"))
+        elif abs(v) > MAX_MAGNITUDE:
+            problems.append((loc, f"must be between -{MAX_MAGNITUDE:g} and {MAX_MAGNITUDE:g} (got {v:g})"))
+        elif key in _CURVE_FREQUENCY_KEYS and not (v == 0 or MIN_CURVE_FREQUENCY <= abs(v) <= MAX_CURVE_FREQUENCY):
+            problems.append((loc, f"a frequency must be 0 or between {MIN_CURVE_FREQUENCY:g} and "
+                                  f"{MAX_CURVE_FREQUENCY:g} in magnitude (got {v:g})"))
+
+    for key, v in curve.items():
+        if not isinstance(key, str) or len(key) > 60:
+            problems.append(((), "keys must be short strings"))
+            continue
+        if key == "type":
+            if not isinstance(v, str):
+                problems.append(((key,), "must be a string"))
+        elif isinstance(v, (list, tuple)):
+            if len(v) > 3:
+                problems.append(((key,), f"must be a list of at most 3 numbers (got {len(v)} items)"))
+                continue
+            for i, item in enumerate(v):
+                number(item, (key, i), key)
+        else:
+            number(v, (key,), key)
+    return problems
+
+
 class ParametricPath(_Model):
     """A parametric 3-D curve flown by the singularity-free parametric GVF (``law: pgvf``);
-    ``curve`` is the spec of ``uavguide.paths.parametric3d.build_parametric``."""
+    ``curve`` is the spec of ``uavguide.paths.parametric3d.build_parametric``: its
+    values are finite numbers of magnitude at most MAX_MAGNITUDE (frequencies 0 or
+    in [MIN_CURVE_FREQUENCY, MAX_CURVE_FREQUENCY]), or lists of at most 3 of them."""
 
     type: Literal["parametric"]
     curve: dict[str, Any]
@@ -407,10 +522,18 @@ class ParametricPath(_Model):
     def _builds(cls, curve: dict) -> dict:
         from uavguide.paths.parametric3d import build_parametric
 
+        problems = _curve_problems(curve)
+        if problems:
+            raise FieldProblems(problems)
         try:
-            build_parametric(curve)
+            built = build_parametric(curve)
+            pts = built.sample(16)
         except (ValueError, KeyError, TypeError, PathError) as exc:
-            raise ValueError(f"bad parametric curve: {exc}") from None
+            raise ValueError(f"bad parametric curve: {str(exc)[:200]}") from None
+        except Exception as exc:  # arithmetic on absurd values: never a traceback
+            raise ValueError(f"bad parametric curve: {type(exc).__name__}: {str(exc)[:200]}") from None
+        if not all(math.isfinite(float(c)) for row in pts for c in row):
+            raise ValueError("bad parametric curve: its points are not finite numbers")
         return curve
 
 
@@ -477,11 +600,19 @@ class Guidance(_Model):
 
 
 class Sim(_Model):
-    duration_s: Annotated[Num, Field(gt=0, le=86400)]
-    physics_rate_hz: Positive = 240.0
+    duration_s: Annotated[Num, Field(gt=0, le=MAX_DURATION_S)]
+    physics_rate_hz: Rate = 240.0
     #: JSBSim's step rate (its inner-loop autopilot runs at this rate too); >= 100 Hz
     fdm_rate_hz: Annotated[Num, Field(ge=100, le=2000)] = 120.0
-    seed: Annotated[int, Field(strict=True, ge=0)] = 0
+    seed: Annotated[int, Field(strict=True, ge=0, le=2**32 - 1)] = 0
+
+    @model_validator(mode="after")
+    def _steps_bounded(self) -> "Sim":
+        if self.duration_s * self.physics_rate_hz > MAX_PHYSICS_STEPS:
+            raise FieldProblems([(("duration_s",), f"duration_s x physics_rate_hz must be at most "
+                                                   f"{MAX_PHYSICS_STEPS} physics steps (got "
+                                                   f"{_num(self.duration_s * self.physics_rate_hz)})")])
+        return self
 
     @property
     def physics_dt_s(self) -> float:
@@ -495,7 +626,7 @@ class Metrics(_Model):
 class Home(_Model):
     lat_deg: Annotated[Num, Field(ge=-90, le=90)] = 53.2194
     lon_deg: Annotated[Num, Field(ge=-180, le=180)] = 6.5665
-    alt_msl_m: Num = 10.0
+    alt_msl_m: Annotated[Num, Field(ge=-500, le=20000)] = 10.0
 
     @property
     def lat_rad(self) -> float:
@@ -526,11 +657,12 @@ class Mission(_Model):
     """A whole mission file."""
 
     name: MissionName
-    description: Annotated[str, StringConstraints(strict=True)] = ""
+    description: Annotated[str, StringConstraints(strict=True, max_length=MAX_DESCRIPTION_CHARS)] = ""
     model: Literal["reduced", "unicycle", "jsbsim"] = "jsbsim"
     airframe: Airframe = Field(default_factory=Airframe)
     initial_state: InitialState | None = None
-    initial_states: Annotated[dict[RunName, InitialState], Field(min_length=1)] | None = None
+    initial_states: Annotated[dict[RunName, InitialState],
+                              Field(min_length=1, max_length=MAX_INITIAL_STATES)] | None = None
     wind: Wind = Field(default_factory=Wind)
     noise: Noise = Field(default_factory=Noise)
     path: PathModel

@@ -314,11 +314,11 @@ class Expression(ImplicitCurve2D):
         try:
             expr = sympy.sympify(expression, locals=names, rational=False, evaluate=True)
         except (sympy.SympifyError, SyntaxError, TypeError, ValueError, AttributeError) as exc:
-            raise PathError(f"cannot parse expression {expression!r}: {exc}") from None
+            raise PathError(f"cannot parse expression {_short(expression)}: {str(exc)[:100]}") from None
         if not isinstance(expr, sympy.Expr):
-            raise PathError(f"expression {expression!r} is not a scalar expression")
+            raise PathError(f"expression {_short(expression)} is not a scalar expression")
         if not (expr.has(x) or expr.has(y)):
-            raise PathError(f"expression {expression!r} depends on neither x nor y")
+            raise PathError(f"expression {_short(expression)} depends on neither x nor y")
         gx, gy = sympy.diff(expr, x), sympy.diff(expr, y)
         parts = [expr, gx, gy, sympy.diff(gx, x), sympy.diff(gx, y), sympy.diff(gy, y)]
         self._f_math: Callable = sympy.lambdify((x, y), parts, modules="math", cse=True)
@@ -326,10 +326,11 @@ class Expression(ImplicitCurve2D):
         try:
             vals = self._f_math(0.123, 0.456)
             [float(v) for v in vals]
-        except (ValueError, ZeroDivisionError, OverflowError):
+        except (ValueError, ArithmeticError):
             pass  # may be undefined at that test point; fine elsewhere
         except TypeError as exc:
-            raise PathError(f"expression {expression!r} does not evaluate to a number: {exc}") from None
+            raise PathError(f"expression {_short(expression)} does not evaluate to a number: "
+                            f"{str(exc)[:100]}") from None
 
     def eval(self, x, y):
         if isinstance(x, float) and isinstance(y, float):
@@ -343,36 +344,108 @@ class Expression(ImplicitCurve2D):
         return {"type": "expression", "expression": self.expression}
 
 
+#: Bounds on a user expression, checked on its ``ast`` before sympy sees it.
+MAX_EXPRESSION_CHARS = 500
+MAX_EXPRESSION_DEPTH = 20
+MAX_EXPRESSION_EXPONENT = 64
+MAX_EXPRESSION_CONSTANT = 1e12
+
+
+def _short(text: str) -> str:
+    """``repr`` of an expression capped at 60 characters, for messages."""
+    r = repr(text)
+    return r if len(r) <= 60 else r[:57] + "..."
+
+
 def _check_expression_syntax(text: str, allowed_funcs: tuple[str, ...]) -> None:
     """Reject anything but arithmetic on x, y, numbers and whitelisted functions.
 
     sympify evaluates Python, so hostile text (attribute access, imports, lambdas)
     must never reach it: parse with ``ast`` first and allow only a small grammar.
+    Sizes are bounded too so that sympy's work stays small: at most
+    :data:`MAX_EXPRESSION_CHARS` characters, nesting at most :data:`MAX_EXPRESSION_DEPTH`,
+    numbers at most :data:`MAX_EXPRESSION_CONSTANT`, and a power's exponent a constant
+    of magnitude at most :data:`MAX_EXPRESSION_EXPONENT` or an expression without powers
+    (no towers such as ``10**10**10``).  ``^`` is refused (Python's xor): write ``**``.
     """
     import ast
 
     if not isinstance(text, str) or not text.strip():
         raise PathError("expression must be a non-empty string")
-    if len(text) > 2000:
-        raise PathError("expression is longer than 2000 characters")
+    if len(text) > MAX_EXPRESSION_CHARS:
+        raise PathError(f"expression is longer than {MAX_EXPRESSION_CHARS} characters ({len(text)})")
+    shown = _short(text)
+    if "^" in text:
+        raise PathError(f"expression {shown}: '^' is not a power here: write x**2, not x^2")
     try:
-        tree = ast.parse(text.replace("^", "**"), mode="eval")
+        tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as exc:
-        raise PathError(f"cannot parse expression {text!r}: {exc.msg}") from None
+        raise PathError(f"cannot parse expression {shown}: {exc.msg}") from None
+    except (ValueError, MemoryError, RecursionError) as exc:
+        raise PathError(f"cannot parse expression {shown}: {type(exc).__name__}") from None
     names_ok = set(allowed_funcs) | {"x", "y", "abs"}
     ok_nodes = (ast.Expression, ast.BinOp, ast.UnaryOp, ast.Constant, ast.Name, ast.Load, ast.Call,
                 ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow, ast.USub, ast.UAdd)
-    for node in ast.walk(tree):
+
+    def const(node) -> float | None:
+        """The value of a constant subtree (numbers and + - * / ** only), else None."""
+        if isinstance(node, ast.Constant):
+            return float(node.value)
+        if isinstance(node, ast.UnaryOp):
+            v = const(node.operand)
+            return None if v is None else (-v if isinstance(node.op, ast.USub) else v)
+        if isinstance(node, ast.BinOp):
+            a, b = const(node.left), const(node.right)
+            if a is None or b is None:
+                return None
+            try:
+                if isinstance(node.op, ast.Add):
+                    return a + b
+                if isinstance(node.op, ast.Sub):
+                    return a - b
+                if isinstance(node.op, ast.Mult):
+                    return a * b
+                if isinstance(node.op, ast.Div):
+                    return a / b if b != 0 else None
+                if isinstance(node.op, ast.Pow):
+                    return float(abs(a) ** b)
+            except (OverflowError, ZeroDivisionError, ValueError, TypeError):
+                return math.inf
+        return None
+
+    def walk(node, depth: int) -> None:
+        if depth > MAX_EXPRESSION_DEPTH:
+            raise PathError(f"expression {shown}: nested too deeply (more than {MAX_EXPRESSION_DEPTH} levels)")
         if not isinstance(node, ok_nodes):
-            raise PathError(f"expression {text!r}: {type(node).__name__} is not allowed "
+            raise PathError(f"expression {shown}: {type(node).__name__} is not allowed "
                             "(only arithmetic on x, y, numbers and elementary functions)")
-        if isinstance(node, ast.Constant) and not isinstance(node.value, (int, float)):
-            raise PathError(f"expression {text!r}: only numeric constants are allowed")
+        if isinstance(node, ast.Constant):
+            if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
+                raise PathError(f"expression {shown}: only numeric constants are allowed")
+            if not abs(node.value) <= MAX_EXPRESSION_CONSTANT:
+                raise PathError(f"expression {shown}: number too large (at most {MAX_EXPRESSION_CONSTANT:g})")
         if isinstance(node, ast.Name) and node.id not in names_ok:
-            raise PathError(f"expression {text!r}: unknown name {node.id!r}; allowed: x, y, "
+            raise PathError(f"expression {shown}: unknown name {node.id[:30]!r}; allowed: x, y, "
                             + ", ".join(allowed_funcs))
-        if isinstance(node, ast.Call) and (not isinstance(node.func, ast.Name) or node.keywords):
-            raise PathError(f"expression {text!r}: only plain calls like sin(x) are allowed")
+        if isinstance(node, ast.Call):
+            if not isinstance(node.func, ast.Name) or node.keywords or not node.args or len(node.args) > 2:
+                raise PathError(f"expression {shown}: only plain calls like sin(x) are allowed")
+        if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
+            e = const(node.right)
+            if e is not None:
+                if not abs(e) <= MAX_EXPRESSION_EXPONENT:
+                    raise PathError(f"expression {shown}: exponent too large (at most "
+                                    f"{MAX_EXPRESSION_EXPONENT})")
+            elif any(isinstance(n, ast.BinOp) and isinstance(n.op, ast.Pow) for n in ast.walk(node.right)):
+                raise PathError(f"expression {shown}: a power in an exponent (a tower of powers) is not allowed")
+        v = const(node) if isinstance(node, (ast.BinOp, ast.UnaryOp)) else None
+        if v is not None and not abs(v) <= MAX_EXPRESSION_CONSTANT:
+            raise PathError(f"expression {shown}: a constant part is too large (at most "
+                            f"{MAX_EXPRESSION_CONSTANT:g})")
+        for child in ast.iter_child_nodes(node):
+            walk(child, depth + 1)
+
+    walk(tree, 0)
 
 
 # Registry: path type name -> (class, factory from a validated parameter dict).
