@@ -1,7 +1,8 @@
 """``uavguide`` command line: thin wrappers over library functions.
 
-Exit status: 0 success, 1 a flight ended abnormally or a benchmark missed its target
-is NOT an error (reported only), 2 bad input (mission file, options, log file).
+Exit status: 0 success, 1 a flight ended abnormally or could not be flown (``uavguide sim``
+reports the cause in one line; a benchmark missing its target is NOT an error, reported
+only), 2 bad input (mission file, options, log file).
 """
 
 from __future__ import annotations
@@ -109,6 +110,28 @@ def _warn_flight(summary: dict) -> None:
 _FLIGHT_WARNING_CODES = ("steady_window_not_reached", "wind_above_airspeed")
 
 
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _sigterm_interrupts():
+    """Make SIGTERM raise KeyboardInterrupt (the simulation loop keeps the flight so far);
+    returns the previous handler, or None off the main thread (signals cannot be set there)."""
+    import signal
+
+    try:
+        return signal.signal(signal.SIGTERM, _raise_interrupt)
+    except ValueError:
+        return None
+
+
+def _restore_sigterm(previous) -> None:
+    import signal
+
+    if previous is not None:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def cmd_sim(args) -> int:
     from uavguide.log.mcap_log import write_flight_log
     from uavguide.metrics import cross_track_by_run
@@ -124,7 +147,25 @@ def cmd_sim(args) -> int:
     opts = SimOptions(model=args.model, duration_s=args.duration, wind_ned_m_s=args.wind, seed=args.seed,
                       turbulence=args.turbulence)
     show = args.progress if args.progress is not None else sys.stderr.isatty()
-    result = fly_mission(mission, opts, progress_factory=_progress_factory(show))
+    previous = _sigterm_interrupts()     # SIGTERM stops the flight like Ctrl-C: status "stopped"
+    try:
+        result = fly_mission(mission, opts, progress_factory=_progress_factory(show))
+    except MissionError:
+        raise                     # bad input found by the runner: exit 2, as at load time
+    except (UavguideError, ArithmeticError, ValueError) as exc:
+        # the mission was valid but could not be flown (a law failing on a state, the JSBSim
+        # trim failing, numbers overflowing): a flight failure, one line, no traceback
+        cause = " ".join(str(exc).split()) or type(exc).__name__
+        if not isinstance(exc, UavguideError):
+            cause = f"{type(exc).__name__}: {cause}"
+        if len(cause) > 300:
+            cause = cause[:297] + "..."
+        print(f"error: mission {mission.name}: flight failed: {cause}", file=sys.stderr)
+        return EXIT_FLIGHT_FAILED
+    finally:
+        _restore_sigterm(previous)
+    if any(r.status == "stopped" for r in result.log.runs):
+        print("stopped: the flight was interrupted; writing what was flown", file=sys.stderr)
     cross_track = cross_track_by_run(result.log)
     summary = flight_summary(result, cross_track)
     summary["mission_file"] = str(args.mission)
