@@ -122,3 +122,17 @@ def test_non_finite_commands_are_never_applied(monkeypatch):
     rec = res.log.runs[0].channels["command"]["roll_rad"]
     assert np.all(np.isfinite(rec))
     assert res.results[0].rejected_commands == 60
+
+
+def test_a_model_override_whose_rate_does_not_fit_is_bad_input(tmp_path, capsys, monkeypatch):
+    """--model jsbsim on a mission whose fdm_rate_hz is no multiple of the guidance rate: exit 2,
+    one line naming the field, nothing flown (the loader checks only the mission's own model)."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "rate.yaml").write_text(
+        "name: rate\nmodel: reduced\ninitial_state: {north_m: 0, east_m: 0, altitude_m: 60, heading_deg: 0}\n"
+        "path: {type: line, angle_deg: 0, altitude_m: 60}\nguidance: {k_n: 0.05, k_delta: 1.0, rate_hz: 50}\n"
+        "sim: {duration_s: 5, physics_rate_hz: 50, fdm_rate_hz: 120}\n")
+    assert main(["sim", "rate.yaml", "--model", "jsbsim", "--out", "out", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "sim.fdm_rate_hz: must be an integer multiple of guidance.rate_hz (50 Hz)" in err
+    assert "nothing was flown" in err and not (tmp_path / "out" / "flight.mcap").exists()

@@ -21,7 +21,7 @@ import numpy as np
 
 from uavguide.log.record import COMMAND_FIELDS, DIAGNOSTIC_FIELDS, STATE_FIELDS, BOOL_FIELDS, FlightLog, \
     RunRecord
-from uavguide.errors import UavguideError
+from uavguide.errors import MissionError
 from uavguide.guidance.base import law_geometry_ned
 from uavguide.mission.checks import mission_warnings
 from uavguide.sim.build import build_law, build_model
@@ -83,8 +83,10 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
     rate = mission.guidance.rate_hz
     sub = mission.model_steps_per_guidance(model)
     if abs(sub * rate - (mission.sim.fdm_rate_hz if model == "jsbsim" else mission.sim.physics_rate_hz)) > 1e-6:
-        raise UavguideError(f"the {model} model's rate must be an integer multiple of guidance.rate_hz "
-                            f"({rate:g} Hz)")
+        field = "sim.fdm_rate_hz" if model == "jsbsim" else "sim.physics_rate_hz"
+        # bad input for this model (the loader checks the mission's own model): exit 2
+        raise MissionError(mission.name, [f"mission {mission.name}: {field}: must be an integer multiple of "
+                                          f"guidance.rate_hz ({rate:g} Hz) to fly on the {model} model"])
     dt_phys = 1.0 / (rate * sub)
     n_steps = int(round(duration_s * rate))
     nz = mission.noise
