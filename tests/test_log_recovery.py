@@ -124,3 +124,103 @@ def test_a_writer_killed_with_sigkill_leaves_a_log_that_plot_recovers(tmp_path, 
     out = capsys.readouterr()
     assert "recovered" in out.err and "messages" in out.err
     assert (tmp_path / "plots" / "track.png").stat().st_size > 10_000
+
+
+class FullDisk:
+    """A binary stream that takes ``room`` bytes, then fails as a full disk does."""
+
+    name = "full-disk.mcap"
+
+    def __init__(self, room: int):
+        self.room, self.data = room, bytearray()
+
+    def write(self, b) -> int:
+        if len(self.data) + len(b) > self.room:
+            raise OSError(28, "No space left on device")
+        self.data += b
+        return len(b)
+
+    def flush(self) -> None:
+        pass
+
+    def tell(self) -> int:
+        return len(self.data)
+
+
+def test_guarded_writer_reports_a_full_disk_once_and_never_raises():
+    from uavguide.log.mcap_log import GuardedWriter
+
+    failures = []
+    disk = FullDisk(20_000)
+    w = GuardedWriter(McapFlightWriter(disk, chunk_size_bytes=4096), failures.append)
+    w.write_meta(META, PATH)
+    for k in range(20_000):                                      # far more than fits
+        w.write_row("main", "state", {"t_s": k / 60.0, "north_m": float(k), "east_m": 0.0})
+        if k % 60 == 0:
+            w.flush()
+    w.write_status("main", "completed", 1.0)
+    w.close()                                                    # nothing raised
+    assert len(failures) == 1 and "No space left on device" in failures[0]
+    assert w.failed == failures[0]
+    # what reached the disk before it filled is a recoverable log
+    import io
+
+    log = read_flight_log(io.BytesIO(bytes(disk.data)), recover=True)
+    n = len(log.runs[0].channels["state"]["t_s"])
+    assert n > 100 and log.runs[0].channels["state"]["north_m"].tolist() == [float(k) for k in range(n)]
+
+
+def test_the_daemon_flies_on_when_its_log_disk_fills(tmp_path, monkeypatch):
+    """LOG_FAILED: the log's disk fills mid-flight; the daemon says so once, keeps sending
+    targets, ends its flight normally and reports the failure."""
+    import math
+    import socket
+    import threading
+
+    from uavguide.link import daemon as D
+    from uavguide.link.sitl import SitlVehicle
+    from uavguide.log import mcap_log
+    from uavguide.mission.loader import load_mission_text
+
+    real = mcap_log.McapFlightWriter
+
+    def small_disk(dest, **kw):                 # the daemon's log file on a 30 kB "disk"
+        return real(FullDisk(30_000), chunk_size_bytes=4096)
+
+    monkeypatch.setattr(mcap_log, "McapFlightWriter", small_disk)
+    mission = load_mission_text(
+        "name: lf\nmodel: reduced\ninitial_state: {north_m: -120, east_m: -50, altitude_m: 50, heading_deg: 90}\n"
+        "path: {type: circle, radius_m: 80, altitude_m: 50}\nguidance: {k_n: 0.025, k_delta: 1.0}\n"
+        "sim: {duration_s: 60, physics_rate_hz: 60}\n", "lf.yaml")
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    veh = SitlVehicle(mission, listen=f"udpin:127.0.0.1:{port}", model="reduced", speedup=8.0)
+    stop = threading.Event()
+    th = threading.Thread(target=veh.run, args=(stop, 600.0), daemon=True)
+    th.start()
+    said = []
+    try:
+        comp = D.Companion(mission, connect=f"udpout:127.0.0.1:{port}", log_dir=tmp_path, console=said.append,
+                           write_outputs=False, take_control=True)
+        comp.run(duration_s=math.inf, wall_timeout_s=6.0)
+    finally:
+        stop.set()
+        th.join(5.0)
+        veh.close()
+    failed = [line for line in said if "LOG_FAILED" in line]
+    assert len(failed) == 1 and "No space left on device" in failed[0]
+    assert comp.log_failure is not None and comp.stats()["log_failed"] == comp.log_failure
+    assert comp.commands_sent > 200                              # guidance went on
+    assert veh.stats()["targets_accepted"] > 200
+
+
+def test_a_bad_log_path_is_a_clear_error_before_anything_flies(tmp_path, capsys):
+    from uavguide.cli.main import main
+
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    rc = main(["fly", "circle_wind", "--log", str(blocker / "sub"), "--speedup", "8", "--duration", "5"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "cannot create the log folder" in err and "Traceback" not in err

@@ -65,6 +65,7 @@ import numpy as np
 
 from uavguide.guidance.base import law_geometry_ned
 from uavguide.link import protocol as P
+from uavguide.errors import LogError
 from uavguide.link.connection import LinkError, open_connection, refused_unsigned_source, signature_check
 from uavguide.link.telemetry import STALE_AFTER_S, TelemetryDecoder
 from uavguide.mission.checks import mission_warnings
@@ -170,6 +171,7 @@ class Companion:
         self.fallback_thrust = float(mission.airframe.thrust_trim)
         self.conn = None
         self.writer = None
+        self.log_failure: str | None = None         # LOG_FAILED reason, once the log broke
         self.summary: dict[str, Any] | None = None
         # counters
         self.msgs_in = 0
@@ -215,6 +217,11 @@ class Companion:
         self.abort_check: Callable[[], str | None] | None = None
 
     # ---------------------------------------------------------------- console / log helpers
+    def _log_failed(self, reason: str) -> None:
+        """LOG_FAILED: the log can no longer be written (disk full, permission); guidance goes on."""
+        self.log_failure = reason
+        self._say(f"LOG_FAILED: {reason}; logging stopped, guidance goes on")
+
     def _say(self, text: str) -> None:
         if self.console is not None:
             self.console(f"uavguide fly: {text}")
@@ -555,10 +562,14 @@ class Companion:
         except (TypeError, ValueError):
             pass
         if self.log_dir is not None:
-            from uavguide.log.mcap_log import McapFlightWriter
+            from uavguide.log.mcap_log import GuardedWriter, McapFlightWriter
 
-            self.log_dir.mkdir(parents=True, exist_ok=True)
-            self.writer = McapFlightWriter(self.log_dir / "flight.mcap")
+            try:
+                self.log_dir.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise LinkError(f"--log {self.log_dir}: cannot create the log folder: {exc}") from None
+            # a failing disk never stops guidance: LOG_FAILED is said once, logging stops
+            self.writer = GuardedWriter(McapFlightWriter(self.log_dir / "flight.mcap"), self._log_failed)
             self.writer.write_meta(self._meta(), self.mission.path_spec())
 
     def _meta(self) -> dict[str, Any]:
@@ -711,6 +722,7 @@ class Companion:
                 "rejected_by_reason": dict(check.rejects) if check is not None else {},
                 "unsigned_refused": sum(self._unsigned_refused.values())},
             "status": self.status,
+            "log_failed": self.log_failure,
         }
 
     def _finish(self) -> None:
@@ -736,7 +748,12 @@ class Companion:
         from uavguide.sim.runner import FlightResult, RunResult
         from uavguide.summary import flight_summary
 
-        log = read_flight_log(self.log_dir / "flight.mcap")
+        try:
+            # a log cut by LOG_FAILED is read up to its last complete record
+            log = read_flight_log(self.log_dir / "flight.mcap", recover=self.log_failure is not None)
+        except LogError as exc:
+            self._say(f"no outputs: the log cannot be read back ({exc})")
+            return {"mission": self.mission.name, "status": self.status, "link": self.stats()}
         rec = log.run(RUN_NAME)
         rec.status = self.status
         t = rec.channels["state"]["t_s"]
@@ -745,8 +762,13 @@ class Companion:
         cross_track = cross_track_by_run(log)
         summary = flight_summary(result, cross_track)
         summary["link"] = self.stats()
-        plot_all(log, self.log_dir, cross_track)
-        (self.log_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+        if log.meta.get("recovered"):
+            summary["log_recovered"] = log.meta["recovered"]
+        try:
+            plot_all(log, self.log_dir, cross_track)
+            (self.log_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+        except OSError as exc:                 # the disk that failed the log may fail these too
+            self._say(f"could not write the plots or summary.json: {exc}")
         return summary
 
 

@@ -52,7 +52,7 @@ import math
 import os
 import re
 from dataclasses import asdict, dataclass
-from typing import IO, Any, Iterable, Union
+from typing import IO, Any, Callable, Iterable, Union
 
 import numpy as np
 
@@ -432,6 +432,54 @@ class McapFlightWriter:
 
 # --------------------------------------------------------------------------- whole logs
 
+class GuardedWriter:
+    """A :class:`McapFlightWriter` that never stops the caller: the first OSError (disk full,
+    permission, a vanished disk) or LogError while writing is reported once through
+    ``on_failure(reason)``, and from then on every write is dropped.  For a live loop, where
+    guidance matters more than the log; ``failed`` holds the reason (None while healthy)."""
+
+    def __init__(self, writer: McapFlightWriter, on_failure: Callable[[str], None] | None = None):
+        self.writer = writer
+        self.name = writer.name
+        self.on_failure = on_failure
+        self.failed: str | None = None
+
+    def _guard(self, method: str, *args, **kwargs) -> None:
+        if self.failed is not None:
+            return
+        try:
+            getattr(self.writer, method)(*args, **kwargs)
+        except (OSError, LogError) as exc:
+            self.failed = f"{self.name}: {method} failed: {type(exc).__name__}: {exc}"
+            if self.on_failure is not None:
+                self.on_failure(self.failed)
+
+    def write_meta(self, *a, **k) -> None:
+        self._guard("write_meta", *a, **k)
+
+    def write_row(self, *a, **k) -> None:
+        self._guard("write_row", *a, **k)
+
+    def write_location(self, *a, **k) -> None:
+        self._guard("write_location", *a, **k)
+
+    def write_status(self, *a, **k) -> None:
+        self._guard("write_status", *a, **k)
+
+    def flush(self) -> None:
+        self._guard("flush")
+
+    def close(self) -> None:
+        """Close the file; after a failure, close what can be closed and say nothing more."""
+        if self.failed is None:
+            self._guard("close")
+            return
+        try:
+            self.writer.close()
+        except Exception:
+            pass
+
+
 def _row_keys(t_list: list, ci: int):
     """(t_s, channel index, row index) for each row, in the channel's own order."""
     for i, t in enumerate(t_list):
@@ -702,6 +750,6 @@ def read_flight_log(src: PathOrStream, *, recover: bool = False) -> FlightLog:
 
 
 __all__ = [
-    "McapFlightWriter", "write_flight_log", "read_flight_log", "Recovery", "STATUS_LOG_CUT",
+    "McapFlightWriter", "GuardedWriter", "write_flight_log", "read_flight_log", "Recovery", "STATUS_LOG_CUT",
     "META_TOPIC", "PATH_TOPIC", "STATUS_TOPIC", "LOCATION_TOPIC", "TOPIC_PREFIX",
 ]
