@@ -92,6 +92,10 @@ def run_summary(run, path, steady_after_s: float, wall_s: float, xt: np.ndarray,
     }
 
 
+#: the warning codes a finished run can earn (the load-time ones are in uavguide.mission.checks)
+RUN_WARNING_CODES = ("steady_window_not_reached", "wind_above_airspeed")
+
+
 def run_warnings(name: str, figures: dict[str, Any], steady_after_s: float) -> list[dict[str, str]]:
     """Warnings a finished run earns: {"code", "text"} records (``summary.json`` ``warnings``)."""
     out = []

@@ -102,12 +102,11 @@ def _warn_mission(mission) -> None:
 
 def _warn_flight(summary: dict) -> None:
     """The warnings a flight earned (after the load-time ones, which were printed already)."""
+    from uavguide.summary import RUN_WARNING_CODES
+
     for w in summary.get("warnings", []):
-        if w.get("code") in _FLIGHT_WARNING_CODES:
+        if w.get("code") in RUN_WARNING_CODES:
             print(f"warning: {w['code']}: {w['text']}", file=sys.stderr)
-
-
-_FLIGHT_WARNING_CODES = ("steady_window_not_reached", "wind_above_airspeed")
 
 
 def _raise_interrupt(signum, frame):

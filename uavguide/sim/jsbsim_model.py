@@ -103,11 +103,10 @@ class JsbsimModel:
             fdm["atmosphere/turb-type"] = TURB_TYPE[turbulence.type]
             fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = turbulence.w20_m_s / FT
             fdm["atmosphere/turbulence/milspec/severity"] = TURB_SEVERITY[turbulence.intensity]
+        self._g = _property_reader(fdm)
         pm = fdm.get_property_manager()
         self._wind_nodes = tuple(pm.get_node(f"atmosphere/wind-{axis}-fps") for axis in ("north", "east", "down"))
-        self._h_node = pm.get_node("position/h-sl-meters")
         self._set_wind(0.0)          # the vertical part (the IC carries only the horizontal one)
-        self._g = _property_reader(fdm)
 
     # ------------------------------------------------------------------ set-up
 
@@ -134,7 +133,7 @@ class JsbsimModel:
 
     def _set_wind(self, t_s: float) -> None:
         """Write the wind without turbulence at the aircraft to JSBSim (ft/s, NED)."""
-        alt = self._h_node.get_double_value() - self._home_alt
+        alt = self._g("position/h-sl-meters") - self._home_alt
         for node, v in zip(self._wind_nodes, self.wind_model.deterministic_ned(t_s, alt)):
             node.set_double_value(v / FT)
 

@@ -72,14 +72,6 @@ class Gust:
             return 0.5 * (1.0 + math.cos(math.pi * tau / self.fall_s))
         return 0.0
 
-    @property
-    def end_s(self) -> float:
-        return self.start_s + self.rise_s + self.steady_s + self.fall_s
-
-    @property
-    def peak_horizontal_m_s(self) -> float:
-        return math.hypot(self.velocity_ned_m_s[0], self.velocity_ned_m_s[1])
-
 
 @dataclass(frozen=True, slots=True)
 class Shear:
@@ -312,13 +304,6 @@ class WindModel:
             tn, te, td = self.turbulence.ned_at(t_s, -down_m)
             n, e, d = n + tn, e + te, d + td
         return n, e, d
-
-    @property
-    def peak_horizontal_m_s(self) -> float:
-        """Mean horizontal wind (at the reference height) plus every gust's peak: an upper
-        bound of the deterministic wind, for load-time warnings."""
-        return math.hypot(self.mean_ned_m_s[0], self.mean_ned_m_s[1]) + sum(
-            g.peak_horizontal_m_s for g in self.gusts)
 
 
 class WindEstimator:
