@@ -270,10 +270,10 @@ def test_telemetry_cut_stops_sending_then_resumes(mission, fake):
         time.sleep(1.0)
         last = max(v.targets)
         assert last - t_cut < 0.6, f"sent {last - t_cut:.2f} s after the telemetry cut"
-        assert d.comp.stale_active and d.comp.failsafe_counts.get("TELEMETRY_STALE") == 1
+        assert d.comp.telemetry_failsafe == Failsafe.TELEMETRY_STALE and d.comp.failsafe_counts.get("TELEMETRY_STALE") == 1
         v.cut.clear()
         assert _until(lambda: max(v.targets) > t_cut + 1.0, 2.0), "did not resume"
-        assert not d.comp.stale_active
+        assert d.comp.telemetry_failsafe is None
     finally:
         d.join()
 

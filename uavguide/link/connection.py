@@ -161,3 +161,91 @@ def open_connection(url: str, *, source_system: int, source_component: int,
         conn.setup_signing(signing_key, sign_outgoing=True, allow_unsigned_callback=None)
         install_signature_check(conn.mav)
     return conn
+
+
+class SourceFilter:
+    """Only datagrams from one peer reach pymavlink's parser (UDP connections).
+
+    Installed in place of a pymavlink ``mavudp`` connection's ``recv``.  A ``udpout``
+    connection is locked from the start to the peer it sends to; a listening (``udpin``)
+    one hears every source until :meth:`lock` names the vehicle's (the daemon locks it when
+    the vehicle is confirmed, and unlocks it when the link is lost so that a vehicle coming
+    back from another address can be heard).  Datagrams from other sources are dropped
+    before parsing and counted by address in :attr:`dropped_by_source`.  :attr:`last_source`
+    is the address of the newest datagram let through.
+    """
+
+    def __init__(self, conn):
+        import socket
+
+        self.conn = conn
+        self.port = conn.port
+        self.server = bool(getattr(conn, "udp_server", False))
+        self.locked: tuple[str, int] | None = None
+        self.last_source: tuple[str, int] | None = None
+        self.dropped = 0
+        self.dropped_by_source: dict[str, int] = {}
+        if not self.server:
+            host, port = conn.destination_addr
+            try:
+                host = socket.gethostbyname(host)
+            except OSError:
+                pass
+            self.locked = (host, int(port))
+
+    def lock(self, address) -> None:
+        """Hear only ``address`` from now on (a listening connection also sends only there)."""
+        if address is None:
+            return
+        self.locked = (address[0], int(address[1]))
+        if self.server:
+            clients = getattr(self.conn, "clients", None)
+            if clients is not None:
+                clients.intersection_update({self.locked})
+                clients.add(self.locked)
+
+    def unlock(self) -> None:
+        """Hear every source again (listening connections only; udpout keeps its peer)."""
+        if self.server:
+            self.locked = None
+
+    def __call__(self, n=None):
+        import errno
+        import socket
+        import time as _time
+
+        try:
+            data, addr = self.port.recvfrom(65535)
+        except socket.error as exc:
+            if exc.errno in (errno.EAGAIN, errno.EWOULDBLOCK, errno.ECONNREFUSED):
+                return ""
+            raise
+        addr = (addr[0], int(addr[1]))
+        if self.locked is not None and addr != self.locked:
+            self.dropped += 1
+            key = f"{addr[0]}:{addr[1]}"
+            if key in self.dropped_by_source or len(self.dropped_by_source) < 64:
+                self.dropped_by_source[key] = self.dropped_by_source.get(key, 0) + 1
+            return ""
+        self.last_source = addr
+        if self.server:
+            self.conn.clients.add(addr)
+            self.conn.clients_last_alive[addr] = _time.time()
+        return data
+
+
+def install_source_filter(conn) -> SourceFilter | None:
+    """Put a :class:`SourceFilter` on a UDP connection (None for TCP/serial: one peer by nature)."""
+    from pymavlink import mavutil
+
+    if not isinstance(conn, mavutil.mavudp) or getattr(conn, "broadcast", False):
+        return None
+    filt = SourceFilter(conn)
+    conn.recv = filt
+    return filt
+
+
+def source_filter(conn) -> SourceFilter | None:
+    """The :class:`SourceFilter` of a connection (None if it has none)."""
+    f = getattr(conn, "recv", None)
+    return f if isinstance(f, SourceFilter) else None

@@ -16,6 +16,14 @@ Failsafes (:class:`Failsafe`; each one a row on the ``failsafe`` channel and a c
 * ``TELEMETRY_STALE``: position or attitude older than 0.5 s -> no target is sent (the
   autopilot's own timeout takes over: ArduPlane's 3 s GUIDED attitude timeout, PX4's
   COM_OF_LOSS_T); sending resumes once telemetry is fresh.
+* ``TELEMETRY_IMPLAUSIBLE``: the same, when the samples are there but the decoder rejected
+  them as implausible (a position jump or drift, a velocity that airspeed and wind cannot
+  explain, impossible or frozen attitude; :mod:`uavguide.link.telemetry`).
+* ``LINK_LOST``: nothing accepted from the vehicle for ``LINK_LOST_S`` (3 s) -> not in
+  control any more.  When the vehicle is heard again the daemon asks for its streams again
+  and asks for no mode any more: it resumes only when the vehicle reports armed and in the
+  guided mode, which the pilot sets (or left set).  A flight that ends with the link lost
+  has the status ``link_lost``; one that lost it and got it back, ``degraded``.
 * ``MODE_CHANGED``: the vehicle left the guided mode (or was disarmed) while we were in
   control -> stop at once; the daemon stays passive for the rest of the run (it never
   asks for the mode again and sends no more targets, even if the mode comes back).
@@ -42,6 +50,30 @@ Log (``<log_dir>/flight.mcap``, :class:`uavguide.log.mcap_log.McapFlightWriter`,
 * ``event``: ``kind`` (waiting, mode_request, streams, ...) and ``detail``;
 * ``location`` (foxglove.LocationFix) at 5 Hz, ``status`` at the end.
 
+Who speaks for the vehicle: the vehicle is the system of the first autopilot HEARTBEAT
+from component ``target_component`` (1) - or ``target_system`` when given - and it is
+*confirmed* only when it also sends time-stamped telemetry; a system that sends heartbeats
+but never answers the stream request within ``CANDIDATE_ANSWER_S`` is passed over for
+another that heartbeats.  Once confirmed, a UDP link hears only the address the vehicle's
+telemetry comes from (:class:`uavguide.link.connection.SourceFilter`; a udpout link only
+its peer from the start) and only that system's autopilot component: a heartbeat from
+another component or address cannot change the mode or arming the daemon sees.  After a
+vehicle reboot (a new clock, see :mod:`uavguide.link.telemetry`) the daemon asks for
+streams again, keeps mission time continuous, and resumes only in the guided mode, as after
+a link loss.  When telemetry stops while heartbeats go on, streams are asked for again
+every ``STREAM_RETRY_S``.
+
+Status at the end (``summary.json`` ``status``; :data:`STATUS_EXIT` gives the exit code of
+``uavguide fly``): ``completed`` (0), ``degraded`` (1: the link was lost and came back, or
+telemetry was unusable - stale or implausible - for more than ``DEGRADED_FRACTION`` of
+the guidance cycles), ``link_lost`` (1), ``mode_changed`` (1), ``geofence`` (1),
+``stopped`` (1: Ctrl-C/SIGTERM), ``timeout`` (1: the wall-clock limit), ``no_vehicle``
+(1, an error line and no outputs).
+
+Raw MAVLink in the log is rate-limited: at most ``RAW_LOG_PER_TYPE_HZ`` rows per second
+per message type (bursts of ``RAW_LOG_BURST``); the rest are counted
+(``mavlink_in_unlogged`` in the ``link`` block), so a flood cannot fill the disk.
+
 At the end ``summary.json`` (:func:`uavguide.summary.flight_summary` plus a ``link`` block
 with :meth:`Companion.stats`) and the plots of ``uavguide sim`` are written to ``log_dir``.
 """
@@ -66,7 +98,8 @@ import numpy as np
 from uavguide.guidance.base import law_geometry_ned
 from uavguide.link import protocol as P
 from uavguide.errors import LogError
-from uavguide.link.connection import LinkError, open_connection, refused_unsigned_source, signature_check
+from uavguide.link.connection import (LinkError, install_source_filter, open_connection, refused_unsigned_source,
+                                      signature_check)
 from uavguide.link.telemetry import STALE_AFTER_S, TelemetryDecoder
 from uavguide.mission.checks import mission_warnings
 from uavguide.types import AttitudeCommand
@@ -76,6 +109,16 @@ PX4_PRESTREAM_S = 0.5                           # setpoints streamed before aski
 MODE_RETRY_S = 1.0
 STREAM_ACK_WAIT_S = 1.0
 RUN_NAME = "main"
+LINK_LOST_S = 3.0            # nothing accepted from the vehicle this long (wall s): link lost
+CANDIDATE_ANSWER_S = 5.0     # a heartbeating system must send telemetry within this (wall s)
+STREAM_RETRY_S = 2.0         # telemetry silent while heartbeats go on: ask again this often
+DEGRADED_FRACTION = 0.05     # unusable-telemetry share of guidance cycles that makes a flight degraded
+RAW_LOG_PER_TYPE_HZ = 250.0
+RAW_LOG_BURST = 500.0
+
+#: end status -> exit code of ``uavguide fly``
+STATUS_EXIT = {"completed": 0, "degraded": 1, "link_lost": 1, "mode_changed": 1, "geofence": 1,
+               "stopped": 1, "timeout": 1, "no_vehicle": 1}
 
 #: message id -> rate (Hz) asked for with MAV_CMD_SET_MESSAGE_INTERVAL
 STREAM_RATES_HZ = {30: 50.0,      # ATTITUDE
@@ -91,6 +134,8 @@ DATA_STREAM_RATES_HZ = {6: 20, 10: 50, 11: 10, 12: 2}
 
 class Failsafe(str, Enum):
     TELEMETRY_STALE = "TELEMETRY_STALE"
+    TELEMETRY_IMPLAUSIBLE = "TELEMETRY_IMPLAUSIBLE"
+    LINK_LOST = "LINK_LOST"
     MODE_CHANGED = "MODE_CHANGED"
     GEOFENCE = "GEOFENCE"
     COMMAND_INVALID = "COMMAND_INVALID"
@@ -140,7 +185,8 @@ class Companion:
                  geofence_alt_band_m: tuple[float, float] | None = None,
                  limits: P.CommandLimits | None = None, law=None, connect_timeout_s: float = 30.0,
                  source_system: int = 1, console: Callable[[str], None] | None = print,
-                 log_mavlink_in: bool = True, write_outputs: bool = True):
+                 log_mavlink_in: bool = True, write_outputs: bool = True,
+                 target_system: int | None = None, target_component: int = P.MAV_COMP_ID_AUTOPILOT1):
         from uavguide.sim.build import build_law
 
         self.mission = mission
@@ -167,7 +213,11 @@ class Companion:
         self.write_outputs = write_outputs
         self.log_dir = Path(log_dir) if log_dir is not None else None
         h = mission.home
-        self.decoder = TelemetryDecoder(None, (h.lat_deg, h.lon_deg, h.alt_msl_m))
+        self.target_system = target_system
+        self.target_component = int(target_component)
+        self.decoder = TelemetryDecoder(target_system, (h.lat_deg, h.lon_deg, h.alt_msl_m),
+                                        vehicle_component=self.target_component)
+        self.source_filter = None
         self.fallback_thrust = float(mission.airframe.thrust_trim)
         self.conn = None
         self.writer = None
@@ -193,7 +243,23 @@ class Companion:
         self.vehicle_found = False
         self.in_control = False         # armed + guided mode + we have sent targets
         self.passive_reason: Failsafe | None = None   # MODE_CHANGED/GEOFENCE: never command again
-        self.stale_active = False
+        self.telemetry_failsafe: Failsafe | None = None   # TELEMETRY_STALE / _IMPLAUSIBLE while raised
+        # who the vehicle is, and the link's health
+        self._candidate_wall: float | None = None      # wall time a heartbeating system became the candidate
+        self._passed_over: list[int] = []              # systems that heartbeat but never answered
+        self._last_vehicle_wall: float | None = None   # newest accepted message from the vehicle
+        self.link_lost_now = False
+        self.link_lost_at_s: list[float] = []          # mission times the link was lost
+        self._link_lost_wall: float | None = None
+        self._resume_by_pilot_only = False             # after a link loss or reboot: ask for no mode
+        self._epoch = 0
+        self._stream_retry_wall = -math.inf
+        self._stream_retries = 0
+        self._cycles_started = 0                       # guidance cycles since the first one
+        self._cycles_unusable = 0                      # of those, with stale or implausible telemetry
+        self._last_cycle: tuple[float, float] | None = None   # (wall, mission t) of the newest cycle
+        self._raw_tokens: dict[str, list[float]] = {}  # message type -> [tokens, wall]
+        self.mavlink_in_unlogged: dict[str, int] = {}
         self.status = "completed"
         self._t0_vehicle: float | None = None
         self._last_cmd: AttitudeCommand | None = None
@@ -326,20 +392,30 @@ class Companion:
             src = refused_unsigned_source(msg)
             if src is not None:
                 self._unsigned_refused[src] = self._unsigned_refused.get(src, 0) + 1
-        if mtype == "COMMAND_ACK" and self.vehicle_found and msg.get_srcSystem() == dec.vehicle_system_id:
+        if mtype == "COMMAND_ACK" and self.vehicle_found and msg.get_srcSystem() == dec.vehicle_system_id \
+                and msg.get_srcComponent() == dec.vehicle_component:
             accepted, reason = True, None
+            self._last_vehicle_wall = wall
             self.acks.append((msg.command, msg.result))
             if msg.command == P.MAV_CMD_SET_MESSAGE_INTERVAL:
                 self._stream_acks[msg.command] = msg.result
             elif msg.command == P.MAV_CMD_DO_SET_MODE and msg.result != P.MAV_RESULT_ACCEPTED:
                 self._event("mode_request", f"mode change refused (MAV_RESULT {msg.result})")
         else:
-            before = dec.vehicle_system_id
+            timed_before = dec.last_timed_wall
             accepted = dec.feed(msg, wall)
             reason = None if accepted else dec.last_reject_reason
-            if accepted and mtype == "HEARTBEAT" and not self.vehicle_found:
-                self._found_vehicle(msg, before)
-        if self.log_mavlink_in and self.writer is not None:
+            if accepted:
+                if mtype == "HEARTBEAT" and self._candidate_wall is None and not self.vehicle_found:
+                    self._candidate_vehicle(msg, wall)
+                if self._candidate_wall is not None or self.vehicle_found:
+                    self._last_vehicle_wall = wall
+                    if self.link_lost_now:
+                        self._link_back(wall)
+                if not self.vehicle_found and self._candidate_wall is not None \
+                        and dec.last_timed_wall is not None and dec.last_timed_wall != timed_before:
+                    self._confirm_vehicle(msg)
+        if self.log_mavlink_in and self.writer is not None and self._raw_log_allowed(mtype, wall):
             try:
                 src_s, src_c, mid = msg.get_srcSystem(), msg.get_srcComponent(), msg.get_msgId()
             except Exception:
@@ -349,18 +425,113 @@ class Companion:
                 "src_system": src_s, "src_component": src_c, "accepted": int(bool(accepted)),
                 "reason": reason, "fields": _fields_text(msg)})
 
-    def _found_vehicle(self, msg, before) -> None:
-        self.vehicle_found = True
+    def _raw_log_allowed(self, mtype: str, wall: float) -> bool:
+        """Token bucket per message type (``RAW_LOG_PER_TYPE_HZ``): a flood is counted, not logged."""
+        b = self._raw_tokens.get(mtype)
+        if b is None:
+            if len(self._raw_tokens) >= 512:        # a flood of made-up types: one shared bucket
+                mtype = "<other>"
+                b = self._raw_tokens.get(mtype)
+            if b is None:
+                b = self._raw_tokens[mtype] = [RAW_LOG_BURST, wall]
+        b[0] = min(RAW_LOG_BURST, b[0] + (wall - b[1]) * RAW_LOG_PER_TYPE_HZ)
+        b[1] = wall
+        if b[0] >= 1.0:
+            b[0] -= 1.0
+            return True
+        self.mavlink_in_unlogged[mtype] = self.mavlink_in_unlogged.get(mtype, 0) + 1
+        return False
+
+    def _candidate_vehicle(self, msg, wall: float) -> None:
+        """The first autopilot heartbeat: ask that system for telemetry; it is the vehicle once it answers."""
+        self._candidate_wall = wall
         self.vehicle_component = msg.get_srcComponent()
         sysid = self.decoder.vehicle_system_id
         self.conn.mav.srcSystem = sysid          # a companion shares its vehicle's system id
         self.conn.target_system, self.conn.target_component = sysid, self.vehicle_component
-        self._event("vehicle", f"vehicle system {sysid} component {self.vehicle_component} "
+        self._event("vehicle", f"heartbeat from system {sysid} component {self.vehicle_component} "
                                f"(type {msg.type}, autopilot {msg.autopilot}), mode "
-                               f"{P.mode_name(self.profile, msg.custom_mode)}")
+                               f"{P.mode_name(self.profile, msg.custom_mode)}: asking it for telemetry")
         if msg.autopilot != self.facts.vehicle_autopilot:
             self._event("vehicle", f"warning: autopilot {msg.autopilot} is not the {self.profile.value} "
                                    f"profile's ({self.facts.vehicle_autopilot})")
+        self._stream_acks.clear()
+        self._fallback_streams_sent = False
+        self._request_streams()
+
+    def _confirm_vehicle(self, msg) -> None:
+        """The candidate sent time-stamped telemetry: it is the vehicle; hear only its address."""
+        self.vehicle_found = True
+        src = None
+        if self.source_filter is not None:
+            src = self.source_filter.last_source
+            self.source_filter.lock(src)
+        where = f" from {src[0]}:{src[1]}" if src is not None and self.source_filter.server else ""
+        self._event("vehicle", f"vehicle system {self.decoder.vehicle_system_id} component "
+                               f"{self.vehicle_component} confirmed: telemetry arriving{where}", say=False)
+
+    def _check_candidate(self, now: float) -> None:
+        """A heartbeating system that never answers is passed over for another that heartbeats."""
+        dec = self.decoder
+        if self.vehicle_found or self._candidate_wall is None or now - self._candidate_wall < CANDIDATE_ANSWER_S:
+            return
+        others = {s: w for s, w in dec.other_autopilots.items()
+                  if now - w < 3.0 and s not in self._passed_over}
+        if self.target_system is not None or not others:
+            if now - self._stream_retry_wall >= STREAM_RETRY_S:    # maybe it was still booting
+                self._stream_retry_wall = now
+                self._request_streams()
+            return
+        silent = dec.vehicle_system_id
+        self._passed_over.append(silent)
+        nxt = max(others, key=others.get)
+        self._event("vehicle", f"system {silent} sent heartbeats but no telemetry within "
+                               f"{CANDIDATE_ANSWER_S:g} s: passing it over for system {nxt}")
+        dec.use_system(nxt)
+        self._candidate_wall = None
+
+    def _link_lost(self, now: float) -> None:
+        self.link_lost_now = True
+        self._link_lost_wall = now
+        t = self._now_t(now)
+        self.link_lost_at_s.append(t)
+        was = self.in_control
+        self.in_control = False
+        if self.source_filter is not None:
+            self.source_filter.unlock()
+        self._failsafe(Failsafe.LINK_LOST, f"nothing from the vehicle for {LINK_LOST_S:g} s at mission time "
+                                           f"{t:.1f} s{': not in control any more' if was else ''}")
+
+    def _link_back(self, wall: float) -> None:
+        self.link_lost_now = False
+        gap = wall - (self._link_lost_wall or wall) + LINK_LOST_S
+        self._resume_by_pilot_only = True
+        if self.source_filter is not None and self.source_filter.server:
+            self.source_filter.lock(self.source_filter.last_source)
+        self._failsafe(Failsafe.LINK_LOST, f"vehicle heard again after about {gap:.1f} s: asking for its "
+                                           f"streams again; resuming only in "
+                                           f"{P.mode_name(self.profile, self.facts.guided_custom_mode)}",
+                       active=False)
+        self._stream_acks.clear()
+        self._fallback_streams_sent = False
+        self._request_streams()
+
+    def _on_new_clock(self, now: float) -> None:
+        """The decoder adopted a new vehicle clock (a reboot or a jump): keep mission time continuous."""
+        dec = self.decoder
+        self._epoch = dec.clock_epoch
+        rebooted = dec.counters.get("vehicle_reboot", 0) > 0
+        self.in_control = False
+        self._resume_by_pilot_only = True
+        vt = dec.vehicle_time_at(now)
+        if self._t0_vehicle is not None and self._last_cycle is not None and vt is not None:
+            w, m = self._last_cycle
+            self._t0_vehicle = vt - (m + dec.clock_rate * (now - w))
+        self._event("vehicle", f"the vehicle's clock {'restarted (reboot)' if rebooted else 'jumped'} "
+                               f"(now {vt:.2f} s): asking for streams again; resuming only in "
+                               f"{P.mode_name(self.profile, self.facts.guided_custom_mode)}")
+        self._stream_acks.clear()
+        self._fallback_streams_sent = False
         self._request_streams()
 
     def _signing_problem(self, min_count: int = 1) -> str | None:
@@ -426,27 +597,39 @@ class Companion:
                            "disarmed" if not armed else
                            f"vehicle now in {P.mode_name(self.profile, dec.custom_mode)}: not commanding any more")
         raw = dec.state_at(vt)
+        if self._t0_vehicle is not None:
+            self._cycles_started += 1
+            self._cycles_unusable += raw is None
         pos_age, att_age = dec.ages_s(vt)
         sent = False
         link = {"t_s": 0.0, "vehicle_t_s": vt, "sent": 0, "armed": int(armed),
                 "custom_mode": dec.custom_mode if dec.custom_mode is not None else -1,
                 "pos_age_s": pos_age, "att_age_s": att_age, "cycle_to_send_us": None}
         if raw is None:
-            if not self.stale_active and (self.in_control or self._t0_vehicle is not None):
-                self.stale_active = True
-                self._failsafe(Failsafe.TELEMETRY_STALE,
-                               f"position {pos_age:.2f} s / attitude {att_age:.2f} s old: not sending")
+            if self.in_control or self._t0_vehicle is not None:
+                imp = dec.last_implausible
+                kind = Failsafe.TELEMETRY_IMPLAUSIBLE if imp is not None and vt - imp[0] <= 1.0 \
+                    else Failsafe.TELEMETRY_STALE
+                if self.telemetry_failsafe != kind:
+                    if self.telemetry_failsafe is not None:
+                        self._failsafe(self.telemetry_failsafe, f"now {kind.value}", active=False, say=False)
+                    self.telemetry_failsafe = kind
+                    detail = f"position {pos_age:.2f} s / attitude {att_age:.2f} s old"
+                    if kind == Failsafe.TELEMETRY_IMPLAUSIBLE:
+                        detail = f"samples rejected ({imp[1]}): {detail}"
+                    self._failsafe(kind, f"{detail}: not sending")
             link["t_s"] = self._mission_t(vt)
             self._row("link", link)
             self._retry_return_mode()
             return
-        if self.stale_active:
-            self.stale_active = False
-            self._failsafe(Failsafe.TELEMETRY_STALE, "telemetry fresh again", active=False)
+        if self.telemetry_failsafe is not None:
+            self._failsafe(self.telemetry_failsafe, "telemetry fresh again", active=False)
+            self.telemetry_failsafe = None
         if self._t0_vehicle is None:
             self._t0_vehicle = vt
             self._event("start", f"guidance started at vehicle time {vt:.3f} s")
         t = vt - self._t0_vehicle
+        self._last_cycle = (wall_start, t)
         st = raw._replace(t_s=t)
         # the law
         t0 = time.perf_counter_ns()
@@ -492,6 +675,10 @@ class Companion:
                     self._waiting = None
                     self._event("control", f"in control: sending attitude targets in "
                                            f"{P.mode_name(self.profile, dec.custom_mode)}")
+        elif self._resume_by_pilot_only:
+            self._wait(f"vehicle in mode {P.mode_name(self.profile, dec.custom_mode)}: after a link loss or "
+                       f"reboot the daemon resumes only when the pilot selects "
+                       f"{P.mode_name(self.profile, self.facts.guided_custom_mode)}")
         elif self.take_control:
             now = time.monotonic()
             if self.profile == P.Profile.PX4:
@@ -556,6 +743,7 @@ class Companion:
         self.conn = open_connection(self.url, source_system=self.source_system,
                                     source_component=P.MAV_COMP_ID_ONBOARD_COMPUTER,
                                     signing_key=self.signing_key)
+        self.source_filter = install_source_filter(self.conn)
         try:
             sig = inspect.signature(self.conn.mav.set_attitude_target_encode)
             self._attitude_has_thrust_body = "thrust_body" in sig.parameters
@@ -633,7 +821,8 @@ class Companion:
             if self.abort_check is not None:
                 why = self.abort_check()
                 if why:
-                    self.status = "link_lost"
+                    if not self.link_lost_now:
+                        self._link_lost(now)
                     self._event("stop", why)
                     return
             if now >= next_hb:
@@ -646,7 +835,12 @@ class Companion:
                 next_flush = now + 1.0
             if not self.vehicle_found and now >= found_deadline:
                 self.status = "no_vehicle"
-                why = f"no vehicle heartbeat within {self.connect_timeout_s:g} s on {self.url}"
+                if self._candidate_wall is not None or self._passed_over:
+                    tried = sorted(set(self._passed_over + [dec.vehicle_system_id or 0]) - {0})
+                    why = (f"no telemetry within {self.connect_timeout_s:g} s on {self.url}: heartbeats from "
+                           f"system {', '.join(map(str, tried))} but no answer to the stream requests")
+                else:
+                    why = f"no vehicle heartbeat within {self.connect_timeout_s:g} s on {self.url}"
                 signing = self._signing_problem() if self.signing_key is not None else None
                 if signing is not None:
                     why = f"{why}: {signing}"
@@ -665,10 +859,16 @@ class Companion:
             if wait > 0.0005:
                 self.conn.select(min(wait, 0.05))
             self._drain()
+            now = time.monotonic()
             if not self.vehicle_found:
                 self._check_signing_while_waiting()
+                self._check_candidate(now)
             if dec.vehicle_time_s is None or not self.vehicle_found:
                 continue
+            self._watch_link(now)
+            if dec.clock_epoch != self._epoch:
+                self._on_new_clock(now)
+                next_vt = None
             if next_vt is None:
                 vt_now = dec.vehicle_time_at(time.monotonic())
                 next_vt = math.ceil(vt_now * self.rate_hz) / self.rate_hz
@@ -689,6 +889,36 @@ class Companion:
                 return
         self.status = "stopped" if self.status == "completed" else self.status
         self._event("stop", "stop requested")
+
+    def _watch_link(self, now: float) -> None:
+        """Link loss, and telemetry that stopped while heartbeats go on (a reboot, a lost request)."""
+        dec = self.decoder
+        last = self._last_vehicle_wall
+        if not self.link_lost_now and last is not None and now - last >= LINK_LOST_S:
+            self._link_lost(now)
+            return
+        if self.link_lost_now:
+            return
+        timed = dec.last_timed_wall
+        if (timed is None or now - timed >= STREAM_RETRY_S) and now - self._stream_retry_wall >= STREAM_RETRY_S:
+            self._stream_retry_wall = now
+            self._stream_retries += 1
+            self._event("streams", "telemetry stopped while the vehicle's heartbeats go on: asking for it again",
+                        say=self._stream_retries <= 3)
+            self._stream_acks.clear()
+            self._fallback_streams_sent = False
+            self._request_streams()
+
+    def unusable_fraction(self) -> float:
+        """Share of the guidance cycles since the first one whose telemetry was stale or implausible."""
+        return self._cycles_unusable / self._cycles_started if self._cycles_started else 0.0
+
+    def _final_status(self) -> str:
+        if self.link_lost_now and self.status not in ("no_vehicle",):
+            return "link_lost"
+        if self.status == "completed" and (self.link_lost_at_s or self.unusable_fraction() > DEGRADED_FRACTION):
+            return "degraded"
+        return self.status
 
     def stats(self) -> dict[str, Any]:
         """Counters and timing figures of the run so far (JSON-able)."""
@@ -723,10 +953,28 @@ class Companion:
                 "unsigned_refused": sum(self._unsigned_refused.values())},
             "status": self.status,
             "log_failed": self.log_failure,
+            "link_lost_at_s": list(self.link_lost_at_s),
+            "telemetry_unusable_fraction": self.unusable_fraction(),
+            "degraded_fraction": DEGRADED_FRACTION,
+            "vehicle_reboots": self.decoder.counters.get("vehicle_reboot", 0),
+            "vehicle_clock_jumps": self.decoder.counters.get("vehicle_clock_jump", 0),
+            "implausible_samples": self.decoder.implausible_count,
+            "passed_over_systems": list(self._passed_over),
+            "other_source_dropped": self.source_filter.dropped if self.source_filter is not None else 0,
+            "other_source_dropped_by_address": dict(self.source_filter.dropped_by_source)
+            if self.source_filter is not None else {},
+            "mavlink_in_unlogged": dict(self.mavlink_in_unlogged),
         }
 
     def _finish(self) -> None:
         t_end = self._now_t()
+        self.status = self._final_status()
+        if self.status == "link_lost":
+            self._event("stop", f"ended with the link lost (lost at mission time "
+                                f"{self.link_lost_at_s[-1] if self.link_lost_at_s else t_end:.1f} s)")
+        elif self.status == "degraded":
+            self._event("stop", f"degraded: link lost at {self.link_lost_at_s or 'no time'} s, telemetry unusable "
+                                f"in {100 * self.unusable_fraction():.1f} % of the cycles")
         if self.writer is not None:
             try:
                 self._row("link_stats", {"t_s": t_end, "stats": json.dumps(self.stats(), default=str)})
@@ -786,8 +1034,10 @@ def _sitl_child_main() -> None:
     mission = mission_from_data(args["mission"], "<fly>")
     key = bytes.fromhex(args["signing_key"]) if args["signing_key"] else None
     initial_mode = "FBWA" if args["profile"] == "ardupilot" else "AUTO.LOITER"
+    extra = {"faults": tuple(args["faults"])} if args.get("faults") else {}
     vehicle = SitlVehicle(mission, model=args["model"], listen=args["listen"], speedup=args["speedup"],
-                          autopilot=args["profile"], initial_mode=initial_mode, armed=True, signing_key=key)
+                          autopilot=args["profile"], initial_mode=initial_mode, armed=True, signing_key=key,
+                          **extra)
     try:
         vehicle.run(stop, args["duration_s"])
     finally:
@@ -795,17 +1045,18 @@ def _sitl_child_main() -> None:
 
 
 def start_sitl(mission, *, port: int, profile: str, speedup: float, model: str,
-               signing_key: bytes | None, duration_s: float):
+               signing_key: bytes | None, duration_s: float, faults=()):
     """Start the built-in SITL vehicle (``uavguide.link.sitl.SitlVehicle``) in its own process,
-    listening on udpin:127.0.0.1:``port``, armed, in FBWA (PX4: AUTO.LOITER).  Arguments
-    (the key too) go through stdin, not the command line.  Returns the ``subprocess.Popen``."""
+    listening on udpin:127.0.0.1:``port``, armed, in FBWA (PX4: AUTO.LOITER), with the fault
+    specs ``faults`` (:mod:`uavguide.link.faults`).  Arguments (the key too) go through stdin,
+    not the command line.  Returns the ``subprocess.Popen``."""
     import subprocess
 
     proc = subprocess.Popen([sys.executable, "-c", "from uavguide.link.daemon import _sitl_child_main as m; m()"],
                             stdin=subprocess.PIPE, text=True)
     args = {"mission": mission.to_dict(), "listen": f"udpin:127.0.0.1:{port}", "profile": profile,
             "speedup": float(speedup), "model": model, "duration_s": float(duration_s),
-            "signing_key": signing_key.hex() if signing_key else None}
+            "signing_key": signing_key.hex() if signing_key else None, "faults": [str(f) for f in faults]}
     proc.stdin.write(json.dumps(args) + "\n")
     proc.stdin.close()
     return proc
@@ -829,13 +1080,15 @@ def fly(mission, *, connect: str | None = None, profile: str = "ardupilot", log_
         speedup: float | None = None, sitl_model: str = "jsbsim",
         pitch_offset_rad: float = DEFAULT_PITCH_OFFSET_RAD, geofence_radius_m: float | None = None,
         geofence_alt_band_m: tuple[float, float] | None = None, wall_timeout_s: float | None = None,
-        console: Callable[[str], None] | None = print) -> dict[str, Any] | None:
+        console: Callable[[str], None] | None = print, sitl_faults=(), target_system: int | None = None,
+        target_component: int = P.MAV_COMP_ID_AUTOPILOT1) -> dict[str, Any] | None:
     """Fly ``mission`` over MAVLink; returns the summary dict (also in ``log_dir/summary.json``).
 
     ``connect`` None: start the built-in SITL vehicle (``uavguide.link.sitl``) in a separate
     process on a free loopback UDP port, armed, take control of it and fly the mission's
     duration (or ``duration_s``) at ``speedup`` (default 1), then stop it.  SIGINT/SIGTERM
     stop the flight cleanly (handlers installed only when called from the main thread).
+    ``sitl_faults``: fault specs for the built-in SITL (``uavguide sitl --fault``).
     """
     duration = float(duration_s) if duration_s is not None else float(mission.sim.duration_s)
     stop = threading.Event()
@@ -851,7 +1104,7 @@ def fly(mission, *, connect: str | None = None, profile: str = "ardupilot", log_
             sp = float(speedup) if speedup else 1.0
             port = free_udp_port()
             proc = start_sitl(mission, port=port, profile=profile, speedup=sp, model=sitl_model,
-                                         signing_key=signing_key, duration_s=duration + 60.0)
+                              signing_key=signing_key, duration_s=duration + 60.0, faults=sitl_faults)
             connect = f"udpout:127.0.0.1:{port}"
             take_control = True
             if wall_timeout_s is None:
@@ -859,7 +1112,8 @@ def fly(mission, *, connect: str | None = None, profile: str = "ardupilot", log_
         comp = Companion(mission, connect=connect, profile=profile, log_dir=log_dir, take_control=take_control,
                          signing_key=signing_key, pitch_offset_rad=pitch_offset_rad,
                          geofence_radius_m=geofence_radius_m, geofence_alt_band_m=geofence_alt_band_m,
-                         console=console, connect_timeout_s=60.0 if proc is not None else 30.0)
+                         console=console, connect_timeout_s=60.0 if proc is not None else 30.0,
+                         target_system=target_system, target_component=target_component)
         if proc is not None:
             comp.abort_check = lambda: None if proc.poll() is None else \
                 f"the SITL vehicle process exited (code {proc.returncode})"

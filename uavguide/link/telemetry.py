@@ -16,19 +16,53 @@
 * HEARTBEAT (0): mode (custom_mode, base_mode) and armed flag of the autopilot.
 * SYS_STATUS (1): battery voltage/remaining, kept for the log.
 
-Rejected messages (``feed`` returns False) are counted in :attr:`TelemetryDecoder.counters`
-by reason: ``other_system`` (another system id), ``not_autopilot`` (a heartbeat from a
-GCS/companion/non-autopilot component), ``non_finite`` (NaN/inf field), ``out_of_range``
-(e.g. |roll| > pi, |lat| > 90 deg, airspeed outside [0, 100] m/s, altitude outside
-[-1000, 20000] m MSL), ``unknown_type`` (a type the decoder does not use),
-``bad_data`` (pymavlink's BAD_DATA: garbage, bad CRC or signature) and ``reordered``
-(older than the newest sample of its kind), ``no_vehicle_yet`` (before the first autopilot
-heartbeat when no system id was given).  Accepted ones count in ``accepted``.
+Who speaks for the vehicle: only messages from the vehicle's system *and* its autopilot
+component (``vehicle_component``, default 1 = MAV_COMP_ID_AUTOPILOT1) are used; mode and
+arming come only from that component's HEARTBEAT.
 
-Time: the vehicle's clock is the messages' ``time_boot_ms``.  :attr:`vehicle_time_s` is the
-newest one seen; :meth:`vehicle_time_at` extrapolates it to a wall-clock instant using the
-measured vehicle-clock rate (a SITL may run faster than real time).  A jump back of more
-than 10 s is a reboot: every sample is dropped (counter ``vehicle_reboot``).
+Rejected messages (``feed`` returns False) are counted in :attr:`TelemetryDecoder.counters`
+by reason: ``other_system`` (another system id), ``other_component`` (the vehicle's system,
+another component), ``not_autopilot`` (a heartbeat from a GCS/companion/non-autopilot),
+``non_finite`` (NaN/inf field), ``out_of_range`` (e.g. |roll| > pi, |lat| > 90 deg, airspeed
+outside [0, 100] m/s, altitude outside [-1000, 20000] m MSL), ``unknown_type`` (a type the
+decoder does not use), ``bad_data`` (pymavlink's BAD_DATA: garbage, bad CRC or signature),
+``reordered`` (older than the newest sample of its kind), ``no_vehicle_yet`` (before the
+first autopilot heartbeat when no system id was given), ``time_jump`` (see Time) and
+``implausible_*`` (see Plausibility).  Accepted ones count in ``accepted``.
+
+Time: the vehicle's clock is the messages' ``time_boot_ms`` (seconds = ms / 1000).
+:attr:`vehicle_time_s` is the newest one accepted; :meth:`vehicle_time_at` extrapolates it
+to a monotonic wall-clock instant using the measured vehicle-clock rate (a SITL may run
+faster than real time).  A sample whose stamp is more than ``CLOCK_JUMP_S`` (+ 50 % of the
+rate times the wall time since the last sample) ahead of the extrapolated clock, or more
+than ``CLOCK_JUMP_S`` behind the newest stamp, is rejected (``time_jump``) and never moves
+the clock.  Such samples are collected as a *candidate clock*; it replaces the tracked one
+only when it is consistent - at least ``CLOCK_ADOPT_SAMPLES`` samples of at least two
+message types spanning ``CLOCK_ADOPT_SPAN_S`` of their own time, each agreeing with the
+candidate's extrapolation, a HEARTBEAT from the vehicle arriving meanwhile - and the old
+clock has fallen silent (no sample on it for ``CLOCK_ADOPT_SILENCE_S`` of wall time).  A
+candidate behind the old clock is a reboot (every sample dropped, counter
+``vehicle_reboot``); one ahead is a clock jump (``vehicle_clock_jump``); both bump
+:attr:`clock_epoch`.  SYSTEM_TIME (2) counts as a clock sample.
+
+Plausibility: each position sample (per source: LOCAL_POSITION_NED, GLOBAL_POSITION_INT)
+is checked against the track so far: its innovation against the previous accepted sample
+moved by the mean velocity (at most ``POS_JUMP_GATE_M`` plus what an acceleration of
+``ACCEL_MAX_M_S2`` and a velocity error of ``VEL_ERR_M_S`` allow over the gap:
+``implausible_position_jump``); the residual of the position against a dead-reckoned track
+(velocity integrated, pulled to the measurements with a ``DR_TIME_CONSTANT_S`` time
+constant), which catches a position drifting away from what the velocity says
+(``implausible_position_drift``, beyond ``DR_GATE_M``); the ground velocity against
+airspeed plus wind (``implausible_velocity``: | |v - w| - V_a | beyond ``VEL_AIR_GATE_M_S``,
+more without a wind estimate).  Rejected positions form a candidate track that is adopted
+(counter ``position_reanchored``) after ``REANCHOR_S`` of samples agreeing with their own
+integrated velocity within ``REANCHOR_GATE_M`` - a persistent offset, not a drift.
+ATTITUDE is checked for body rates beyond a small aircraft's (``MAX_BODY_RATE_RAD_S``:
+``implausible_rates``), an attitude change the body rates cannot explain
+(``implausible_attitude_jump``), and a frozen attitude: bit-identical values for
+``FROZEN_AFTER_S`` while the reported rates or the ground course say it moves
+(``implausible_attitude_frozen``).  :attr:`last_implausible` holds the vehicle time and
+reason of the newest such rejection (the daemon's TELEMETRY_IMPLAUSIBLE).
 
 :meth:`state_at` propagates the newest sample to the requested vehicle time (position at
 constant ground velocity, attitude at constant body rates) and returns None when the
@@ -49,17 +83,40 @@ MAX_SPEED_M_S = 150.0
 MAX_AIRSPEED_M_S = 100.0
 MAX_RATE_RAD_S = 50.0
 ALT_MIN_M, ALT_MAX_M = -1000.0, 20000.0
-REBOOT_JUMP_S = 10.0
 AIRSPEED_STALE_S = 2.0
+# vehicle clock tracking (see the module docstring)
+CLOCK_JUMP_S = 1.0
+CLOCK_RATE_UNCERTAINTY = 0.5
+CLOCK_ADOPT_SAMPLES = 10
+CLOCK_ADOPT_SPAN_S = 0.5
+CLOCK_ADOPT_SILENCE_S = 0.5
+# plausibility gates (see the module docstring)
+POS_JUMP_GATE_M = 15.0
+ACCEL_MAX_M_S2 = 30.0
+VEL_ERR_M_S = 5.0
+DR_TIME_CONSTANT_S = 10.0
+DR_GATE_M = 25.0
+VEL_AIR_GATE_M_S = 10.0
+VEL_AIR_GATE_NO_WIND_M_S = 20.0
+REANCHOR_S = 5.0
+REANCHOR_GATE_M = 10.0
+MAX_BODY_RATE_RAD_S = (10.0, 6.0, 6.0)      # p, q, r: beyond any small fixed-wing's
+ATT_JUMP_GATE_RAD = 0.35
+FROZEN_AFTER_S = 0.5
+FROZEN_RATE_RAD_S = 0.02
+FROZEN_COURSE_RAD = 0.15
 
 _FINITE = math.isfinite
 _TWO_PI = 2.0 * math.pi
 
-USED_TYPES = frozenset({"ATTITUDE", "GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "VFR_HUD", "WIND",
+USED_TYPES = frozenset({"SYSTEM_TIME", "ATTITUDE", "GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "VFR_HUD", "WIND",
                         "HEARTBEAT", "HOME_POSITION", "SYS_STATUS", "GPS_GLOBAL_ORIGIN"})
 #: message types a vehicle sends that are fine to see but unused (not counted as unknown)
-IGNORED_TYPES = frozenset({"COMMAND_ACK", "STATUSTEXT", "TIMESYNC", "SYSTEM_TIME", "PARAM_VALUE",
+IGNORED_TYPES = frozenset({"COMMAND_ACK", "STATUSTEXT", "TIMESYNC", "PARAM_VALUE",
                            "AUTOPILOT_VERSION", "NAV_CONTROLLER_OUTPUT", "ATTITUDE_TARGET"})
+
+#: counters that are not rejections
+INFO_COUNTERS = frozenset({"accepted", "no_home_yet", "vehicle_reboot", "vehicle_clock_jump", "position_reanchored"})
 
 
 @dataclass
@@ -75,20 +132,89 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % _TWO_PI - math.pi
 
 
+class _PositionTrack:
+    """Plausibility state of one position source (see the module docstring, Plausibility).
+
+    Values are mission-frame NED (m) and ground velocity NED (m/s).
+    """
+
+    __slots__ = ("last", "dr", "cand")
+
+    def __init__(self):
+        self.last: tuple | None = None     # (t, n, e, d, vn, ve, vd) of the last accepted sample
+        self.dr: tuple | None = None       # the dead-reckoned position (n, e, d) at last[0]
+        self.cand: list | None = None      # [t_start, t, n, e, d, vn, ve, vd]: rejected samples' own track
+
+    def check(self, t: float, vals: tuple) -> str | None:
+        """None when ``vals`` at vehicle time ``t`` is plausible (the track moves on), else the reason;
+        ``"reanchored"`` when a consistent candidate track is adopted (the sample is used)."""
+        if self.last is None:
+            self._anchor(t, vals)
+            return None
+        lt, ln, le, ld, lvn, lve, lvd = self.last
+        n, e, d, vn, ve, vd = vals
+        dt = max(0.0, t - lt)
+        mvn, mve, mvd = 0.5 * (lvn + vn), 0.5 * (lve + ve), 0.5 * (lvd + vd)
+        innov = math.sqrt((n - ln - mvn * dt) ** 2 + (e - le - mve * dt) ** 2 + (d - ld - mvd * dt) ** 2)
+        if innov > POS_JUMP_GATE_M + 0.5 * ACCEL_MAX_M_S2 * dt * dt + VEL_ERR_M_S * dt:
+            return self._reject(t, vals, "implausible_position_jump")
+        drn, dre, drd = self.dr[0] + mvn * dt, self.dr[1] + mve * dt, self.dr[2] + mvd * dt
+        rn, re_, rd = n - drn, e - dre, d - drd
+        if math.sqrt(rn * rn + re_ * re_ + rd * rd) > DR_GATE_M:
+            return self._reject(t, vals, "implausible_position_drift")
+        k = min(1.0, dt / DR_TIME_CONSTANT_S)
+        self.dr = (drn + k * rn, dre + k * re_, drd + k * rd)
+        self.last = (t,) + tuple(vals)
+        self.cand = None
+        return None
+
+    def _anchor(self, t: float, vals: tuple) -> None:
+        self.last = (t,) + tuple(vals)
+        self.dr = tuple(vals[:3])
+        self.cand = None
+
+    def _reject(self, t: float, vals: tuple, reason: str) -> str:
+        n, e, d, vn, ve, vd = vals
+        c = self.cand
+        if c is not None:
+            dt = max(0.0, t - c[1])
+            pn = c[2] + 0.5 * (c[5] + vn) * dt
+            pe = c[3] + 0.5 * (c[6] + ve) * dt
+            pd = c[4] + 0.5 * (c[7] + vd) * dt
+            # the candidate integrates its own velocity, uncorrected: a drift never stays within the gate
+            if math.sqrt((n - pn) ** 2 + (e - pe) ** 2 + (d - pd) ** 2) <= REANCHOR_GATE_M:
+                c[1:] = [t, pn, pe, pd, vn, ve, vd]
+                if t - c[0] >= REANCHOR_S:
+                    self._anchor(t, vals)
+                    return "reanchored"
+                return reason
+        self.cand = [t, t, n, e, d, vn, ve, vd]
+        return reason
+
+
 class TelemetryDecoder:
     """Newest vehicle telemetry, validated; see the module docstring.
 
     ``vehicle_system_id``: only messages from this system are used (None: the first
-    autopilot heartbeat's system is adopted).  ``home``: the mission home
+    autopilot heartbeat's system is adopted).  ``vehicle_component``: the autopilot
+    component that speaks for the vehicle (default 1).  ``home``: the mission home
     ``(lat_deg, lon_deg, alt_msl_m)``, the origin of the mission's NED frame.
     """
 
     def __init__(self, vehicle_system_id: int | None, home: tuple[float, float, float] | None = None,
-                 *, max_age_s: float = STALE_AFTER_S):
+                 *, max_age_s: float = STALE_AFTER_S, vehicle_component: int = P.MAV_COMP_ID_AUTOPILOT1):
         self.vehicle_system_id = vehicle_system_id
+        self.vehicle_component = int(vehicle_component)
         self.mission_home = home
         self.max_age_s = max_age_s
         self.counters: dict[str, int] = {"accepted": 0}
+        #: bumped each time a new vehicle clock is adopted (a reboot or a clock jump)
+        self.clock_epoch = 0
+        #: autopilot heartbeats from systems other than the one in use: system -> wall time of the newest
+        self.other_autopilots: dict[int, float] = {}
+        #: wall time of the newest accepted message with a vehicle time stamp (None: none yet)
+        self.last_timed_wall: float | None = None
+        self._hb_count = 0
         self._reset()
 
     def _reset(self) -> None:
@@ -105,7 +231,13 @@ class TelemetryDecoder:
         self.vehicle_time_s: float | None = None
         self._clock_ref: tuple[float, float] | None = None   # (wall, vehicle) of the rate estimate
         self._last_sync: tuple[float, float] | None = None   # newest (wall, vehicle)
+        self._clock_candidate: dict | None = None
         self.clock_rate = 1.0
+        self._tracks = {"local": _PositionTrack(), "global": _PositionTrack()}
+        self._att_raw: tuple | None = None           # (t, values) of the newest ATTITUDE received
+        self._att_same_since: tuple[float, float | None] | None = None   # (t, course) frozen since
+        #: (vehicle time, reason) of the newest implausible sample (None: none since the reset)
+        self.last_implausible: tuple[float, str] | None = None
 
     # ------------------------------------------------------------------ counting
     def _reject(self, reason: str) -> bool:
@@ -113,26 +245,50 @@ class TelemetryDecoder:
         self.last_reject_reason = reason
         return False
 
+    def _implausible(self, t: float, reason: str) -> bool:
+        self.last_implausible = (t, reason)
+        return self._reject(reason)
+
     def _accept(self) -> bool:
         self.counters["accepted"] += 1
         self.last_reject_reason = None
         return True
 
+    def _count(self, key: str) -> None:
+        self.counters[key] = self.counters.get(key, 0) + 1
+
     @property
     def rejected(self) -> int:
-        return sum(v for k, v in self.counters.items() if k != "accepted")
+        return sum(v for k, v in self.counters.items() if k not in INFO_COUNTERS)
+
+    @property
+    def implausible_count(self) -> int:
+        return sum(v for k, v in self.counters.items() if k.startswith("implausible_"))
 
     # ------------------------------------------------------------------ time
-    def _vehicle_time(self, time_boot_ms, wall_s: float) -> float | None:
-        """Vehicle time of a message; updates the clock estimate. None if the time is bad."""
+    def _vehicle_time(self, time_boot_ms, wall_s: float, mtype: str) -> float | None | bool:
+        """Vehicle time of a message (s), updating the clock estimate; None if the stamp is not
+        a time, False if it jumps away from the tracked clock (counted; see the module docstring)."""
         if not isinstance(time_boot_ms, int) or time_boot_ms < 0:
             return None
         t = time_boot_ms / 1000.0
+        if self._last_sync is not None:
+            w0, v0 = self._last_sync
+            rate = self.clock_rate
+            elapsed = max(0.0, wall_s - w0)
+            ahead = t - (v0 + rate * elapsed)
+            if ahead > CLOCK_JUMP_S + CLOCK_RATE_UNCERTAINTY * rate * elapsed \
+                    or t < self.vehicle_time_s - CLOCK_JUMP_S:
+                if not self._candidate_clock(t, wall_s, mtype):
+                    self._reject("time_jump")
+                    return False
+        self._on_clock(t, wall_s)
+        return t
+
+    def _on_clock(self, t: float, wall_s: float) -> None:
+        self._clock_candidate = None
+        self.last_timed_wall = wall_s
         vt = self.vehicle_time_s
-        if vt is not None and t < vt - REBOOT_JUMP_S:
-            self.counters["vehicle_reboot"] = self.counters.get("vehicle_reboot", 0) + 1
-            self._reset()
-            vt = None
         if vt is None or t > vt:
             self.vehicle_time_s = t
             self._last_sync = (wall_s, t)
@@ -147,7 +303,40 @@ class TelemetryDecoder:
                     self.clock_rate = min(1000.0, max(0.01, 0.7 * self.clock_rate + 0.3 * rate
                                                       if self.counters["accepted"] > 20 else rate))
                     self._clock_ref = (wall_s, t)
-        return t
+
+    def _candidate_clock(self, t: float, wall_s: float, mtype: str) -> bool:
+        """Collect a jumped stamp into the candidate clock; True when that clock is adopted now."""
+        c = self._clock_candidate
+        rate = self.clock_rate
+        if c is not None:
+            el = max(0.0, wall_s - c["wall"])
+            if abs(t - (c["t"] + rate * el)) > CLOCK_JUMP_S + CLOCK_RATE_UNCERTAINTY * rate * el:
+                c = None
+        if c is None:
+            c = self._clock_candidate = {"t0": t, "t": t, "wall": wall_s, "n": 0, "types": set(),
+                                         "hb": self._hb_count}
+        c["n"] += 1
+        c["types"].add(mtype)
+        if t > c["t"]:
+            c["t"], c["wall"] = t, wall_s
+        silent = self.last_timed_wall is None or wall_s - self.last_timed_wall >= CLOCK_ADOPT_SILENCE_S
+        if not (c["n"] >= CLOCK_ADOPT_SAMPLES and len(c["types"]) >= 2 and c["t"] - c["t0"] >= CLOCK_ADOPT_SPAN_S
+                and self._hb_count > c["hb"] and silent):
+            return False
+        behind = t < (self.vehicle_time_s or 0.0)
+        rate_kept = self.clock_rate
+        if behind:
+            self._count("vehicle_reboot")
+            hb = self.heartbeat
+            self._reset()
+            self.heartbeat = hb           # the heartbeat that confirmed the reboot still stands
+        else:
+            self._count("vehicle_clock_jump")
+            self.vehicle_time_s = None
+            self._clock_ref = None
+        self.clock_rate = rate_kept
+        self.clock_epoch += 1
+        return True
 
     def vehicle_time_at(self, wall_s: float) -> float | None:
         """Estimated vehicle time (s) at wall-clock instant ``wall_s`` (None before any timed message)."""
@@ -177,7 +366,11 @@ class TelemetryDecoder:
             if mtype != "HEARTBEAT":
                 return self._reject("no_vehicle_yet")
         elif src != self.vehicle_system_id:
+            if mtype == "HEARTBEAT" and self._is_autopilot_heartbeat(msg):
+                self.other_autopilots[src] = wall_time_s
             return self._reject("other_system")
+        if msg.get_srcComponent() != self.vehicle_component:
+            return self._reject("other_component")
         handler = getattr(self, "_on_" + mtype, None) if mtype in USED_TYPES else None
         if handler is None:
             return self._reject("ignored_type" if mtype in IGNORED_TYPES else "unknown_type")
@@ -186,13 +379,28 @@ class TelemetryDecoder:
         except (AttributeError, TypeError, ValueError, OverflowError):
             return self._reject("bad_data")
 
-    def _timed(self, msg, wall_s: float, current: Sample | None) -> float | None | bool:
-        t = self._vehicle_time(msg.time_boot_ms, wall_s)
+    def _timed(self, msg, wall_s: float, current: Sample | None) -> float | bool:
+        t = self._vehicle_time(msg.time_boot_ms, wall_s, msg.get_type())
         if t is None:
             return self._reject("out_of_range")
+        if t is False:
+            return False
         if current is not None and self.vehicle_time_s is not None and t < current.t_s:
             return self._reject("reordered")
         return t
+
+    def _on_SYSTEM_TIME(self, m, wall_s: float) -> bool:
+        t = self._vehicle_time(m.time_boot_ms, wall_s, "SYSTEM_TIME")
+        if t is None:
+            return self._reject("out_of_range")
+        return False if t is False else self._accept()
+
+    def _course(self) -> float | None:
+        pos = self.position_sample()
+        if pos is None:
+            return None
+        vn, ve = pos.values[3], pos.values[4]
+        return math.atan2(ve, vn) if vn * vn + ve * ve > 9.0 else None
 
     def _on_ATTITUDE(self, m, wall_s: float) -> bool:
         vals = (m.roll, m.pitch, m.yaw, m.rollspeed, m.pitchspeed, m.yawspeed)
@@ -205,8 +413,55 @@ class TelemetryDecoder:
         t = self._timed(m, wall_s, self.attitude)
         if t is False:
             return False
+        # plausibility: rates a small aircraft can have
+        if abs(wr) > MAX_BODY_RATE_RAD_S[0] or abs(wp) > MAX_BODY_RATE_RAD_S[1] or abs(wy) > MAX_BODY_RATE_RAD_S[2]:
+            return self._implausible(t, "implausible_rates")
+        # a frozen attitude: bit-identical samples while the rates or the ground course say it moves
+        raw = self._att_raw
+        self._att_raw = (t, vals)
+        if raw is not None and raw[1] == vals and t > raw[0]:
+            if self._att_same_since is None:
+                self._att_same_since = (raw[0], self._course())
+            t0, course0 = self._att_same_since
+            if t - t0 >= FROZEN_AFTER_S:
+                course = self._course()
+                turned = course is not None and course0 is not None and abs(_wrap(course - course0)) > FROZEN_COURSE_RAD
+                if turned or max(abs(wr), abs(wp), abs(wy)) > FROZEN_RATE_RAD_S:
+                    return self._implausible(t, "implausible_attitude_frozen")
+        elif raw is None or raw[1] != vals:
+            self._att_same_since = None
+        # an attitude change the body rates cannot explain (anchored again after 1 s without one)
+        prev = self.attitude
+        if prev is not None and 0.0 <= t - prev.t_s <= 1.0:
+            dt = t - prev.t_s
+            pr, pp, py, pwr, pwp, pwy = prev.values
+            mr, mp, my = 0.5 * (pwr + wr), 0.5 * (pwp + wp), 0.5 * (pwy + wy)
+            sr, cr = math.sin(pr), math.cos(pr)
+            cp = max(math.cos(pp), 1e-3)
+            dr = (mr + (mp * sr + my * cr) * math.sin(pp) / cp) * dt
+            dp = (mp * cr - my * sr) * dt
+            dy = (mp * sr + my * cr) / cp * dt
+            innov = max(abs(_wrap(r - pr - dr)), abs(p - pp - dp), abs(_wrap(y - py - dy)) * cp)
+            if innov > ATT_JUMP_GATE_RAD + 1.0 * dt:
+                return self._implausible(t, "implausible_attitude_jump")
         self.attitude = Sample(t, wall_s, (r, p, _wrap(y), wr, wp, wy))
         return self._accept()
+
+    def _position_problem(self, source: str, t: float, vals: tuple) -> str | None:
+        """Why a position sample is implausible (None: plausible; see the module docstring)."""
+        vn, ve, vd = vals[3], vals[4], vals[5]
+        vfr = self.vfr
+        if vfr is not None and t - vfr.t_s <= AIRSPEED_STALE_S:
+            w = self.wind.values if self.wind is not None else (0.0, 0.0, 0.0)
+            gate = VEL_AIR_GATE_M_S if self.wind is not None else VEL_AIR_GATE_NO_WIND_M_S
+            air = math.sqrt((vn - w[0]) ** 2 + (ve - w[1]) ** 2 + (vd - w[2]) ** 2)
+            if abs(air - vfr.values[0]) > gate:
+                return "implausible_velocity"
+        why = self._tracks[source].check(t, vals)
+        if why == "reanchored":
+            self._count("position_reanchored")
+            return None
+        return why
 
     def _on_LOCAL_POSITION_NED(self, m, wall_s: float) -> bool:
         vals = (m.x, m.y, m.z, m.vx, m.vy, m.vz)
@@ -220,7 +475,11 @@ class TelemetryDecoder:
         if t is False:
             return False
         on, oe, od = self._origin_offset
-        self.local = Sample(t, wall_s, (x + on, y + oe, z + od, vx, vy, vz))
+        ned = (x + on, y + oe, z + od, vx, vy, vz)
+        why = self._position_problem("local", t, ned)
+        if why is not None:
+            return self._implausible(t, why)
+        self.local = Sample(t, wall_s, ned)
         return self._accept()
 
     @staticmethod
@@ -247,9 +506,13 @@ class TelemetryDecoder:
             return False
         ned = self._ned_of(m.lat * 1e-7, m.lon * 1e-7, m.alt / 1000.0)
         if ned is None:   # no reference yet: keep the clock, not the position
-            self.counters["no_home_yet"] = self.counters.get("no_home_yet", 0) + 1
+            self._count("no_home_yet")
             return self._accept()
-        self.global_pos = Sample(t, wall_s, ned + (m.vx / 100.0, m.vy / 100.0, m.vz / 100.0))
+        vals = ned + (m.vx / 100.0, m.vy / 100.0, m.vz / 100.0)
+        why = self._position_problem("global", t, vals)
+        if why is not None:
+            return self._implausible(t, why)
+        self.global_pos = Sample(t, wall_s, vals)
         return self._accept()
 
     def _on_VFR_HUD(self, m, wall_s: float) -> bool:
@@ -277,11 +540,20 @@ class TelemetryDecoder:
                            (-m.speed * math.cos(frm), -m.speed * math.sin(frm), -m.speed_z))
         return self._accept()
 
+    @staticmethod
+    def _is_autopilot_heartbeat(m) -> bool:
+        try:
+            return m.type not in (P.MAV_TYPE_GCS, P.MAV_TYPE_ONBOARD_CONTROLLER) \
+                and m.autopilot != P.MAV_AUTOPILOT_INVALID
+        except AttributeError:
+            return False
+
     def _on_HEARTBEAT(self, m, wall_s: float) -> bool:
-        if m.type in (P.MAV_TYPE_GCS, P.MAV_TYPE_ONBOARD_CONTROLLER) or m.autopilot == P.MAV_AUTOPILOT_INVALID:
+        if not self._is_autopilot_heartbeat(m):
             return self._reject("not_autopilot")
         if self.vehicle_system_id is None:
             self.vehicle_system_id = m.get_srcSystem()
+        self._hb_count += 1
         self.heartbeat = Sample(self._now_vehicle(wall_s), wall_s,
                                 (m.base_mode, m.custom_mode, m.system_status, m.type, m.autopilot))
         return self._accept()
@@ -362,3 +634,12 @@ class TelemetryDecoder:
             airspeed = math.sqrt((vn - wind[0]) ** 2 + (ve - wind[1]) ** 2 + (vd - wind[2]) ** 2)
         return VehicleState(t_vehicle_s, n, e, d, vn, ve, vd, r, p, y, wr, wp, wy, airspeed,
                             wind[0], wind[1], wind[2])
+
+    # ------------------------------------------------------------------ choosing the vehicle
+    def use_system(self, system_id: int | None) -> None:
+        """Listen to ``system_id`` from now on (None: adopt the next autopilot heartbeat's);
+        every sample and the clock of the previous one are dropped."""
+        self.vehicle_system_id = system_id
+        self.other_autopilots.pop(system_id, None)
+        self.last_timed_wall = None
+        self._reset()
