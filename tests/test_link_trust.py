@@ -496,3 +496,34 @@ def test_a_link_that_comes_back_resumes_only_in_guided_and_ends_degraded(mission
     finally:
         d.stop.set()
     assert comp.status == "degraded" and len(comp.link_lost_at_s) == 1
+
+
+def test_a_flood_is_logged_at_a_bounded_rate_and_guidance_goes_on(mission, vehicle, tmp_path):
+    from uavguide.link.daemon import RAW_LOG_BURST, RAW_LOG_PER_TYPE_HZ
+    from uavguide.log.mcap_log import read_flight_log
+
+    v, url = vehicle()
+    comp = _companion(mission, url, log_dir=tmp_path)
+    d = Daemon(comp)
+    flood = _frame(mav2.MAVLink_scaled_pressure_message(1000, 1013.0, 0.0, 2000, 0))
+    try:
+        assert _until(lambda: len(v.targets) > 30, 8.0)
+        t0 = time.monotonic()
+        n = len(v.targets)
+        sent = 0
+        while time.monotonic() - t0 < 1.0:        # as fast as loopback takes it, for a second
+            for _ in range(200):
+                v.send_raw(flood)
+            sent += 200
+        flood_s = time.monotonic() - t0
+        time.sleep(0.3)
+        assert len(v.targets) - n > 40, "guidance stalled under the flood"
+    finally:
+        d.join()
+    received = comp.msgs_in_by_type.get("SCALED_PRESSURE", 0)
+    unlogged = comp.mavlink_in_unlogged.get("SCALED_PRESSURE", 0)
+    assert received > 5000 and unlogged > 0
+    rows = read_flight_log(tmp_path / "flight.mcap").run("main").channels["mavlink_in"]
+    logged = sum(1 for t in rows["type"] if t == "SCALED_PRESSURE")
+    assert logged + unlogged == received
+    assert logged <= RAW_LOG_BURST + RAW_LOG_PER_TYPE_HZ * (flood_s + 1.0)

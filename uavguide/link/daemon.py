@@ -132,6 +132,10 @@ STREAM_RATES_HZ = {30: 50.0,      # ATTITUDE
 DATA_STREAM_RATES_HZ = {6: 20, 10: 50, 11: 10, 12: 2}
 
 
+class NoVehicleError(LinkError):
+    """No vehicle answered within the connect timeout (status ``no_vehicle``, exit 1)."""
+
+
 class Failsafe(str, Enum):
     TELEMETRY_STALE = "TELEMETRY_STALE"
     TELEMETRY_IMPLAUSIBLE = "TELEMETRY_IMPLAUSIBLE"
@@ -392,7 +396,8 @@ class Companion:
             src = refused_unsigned_source(msg)
             if src is not None:
                 self._unsigned_refused[src] = self._unsigned_refused.get(src, 0) + 1
-        if mtype == "COMMAND_ACK" and self.vehicle_found and msg.get_srcSystem() == dec.vehicle_system_id \
+        if mtype == "COMMAND_ACK" and (self.vehicle_found or self._candidate_wall is not None) \
+                and msg.get_srcSystem() == dec.vehicle_system_id \
                 and msg.get_srcComponent() == dec.vehicle_component:
             accepted, reason = True, None
             self._last_vehicle_wall = wall
@@ -845,7 +850,7 @@ class Companion:
                 if signing is not None:
                     why = f"{why}: {signing}"
                 self._event("stop", why)
-                raise LinkError(why)
+                raise NoVehicleError(why)
             if (self._stream_request_wall is not None and not self._stream_acks
                     and not self._fallback_streams_sent and now - self._stream_request_wall >= STREAM_ACK_WAIT_S):
                 self._request_data_streams()
