@@ -19,7 +19,7 @@ Failsafes (:class:`Failsafe`; each one a row on the ``failsafe`` channel and a c
 * ``TELEMETRY_IMPLAUSIBLE``: the same, when the samples are there but the decoder rejected
   them as implausible (a position jump or drift, a velocity that airspeed and wind cannot
   explain, impossible or frozen attitude; :mod:`uavguide.link.telemetry`).
-* ``LINK_LOST``: nothing accepted from the vehicle for ``LINK_LOST_S`` (3 s) -> not in
+* ``LINK_LOST``: nothing accepted from the vehicle for ``LINK_LOST_S`` (3 s of vehicle time) -> not in
   control any more.  When the vehicle is heard again the daemon asks for its streams again
   and asks for no mode any more: it resumes only when the vehicle reports armed and in the
   guided mode, which the pilot sets (or left set).  A flight that ends with the link lost
@@ -64,9 +64,10 @@ a link loss.  When telemetry stops while heartbeats go on, streams are asked for
 every ``STREAM_RETRY_S``.
 
 Status at the end (``summary.json`` ``status``; :data:`STATUS_EXIT` gives the exit code of
-``uavguide fly``): ``completed`` (0), ``degraded`` (1: the link was lost and came back, or
-telemetry was unusable - stale or implausible - for more than ``DEGRADED_FRACTION`` of
-the guidance cycles), ``link_lost`` (1), ``mode_changed`` (1), ``geofence`` (1),
+``uavguide fly``): ``completed`` (0), ``degraded`` (1: the link was lost and came back, the
+vehicle rebooted, telemetry was unusable - stale or implausible - in more than
+``DEGRADED_FRACTION`` of the guidance cycles, or, once in control, the daemon did not
+command in more than that share of them), ``link_lost`` (1), ``mode_changed`` (1), ``geofence`` (1),
 ``stopped`` (1: Ctrl-C/SIGTERM), ``timeout`` (1: the wall-clock limit), ``no_vehicle``
 (1, an error line and no outputs).
 
@@ -109,10 +110,10 @@ PX4_PRESTREAM_S = 0.5                           # setpoints streamed before aski
 MODE_RETRY_S = 1.0
 STREAM_ACK_WAIT_S = 1.0
 RUN_NAME = "main"
-LINK_LOST_S = 3.0            # nothing accepted from the vehicle this long (wall s): link lost
+LINK_LOST_S = 3.0            # nothing accepted from the vehicle this long (vehicle s): link lost
 CANDIDATE_ANSWER_S = 5.0     # a heartbeating system must send telemetry within this (wall s)
 STREAM_RETRY_S = 2.0         # telemetry silent while heartbeats go on: ask again this often
-DEGRADED_FRACTION = 0.05     # unusable-telemetry share of guidance cycles that makes a flight degraded
+DEGRADED_FRACTION = 0.01     # share of guidance cycles unusable or uncommanded that makes a flight degraded
 RAW_LOG_PER_TYPE_HZ = 250.0
 RAW_LOG_BURST = 500.0
 
@@ -127,6 +128,9 @@ STREAM_RATES_HZ = {30: 50.0,      # ATTITUDE
                    74: 10.0,      # VFR_HUD
                    168: 2.0,      # WIND (ardupilotmega)
                    242: 1.0}      # HOME_POSITION
+#: message id -> name, to tell which asked-for stream has not arrived
+STREAM_NAMES = {30: "ATTITUDE", 33: "GLOBAL_POSITION_INT", 32: "LOCAL_POSITION_NED", 74: "VFR_HUD",
+                168: "WIND", 242: "HOME_POSITION"}
 #: MAV_DATA_STREAM id -> rate (Hz) for the REQUEST_DATA_STREAM fallback
 #: (POSITION 6, EXTRA1 10 = ATTITUDE, EXTRA2 11 = VFR_HUD, EXTRA3 12 = WIND)
 DATA_STREAM_RATES_HZ = {6: 20, 10: 50, 11: 10, 12: 2}
@@ -258,9 +262,14 @@ class Companion:
         self._resume_by_pilot_only = False             # after a link loss or reboot: ask for no mode
         self._epoch = 0
         self._stream_retry_wall = -math.inf
+        self._stream_asked: dict[int, float] = {}      # message id -> wall time it was last asked for
+        self._type_wall: dict[str, float] = {}         # message type -> wall time of the newest from the vehicle
+        self._stream_reasks = 0
         self._stream_retries = 0
         self._cycles_started = 0                       # guidance cycles since the first one
         self._cycles_unusable = 0                      # of those, with stale or implausible telemetry
+        self._cycles_in_charge = 0                     # cycles since the first target was sent
+        self._cycles_uncommanded = 0                   # of those, without a target sent
         self._last_cycle: tuple[float, float] | None = None   # (wall, mission t) of the newest cycle
         self._raw_tokens: dict[str, list[float]] = {}  # message type -> [tokens, wall]
         self.mavlink_in_unlogged: dict[str, int] = {}
@@ -352,10 +361,15 @@ class Companion:
         else:
             self._command_long(P.MAV_CMD_DO_SET_MODE, P.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom_mode)
 
-    def _request_streams(self) -> None:
+    def _request_streams(self, only: list[int] | None = None) -> None:
+        now = time.monotonic()
         for msg_id, hz in STREAM_RATES_HZ.items():
-            self._command_long(P.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz)
-        self._stream_request_wall = time.monotonic()
+            if only is None or msg_id in only:
+                self._command_long(P.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz)
+                self._stream_asked[msg_id] = now
+        if only is not None:
+            return
+        self._stream_request_wall = now
         self._event("streams", "asked for telemetry with SET_MESSAGE_INTERVAL", say=False)
 
     def _request_data_streams(self) -> None:
@@ -415,6 +429,7 @@ class Companion:
                     self._candidate_vehicle(msg, wall)
                 if self._candidate_wall is not None or self.vehicle_found:
                     self._last_vehicle_wall = wall
+                    self._type_wall[mtype] = wall
                     if self.link_lost_now:
                         self._link_back(wall)
                 if not self.vehicle_found and self._candidate_wall is not None \
@@ -509,7 +524,7 @@ class Companion:
 
     def _link_back(self, wall: float) -> None:
         self.link_lost_now = False
-        gap = wall - (self._link_lost_wall or wall) + LINK_LOST_S
+        gap = (wall - (self._link_lost_wall or wall)) * self.decoder.clock_rate + LINK_LOST_S
         self._resume_by_pilot_only = True
         if self.source_filter is not None and self.source_filter.server:
             self.source_filter.lock(self.source_filter.last_source)
@@ -623,6 +638,9 @@ class Companion:
                     if kind == Failsafe.TELEMETRY_IMPLAUSIBLE:
                         detail = f"samples rejected ({imp[1]}): {detail}"
                     self._failsafe(kind, f"{detail}: not sending")
+            if self._cycles_in_charge:
+                self._cycles_in_charge += 1
+                self._cycles_uncommanded += 1
             link["t_s"] = self._mission_t(vt)
             self._row("link", link)
             self._retry_return_mode()
@@ -706,6 +724,9 @@ class Companion:
         else:
             self._wait(f"vehicle in mode {P.mode_name(self.profile, dec.custom_mode)}, not "
                        f"{P.mode_name(self.profile, self.facts.guided_custom_mode)} (no --take-control)")
+        if sent or self._cycles_in_charge:
+            self._cycles_in_charge += 1
+            self._cycles_uncommanded += not sent
         if sent:
             c2s = (self._last_send_perf - perf_start) * 1e6
             self._cycle_to_send_us.append(c2s)
@@ -899,11 +920,21 @@ class Companion:
         """Link loss, and telemetry that stopped while heartbeats go on (a reboot, a lost request)."""
         dec = self.decoder
         last = self._last_vehicle_wall
-        if not self.link_lost_now and last is not None and now - last >= LINK_LOST_S:
+        # in vehicle time (the wall time scaled by the measured clock rate), like every other timeout
+        if not self.link_lost_now and last is not None and (now - last) * dec.clock_rate >= LINK_LOST_S:
             self._link_lost(now)
             return
         if self.link_lost_now:
             return
+        # a stream asked for that has not arrived (the request or its ACK lost on a lossy link)
+        missing = [mid for mid, hz in STREAM_RATES_HZ.items()
+                   if now - max(self._type_wall.get(STREAM_NAMES[mid], -math.inf),
+                                self._stream_asked.get(mid, -math.inf)) >= max(STREAM_RETRY_S, 3.0 / hz)]
+        if missing:
+            self._stream_reasks += 1
+            self._event("streams", f"asking again for {', '.join(STREAM_NAMES[m] for m in missing)} "
+                                   f"(not arriving)", say=self._stream_reasks <= 3)
+            self._request_streams(only=missing)
         timed = dec.last_timed_wall
         if (timed is None or now - timed >= STREAM_RETRY_S) and now - self._stream_retry_wall >= STREAM_RETRY_S:
             self._stream_retry_wall = now
@@ -918,10 +949,27 @@ class Companion:
         """Share of the guidance cycles since the first one whose telemetry was stale or implausible."""
         return self._cycles_unusable / self._cycles_started if self._cycles_started else 0.0
 
+    def uncommanded_fraction(self) -> float:
+        """Share of the guidance cycles since the first target was sent in which none was sent."""
+        return self._cycles_uncommanded / self._cycles_in_charge if self._cycles_in_charge else 0.0
+
+    def degraded_reasons(self) -> list[str]:
+        """Why a flight that ran its course is ``degraded`` (empty: it is not)."""
+        why = []
+        if self.link_lost_at_s:
+            why.append(f"link lost at {', '.join(f'{t:.1f}' for t in self.link_lost_at_s)} s")
+        if self.decoder.counters.get("vehicle_reboot", 0):
+            why.append(f"vehicle rebooted {self.decoder.counters['vehicle_reboot']} time(s)")
+        if self.unusable_fraction() > DEGRADED_FRACTION:
+            why.append(f"telemetry unusable in {100 * self.unusable_fraction():.1f} % of the cycles")
+        if self.uncommanded_fraction() > DEGRADED_FRACTION:
+            why.append(f"no target sent in {100 * self.uncommanded_fraction():.1f} % of the cycles in control")
+        return why
+
     def _final_status(self) -> str:
         if self.link_lost_now and self.status not in ("no_vehicle",):
             return "link_lost"
-        if self.status == "completed" and (self.link_lost_at_s or self.unusable_fraction() > DEGRADED_FRACTION):
+        if self.status == "completed" and self.degraded_reasons():
             return "degraded"
         return self.status
 
@@ -960,6 +1008,8 @@ class Companion:
             "log_failed": self.log_failure,
             "link_lost_at_s": list(self.link_lost_at_s),
             "telemetry_unusable_fraction": self.unusable_fraction(),
+            "uncommanded_fraction": self.uncommanded_fraction(),
+            "degraded_reasons": self.degraded_reasons(),
             "degraded_fraction": DEGRADED_FRACTION,
             "vehicle_reboots": self.decoder.counters.get("vehicle_reboot", 0),
             "vehicle_clock_jumps": self.decoder.counters.get("vehicle_clock_jump", 0),
@@ -978,8 +1028,7 @@ class Companion:
             self._event("stop", f"ended with the link lost (lost at mission time "
                                 f"{self.link_lost_at_s[-1] if self.link_lost_at_s else t_end:.1f} s)")
         elif self.status == "degraded":
-            self._event("stop", f"degraded: link lost at {self.link_lost_at_s or 'no time'} s, telemetry unusable "
-                                f"in {100 * self.unusable_fraction():.1f} % of the cycles")
+            self._event("stop", f"degraded: {'; '.join(self.degraded_reasons())}")
         if self.writer is not None:
             try:
                 self._row("link_stats", {"t_s": t_end, "stats": json.dumps(self.stats(), default=str)})
@@ -1043,25 +1092,34 @@ def _sitl_child_main() -> None:
     vehicle = SitlVehicle(mission, model=args["model"], listen=args["listen"], speedup=args["speedup"],
                           autopilot=args["profile"], initial_mode=initial_mode, armed=True, signing_key=key,
                           **extra)
+    if args.get("truth_path"):
+        vehicle.truth = []
     try:
         vehicle.run(stop, args["duration_s"])
     finally:
         vehicle.close()
+        if vehicle.truth is not None:      # the true state, for checks against what the daemon believed
+            import numpy as _np
+
+            _np.save(args["truth_path"], _np.asarray(vehicle.truth, dtype=float).reshape(-1, 8))
 
 
 def start_sitl(mission, *, port: int, profile: str, speedup: float, model: str,
-               signing_key: bytes | None, duration_s: float, faults=()):
+               signing_key: bytes | None, duration_s: float, faults=(), truth_path=None):
     """Start the built-in SITL vehicle (``uavguide.link.sitl.SitlVehicle``) in its own process,
     listening on udpin:127.0.0.1:``port``, armed, in FBWA (PX4: AUTO.LOITER), with the fault
     specs ``faults`` (:mod:`uavguide.link.faults`).  Arguments (the key too) go through stdin,
-    not the command line.  Returns the ``subprocess.Popen``."""
+    not the command line.  ``truth_path``: the vehicle saves its true state there (``.npy``, one
+    row per navigation tick: boot-clock s, physics s, N, E, D m, roll, pitch, yaw rad) when it
+    stops.  Returns the ``subprocess.Popen``."""
     import subprocess
 
     proc = subprocess.Popen([sys.executable, "-c", "from uavguide.link.daemon import _sitl_child_main as m; m()"],
                             stdin=subprocess.PIPE, text=True)
     args = {"mission": mission.to_dict(), "listen": f"udpin:127.0.0.1:{port}", "profile": profile,
             "speedup": float(speedup), "model": model, "duration_s": float(duration_s),
-            "signing_key": signing_key.hex() if signing_key else None, "faults": [str(f) for f in faults]}
+            "signing_key": signing_key.hex() if signing_key else None, "faults": [str(f) for f in faults],
+            "truth_path": str(truth_path) if truth_path else None}
     proc.stdin.write(json.dumps(args) + "\n")
     proc.stdin.close()
     return proc
@@ -1085,7 +1143,8 @@ def fly(mission, *, connect: str | None = None, profile: str = "ardupilot", log_
         speedup: float | None = None, sitl_model: str = "jsbsim",
         pitch_offset_rad: float = DEFAULT_PITCH_OFFSET_RAD, geofence_radius_m: float | None = None,
         geofence_alt_band_m: tuple[float, float] | None = None, wall_timeout_s: float | None = None,
-        console: Callable[[str], None] | None = print, sitl_faults=(), target_system: int | None = None,
+        console: Callable[[str], None] | None = print, sitl_faults=(), sitl_truth_path=None,
+        target_system: int | None = None,
         target_component: int = P.MAV_COMP_ID_AUTOPILOT1) -> dict[str, Any] | None:
     """Fly ``mission`` over MAVLink; returns the summary dict (also in ``log_dir/summary.json``).
 
@@ -1093,7 +1152,8 @@ def fly(mission, *, connect: str | None = None, profile: str = "ardupilot", log_
     process on a free loopback UDP port, armed, take control of it and fly the mission's
     duration (or ``duration_s``) at ``speedup`` (default 1), then stop it.  SIGINT/SIGTERM
     stop the flight cleanly (handlers installed only when called from the main thread).
-    ``sitl_faults``: fault specs for the built-in SITL (``uavguide sitl --fault``).
+    ``sitl_faults``: fault specs for the built-in SITL (``uavguide sitl --fault``);
+    ``sitl_truth_path``: where the built-in SITL saves its true state (see :func:`start_sitl`).
     """
     duration = float(duration_s) if duration_s is not None else float(mission.sim.duration_s)
     stop = threading.Event()
@@ -1109,7 +1169,8 @@ def fly(mission, *, connect: str | None = None, profile: str = "ardupilot", log_
             sp = float(speedup) if speedup else 1.0
             port = free_udp_port()
             proc = start_sitl(mission, port=port, profile=profile, speedup=sp, model=sitl_model,
-                              signing_key=signing_key, duration_s=duration + 60.0, faults=sitl_faults)
+                              signing_key=signing_key, duration_s=duration + 60.0, faults=sitl_faults,
+                              truth_path=sitl_truth_path)
             connect = f"udpout:127.0.0.1:{port}"
             take_control = True
             if wall_timeout_s is None:

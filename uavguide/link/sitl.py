@@ -59,12 +59,24 @@ Robustness: garbage, truncated frames, bad signatures and unknown messages are c
 and skipped (pymavlink robust parsing); with a signing key, unsigned messages are
 refused, and a signature is verified before its timestamp may move the stream's
 (:class:`uavguide.link.connection.SignatureCheck`).  Over UDP (udpin) the vehicle answers every peer it has heard from.
+
+Faults (``faults=``, the CLI's ``--fault SPEC``; the language is in
+:mod:`uavguide.link.faults`): on a schedule in vehicle time, the link loses, delays,
+duplicates or reorders datagrams, goes down, or carries nothing but HEARTBEAT (those are
+applied by :class:`uavguide.link.faults.FaultShim` between the vehicle and its
+connection); the vehicle's own messages get a GPS glitch or drift (positions only), a
+frozen ATTITUDE, wrong time_boot_ms stamps; it forges heartbeats (from another component,
+or from another address), sends a signing-timestamp poisoning frame, or reboots (the boot
+clock restarts while the physics go on: ``time_boot_ms`` counts from the reboot, so it is
+no longer the vehicle time ``t_s``).  ``stats()["faults"]`` counts what each fault did.
 """
 
 from __future__ import annotations
 
 import math
+import random
 import select
+import socket
 import signal
 import sys
 import threading
@@ -75,6 +87,7 @@ from uavguide.errors import UavguideError
 from uavguide.guidance.gvf import GvfGains, GvfLaw
 from uavguide.link import protocol as P
 from uavguide.link.connection import load_signing_key, open_connection
+from uavguide.link.faults import FaultShim, FaultSpecError, parse_faults
 from uavguide.paths.spec import path_from_spec
 from uavguide.sim.build import build_model, outer_loop_config
 from uavguide.types import AttitudeCommand, VehicleState
@@ -96,6 +109,9 @@ MSG_HOME_POSITION = 242
 MAV_CMD_GET_MESSAGE_INTERVAL = 510
 MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES = 520
 MAV_STATE_EMERGENCY = 6
+#: messages carrying time_boot_ms (what a bad_clock fault shifts)
+TIMED_MESSAGES = (30, 32, 33)
+SIGN_POISON_TIMESTAMP = (1 << 48) - 1
 
 # legacy data streams (MAV_DATA_STREAM) -> messages, grouped like ArduPilot's SRx_* parameters
 STREAM_ALL, STREAM_EXTENDED_STATUS, STREAM_POSITION = 0, 2, 6
@@ -165,7 +181,8 @@ class SitlVehicle:
     def __init__(self, mission, *, model: str = "jsbsim", listen: str = "udpin:127.0.0.1:14550",
                  speedup: float = 1.0, autopilot: str = "ardupilot", initial_mode: str = "LOITER",
                  armed: bool = True, signing_key: bytes | None = None, system_id: int = 1,
-                 seed: int | None = None):
+                 seed: int | None = None, faults=()):
+        faults = parse_faults(faults)
         if model not in ("jsbsim", "reduced"):
             raise UavguideError(f"the SITL vehicle flies the jsbsim or reduced model, not {model!r}")
         if autopilot not in ("ardupilot", "px4"):
@@ -183,7 +200,17 @@ class SitlVehicle:
         self.component_id = P.MAV_COMP_ID_AUTOPILOT1
         self.armed = bool(armed)
         self.custom_mode = _parse_mode(autopilot, initial_mode)
+        self._initial_mode = self.custom_mode
         self._px4 = autopilot == "px4"
+        self.faults = faults
+        self._forged_mode = {}                    # forged_heartbeat fault index -> custom_mode
+        for i, f in enumerate(faults):
+            if f.kind == "forged_heartbeat":
+                name = f.args["mode"] or ("POSCTL" if self._px4 else "MANUAL")
+                try:
+                    self._forged_mode[i] = _parse_mode(autopilot, name)
+                except UavguideError as exc:
+                    raise FaultSpecError(f"fault {f.text!r}: {exc}") from None
         self._guided_mode = P.PX4_OFFBOARD if self._px4 else P.ARDUPLANE_GUIDED
 
         # ---- the aircraft
@@ -208,6 +235,7 @@ class SitlVehicle:
         # ---- clock and navigation state
         self._k = 0                               # navigation ticks done; vehicle time = k / rate_hz
         self.t_s = 0.0
+        self._boot_t0 = 0.0                       # vehicle time of the last (re)boot: time_boot_ms = 0
         self.model.t_s = 0.0
         self._state: VehicleState = self.model.state()
         self._last_cmd: AttitudeCommand | None = None
@@ -240,6 +268,18 @@ class SitlVehicle:
                                     signing_key=signing_key)
         self._fd = getattr(self.conn, "fd", None)
 
+        # ---- faults: the link ones in the shim, the message ones here (state per fault index)
+        self._shim = FaultShim(self.conn, faults) if faults else None
+        #: set to a list to record the true state every navigation tick (see :meth:`_tick`)
+        self.truth: list[tuple] | None = None
+        self._fired: set[int] = set()             # one-shot faults done
+        self._frozen: dict[int, tuple] = {}       # frozen_attitude -> the ATTITUDE values kept
+        self._clock_left = {i: f.args["count"] for i, f in enumerate(faults) if f.kind == "bad_clock"}
+        self._forge_next = {i: faults[i].start_s for i in self._forged_mode}   # next forged HEARTBEAT
+        self._forgers: dict[int, object] = {}
+        self._other_sock: socket.socket | None = None
+        self._poison_rng = random.Random(f"sign_poison:{self.system_id}")
+
     # ------------------------------------------------------------------ public
 
     @property
@@ -264,9 +304,15 @@ class SitlVehicle:
         out["armed"] = self.armed
         status = self.model.status
         out["status"] = None if status is None else status.value
+        out["faults"] = self._shim.snapshot() if self._shim is not None else {}
         return out
 
     def close(self) -> None:
+        if self._shim is not None:
+            self._shim.close()
+        if self._other_sock is not None:
+            self._other_sock.close()
+            self._other_sock = None
         try:
             self.conn.close()
         except Exception:
@@ -284,11 +330,14 @@ class SitlVehicle:
         k_end = None if duration_s is None else k0 + int(round(duration_s * self.rate_hz))
         wall0 = time.monotonic()
         speed = self.speedup
+        shim = self._shim
         while True:
             if stop_event is not None and stop_event.is_set():
                 return
             if k_end is not None and self._k >= k_end:
                 return
+            if shim is not None:
+                shim.pump()
             self._drain()
             self._tick()
             if math.isinf(speed):
@@ -303,16 +352,27 @@ class SitlVehicle:
                 if stop_event is not None and stop_event.is_set():
                     return
                 wait = min(target - now, 0.05)
+                if shim is not None:
+                    release = shim.next_release()
+                    if release is not None:
+                        wait = max(0.0, min(wait, release - now))
                 if self._fd is not None:
                     try:
                         ready, _, _ = select.select([self._fd], [], [], wait)
                     except (OSError, ValueError):
                         ready = []
                         time.sleep(wait)
+                    if shim is not None:
+                        shim.pump()
+                        ready = ready or shim.has_input()
                     if ready:
                         self._drain()
                 else:
                     time.sleep(wait)
+                    if shim is not None:
+                        shim.pump()
+                        if shim.has_input():
+                            self._drain()
                 now = time.monotonic()
 
     # ------------------------------------------------------------- the tick
@@ -321,6 +381,13 @@ class SitlVehicle:
         t = self._k / self.rate_hz
         self.t_s = t
         st = self._state
+        if self.truth is not None:
+            # boot-clock s, physics s, true position (NED m) and attitude (rad), at this tick
+            self.truth.append((t - self._boot_t0, t, st.north_m, st.east_m, st.down_m,
+                               st.roll_rad, st.pitch_rad, st.yaw_rad))
+        if self._shim is not None:
+            self._shim.t_vehicle = t
+            self._apply_faults(t, st)
         self._send_due(t, st)
         cmd = self._command(t, st)
         if self.model.status is None:
@@ -337,6 +404,8 @@ class SitlVehicle:
             self._state = self.model.state()
         else:
             self._state = self._state._replace(t_s=self.t_s)
+        if self._shim is not None:
+            self._shim.t_vehicle = self.t_s
 
     def _fresh(self, axis: str, t: float) -> bool:
         if self._px4:
@@ -438,6 +507,8 @@ class SitlVehicle:
                 self._count("handler_errors")
                 msg = None
             if msg is None:
+                if self._shim is not None and self._shim.has_input():
+                    continue
                 if self._fd is None:
                     return
                 try:
@@ -627,6 +698,144 @@ class SitlVehicle:
         for mid in mids:
             self._set_stream(mid, 1.0 / msg.req_message_rate if on else None)
 
+    # ------------------------------------------------------------- faults
+
+    def _apply_faults(self, t: float, st: VehicleState) -> None:
+        """The scheduled message-level faults of this tick (before the streams go out)."""
+        for i, f in enumerate(self.faults):
+            kind = f.kind
+            if kind == "frozen_attitude":
+                if f.active(t):
+                    if i not in self._frozen:
+                        self._frozen[i] = (st.roll_rad, st.pitch_rad, st.yaw_rad, st.roll_rate_rad_s,
+                                           st.pitch_rate_rad_s, st.yaw_rate_rad_s)
+                else:
+                    self._frozen.pop(i, None)
+            elif kind == "reboot":
+                if i not in self._fired and f.active(t):
+                    self._fired.add(i)
+                    self._reboot(t)
+                    self._shim.count(i)
+            elif kind == "sign_poison":
+                if i not in self._fired and f.active(t) and self._has_peer():
+                    self._fired.add(i)
+                    self._sign_poison()
+                    self._shim.count(i)
+            elif kind == "forged_heartbeat":
+                if i in self._fired or not f.active(t) or t < self._forge_next[i] - 1e-9:
+                    continue
+                nxt = self._forge_next[i] + 1.0                # 1 Hz vehicle time
+                self._forge_next[i] = nxt if nxt > t + 1e-9 else t + 1.0
+                if f.one_shot:
+                    self._fired.add(i)
+                if self._forge_heartbeat(i, f):
+                    self._shim.count(i)
+
+    def _reboot(self, t: float) -> None:
+        """The flight controller restarts in the air: boot clock, streams, mode, targets."""
+        self._boot_t0 = t
+        self._interval = {MSG_HEARTBEAT: 1.0}
+        self._next_due = {MSG_HEARTBEAT: t}
+        self.custom_mode = self._initial_mode
+        self._enter_mode(self.custom_mode)
+        self._px4_valid_t = -math.inf
+        self.events.append((t, f"reboot: mode {self.mode_name}"))
+
+    def _has_peer(self) -> bool:
+        clients = getattr(self.conn, "clients", None)
+        return True if clients is None or not getattr(self.conn, "udp_server", False) else bool(clients)
+
+    def _peers(self) -> list:
+        if getattr(self.conn, "udp_server", False):
+            return list(getattr(self.conn, "clients", ()))
+        dest = getattr(self.conn, "destination_addr", None)
+        return [dest] if dest else []
+
+    def _frame_maker(self, component: int, signing=None):
+        """A pymavlink MAVLink object that only packs frames (no file), as (system, component)."""
+        mav = type(self.conn.mav)(None, srcSystem=self.system_id, srcComponent=component)
+        mav.robust_parsing = True
+        if signing is not None:
+            mav.signing = signing
+        return mav
+
+    def _heartbeat_msg(self, maker, custom_mode: int, armed: bool):
+        base = P.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (P.MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
+        return maker.heartbeat_encode(P.MAV_TYPE_FIXED_WING,
+                                      P.MAV_AUTOPILOT_PX4 if self._px4 else P.MAV_AUTOPILOT_ARDUPILOTMEGA,
+                                      base, custom_mode, P.MAV_STATE_ACTIVE if armed else P.MAV_STATE_STANDBY)
+
+    def _forge_heartbeat(self, i: int, f) -> bool:
+        """One forged HEARTBEAT of fault ``i``; False if there was no one to send it to."""
+        other = f.args["source"] == "other"
+        maker = self._forgers.get(i)
+        if maker is None:
+            if other:
+                maker = self._frame_maker(self.component_id)          # a spoofer: no key
+            else:
+                signing = self.conn.mav.signing if self.conn.mav.signing.sign_outgoing else None
+                maker = self._frame_maker(int(f.args["component"]), signing)
+            self._forgers[i] = maker
+        buf = self._heartbeat_msg(maker, self._forged_mode[i], bool(f.args["armed"])).pack(maker)
+        maker.seq = (maker.seq + 1) % 256
+        if not other:
+            self.conn.write(buf)
+            return True
+        peers = self._peers()
+        if not peers:
+            return False
+        if self._other_sock is None:
+            self._other_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            self._other_sock.bind(("127.0.0.1", 0))
+            self._other_sock.setblocking(False)
+        for addr in peers:
+            try:
+                self._other_sock.sendto(buf, addr)
+            except OSError:
+                pass
+        return True
+
+    def _sign_poison(self) -> None:
+        """A signed-looking HEARTBEAT (link 0, timestamp 2^48-1, wrong signature) on the link."""
+        maker = self._frame_maker(self.component_id)
+        maker.seq = self.conn.mav.seq
+        maker.signing.secret_key = self._poison_rng.randbytes(32)    # not the key: a wrong signature
+        maker.signing.sign_outgoing = True
+        maker.signing.link_id = 0
+        maker.signing.timestamp = SIGN_POISON_TIMESTAMP
+        buf = self._heartbeat_msg(maker, self.custom_mode, self.armed).pack(maker)
+        self.conn.write(buf)
+
+    def _position_offset(self, t: float) -> tuple[float, float, float]:
+        """(north, east, down) m the GPS faults add to the reported position at vehicle time t."""
+        n = e = d = 0.0
+        for i, f in enumerate(self.faults):
+            if f.kind == "gps_glitch" and f.active(t):
+                n += f.args["north"]
+                e += f.args["east"]
+                d += f.args["down"]
+                self._shim.count(i)
+            elif f.kind == "gps_drift" and f.active(t):
+                dt = t - f.start_s
+                n += f.args["north"] * dt
+                e += f.args["east"] * dt
+                self._shim.count(i)
+        return n, e, d
+
+    def _stamp(self, mid: int, t: float) -> int:
+        """time_boot_ms of a message sent at vehicle time t (boot clock, bad_clock faults)."""
+        ms = int(round((t - self._boot_t0) * 1000.0))
+        if self._clock_left and mid in TIMED_MESSAGES:
+            for i, left in self._clock_left.items():
+                f = self.faults[i]
+                if left > 0 and f.active(t):
+                    self._clock_left[i] = left - 1
+                    self._shim.count(i)
+                    off = f.args["offset"]
+                    ms = 0 if off == "zero" else max(0, ms + int(round(off * 1000.0)))
+                    break
+        return ms & 0xFFFFFFFF
+
     # ------------------------------------------------------------- output
 
     def _send_due(self, t: float, st: VehicleState) -> None:
@@ -655,7 +864,11 @@ class SitlVehicle:
 
     def _send(self, mid: int, t: float, st: VehicleState) -> None:
         mav = self.conn.mav
-        ms = int(round(t * 1000.0)) & 0xFFFFFFFF
+        ms = self._stamp(mid, t)
+        if self._shim is not None and mid in (MSG_LOCAL_POSITION_NED, MSG_GLOBAL_POSITION_INT):
+            on, oe, od = self._position_offset(t)
+            if on or oe or od:
+                st = st._replace(north_m=st.north_m + on, east_m=st.east_m + oe, down_m=st.down_m + od)
         if mid == MSG_HEARTBEAT:
             base = P.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (P.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
             status = MAV_STATE_EMERGENCY if self.model.status is not None else \
@@ -664,8 +877,13 @@ class SitlVehicle:
                                P.MAV_AUTOPILOT_PX4 if self._px4 else P.MAV_AUTOPILOT_ARDUPILOTMEGA,
                                base, self.custom_mode, status)
         elif mid == MSG_ATTITUDE:
-            mav.attitude_send(ms, st.roll_rad, st.pitch_rad, st.yaw_rad, st.roll_rate_rad_s,
-                              st.pitch_rate_rad_s, st.yaw_rate_rad_s)
+            if self._frozen:
+                i = min(self._frozen)
+                self._shim.count(i)
+                mav.attitude_send(ms, *self._frozen[i])
+            else:
+                mav.attitude_send(ms, st.roll_rad, st.pitch_rad, st.yaw_rad, st.roll_rate_rad_s,
+                                  st.pitch_rate_rad_s, st.yaw_rate_rad_s)
         elif mid == MSG_GLOBAL_POSITION_INT:
             lat, lon, alt = self._geodetic(st.north_m, st.east_m, st.down_m)
 
@@ -706,7 +924,7 @@ class SitlVehicle:
         elif mid == MSG_HOME_POSITION:
             lat, lon, alt = self._geodetic(0.0, 0.0, 0.0)
             mav.home_position_send(lat, lon, alt, 0.0, 0.0, 0.0, (1.0, 0.0, 0.0, 0.0), 0.0, 0.0, 0.0,
-                                   int(round(t * 1e6)))
+                                   int(round((t - self._boot_t0) * 1e6)))
         elif mid == MSG_AUTOPILOT_VERSION:
             caps = (MAV_PROTOCOL_CAPABILITY_MAVLINK2 | MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
                     | MAV_PROTOCOL_CAPABILITY_COMMAND_INT)
@@ -716,15 +934,20 @@ class SitlVehicle:
 def run_sitl(mission_name_or_path, model: str = "jsbsim", listen: str = "udpin:127.0.0.1:14550",
              speedup: float = 1.0, autopilot: str = "ardupilot", duration_s: float | None = None,
              signing_key_file=None, *, initial_mode: str = "LOITER", system_id: int = 1,
-             seed: int | None = None, out=None) -> int:
-    """The CLI's ``sitl`` command: serve until SIGINT/SIGTERM or ``duration_s`` (vehicle s); returns 0."""
+             seed: int | None = None, out=None, faults=()) -> int:
+    """The CLI's ``sitl`` command: serve until SIGINT/SIGTERM or ``duration_s`` (vehicle s); returns 0.
+
+    ``faults``: spec strings or :class:`uavguide.link.faults.Fault` objects (a bad spec raises
+    :class:`uavguide.link.faults.FaultSpecError` before anything is opened)."""
     from uavguide.mission.loader import load_mission
 
     out = sys.stdout if out is None else out
+    faults = parse_faults(faults)
     mission = load_mission(mission_name_or_path)
     key = load_signing_key(signing_key_file) if signing_key_file else None
     vehicle = SitlVehicle(mission, model=model, listen=listen, speedup=speedup, autopilot=autopilot,
-                          initial_mode=initial_mode, signing_key=key, system_id=system_id, seed=seed)
+                          initial_mode=initial_mode, signing_key=key, system_id=system_id, seed=seed,
+                          faults=faults)
     stop = threading.Event()
     previous = {}
     if threading.current_thread() is threading.main_thread():
@@ -733,7 +956,8 @@ def run_sitl(mission_name_or_path, model: str = "jsbsim", listen: str = "udpin:1
     try:
         print(f"uavguide sitl: {autopilot} fixed-wing (system {system_id}, {model} model, mission "
               f"{mission.name}, mode {vehicle.mode_name}, speedup {speedup:g}"
-              f"{', signed' if key else ''}) on {listen}", file=out, flush=True)
+              f"{', signed' if key else ''}) on {listen}"
+              f"{'; faults: ' + ' '.join(str(f) for f in faults) if faults else ''}", file=out, flush=True)
         vehicle.run(stop_event=stop, duration_s=duration_s)
     finally:
         for sig, handler in previous.items():

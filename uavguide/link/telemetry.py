@@ -50,8 +50,9 @@ is checked against the track so far: its innovation against the previous accepte
 moved by the mean velocity (at most ``POS_JUMP_GATE_M`` plus what an acceleration of
 ``ACCEL_MAX_M_S2`` and a velocity error of ``VEL_ERR_M_S`` allow over the gap:
 ``implausible_position_jump``); the residual of the position against a dead-reckoned track
-(velocity integrated, pulled to the measurements with a ``DR_TIME_CONSTANT_S`` time
-constant), which catches a position drifting away from what the velocity says
+(the velocity of every sample integrated, pulled to the accepted positions with a
+``DR_TIME_CONSTANT_S`` time constant; after ``DR_GAP_S`` without any sample it starts again
+from the next one that passes the jump gate), which catches a position drifting away from what the velocity says
 (``implausible_position_drift``, beyond ``DR_GATE_M``); the ground velocity against
 airspeed plus wind (``implausible_velocity``: | |v - w| - V_a | beyond ``VEL_AIR_GATE_M_S``,
 more without a wind estimate).  Rejected positions form a candidate track that is adopted
@@ -94,11 +95,12 @@ CLOCK_ADOPT_SILENCE_S = 0.5
 POS_JUMP_GATE_M = 15.0
 ACCEL_MAX_M_S2 = 30.0
 VEL_ERR_M_S = 5.0
-DR_TIME_CONSTANT_S = 10.0
-DR_GATE_M = 25.0
+DR_TIME_CONSTANT_S = 5.0
+DR_GATE_M = 8.0
+DR_GAP_S = 1.0
 VEL_AIR_GATE_M_S = 10.0
 VEL_AIR_GATE_NO_WIND_M_S = 20.0
-REANCHOR_S = 3.0
+REANCHOR_S = 10.0
 REANCHOR_GATE_M = 10.0
 MAX_BODY_RATE_RAD_S = (10.0, 6.0, 6.0)      # p, q, r: beyond any small fixed-wing's
 ATT_JUMP_GATE_RAD = 0.35
@@ -135,14 +137,18 @@ def _wrap(a: float) -> float:
 class _PositionTrack:
     """Plausibility state of one position source (see the module docstring, Plausibility).
 
-    Values are mission-frame NED (m) and ground velocity NED (m/s).
+    Values are mission-frame NED (m) and ground velocity NED (m/s).  The dead-reckoned track
+    integrates the velocity of every sample, rejected ones too (a GPS glitch or drift leaves
+    the velocity alone), so the position is accepted again as soon as it agrees with it.
     """
 
-    __slots__ = ("last", "dr", "cand")
+    __slots__ = ("last", "dr", "dr_t", "dr_v", "cand")
 
     def __init__(self):
         self.last: tuple | None = None     # (t, n, e, d, vn, ve, vd) of the last accepted sample
-        self.dr: tuple | None = None       # the dead-reckoned position (n, e, d) at last[0]
+        self.dr: tuple | None = None       # the dead-reckoned position (n, e, d) at dr_t
+        self.dr_t = 0.0
+        self.dr_v = (0.0, 0.0, 0.0)        # the velocity of the newest sample
         self.cand: list | None = None      # [t_start, t, n, e, d, vn, ve, vd]: rejected samples' own track
 
     def check(self, t: float, vals: tuple) -> str | None:
@@ -151,15 +157,25 @@ class _PositionTrack:
         if self.last is None:
             self._anchor(t, vals)
             return None
-        lt, ln, le, ld, lvn, lve, lvd = self.last
         n, e, d, vn, ve, vd = vals
+        ddt = max(0.0, t - self.dr_t)
+        pv = self.dr_v
+        drn = self.dr[0] + 0.5 * (pv[0] + vn) * ddt
+        dre = self.dr[1] + 0.5 * (pv[1] + ve) * ddt
+        drd = self.dr[2] + 0.5 * (pv[2] + vd) * ddt
+        self.dr, self.dr_t, self.dr_v = (drn, dre, drd), max(t, self.dr_t), (vn, ve, vd)
+        lt, ln, le, ld, lvn, lve, lvd = self.last
         dt = max(0.0, t - lt)
         mvn, mve, mvd = 0.5 * (lvn + vn), 0.5 * (lve + ve), 0.5 * (lvd + vd)
         innov = math.sqrt((n - ln - mvn * dt) ** 2 + (e - le - mve * dt) ** 2 + (d - ld - mvd * dt) ** 2)
         if innov > POS_JUMP_GATE_M + 0.5 * ACCEL_MAX_M_S2 * dt * dt + VEL_ERR_M_S * dt:
             return self._reject(t, vals, "implausible_position_jump")
-        drn, dre, drd = self.dr[0] + mvn * dt, self.dr[1] + mve * dt, self.dr[2] + mvd * dt
         rn, re_, rd = n - drn, e - dre, d - drd
+        if ddt > DR_GAP_S:
+            # no sample at all for a while (a dropout, a lost link): the dead reckoning has
+            # nothing to say; the jump gate above, grown with the gap, is the check
+            self._anchor(t, vals)
+            return None
         if math.sqrt(rn * rn + re_ * re_ + rd * rd) > DR_GATE_M:
             return self._reject(t, vals, "implausible_position_drift")
         k = min(1.0, dt / DR_TIME_CONSTANT_S)
@@ -170,7 +186,7 @@ class _PositionTrack:
 
     def _anchor(self, t: float, vals: tuple) -> None:
         self.last = (t,) + tuple(vals)
-        self.dr = tuple(vals[:3])
+        self.dr, self.dr_t, self.dr_v = tuple(vals[:3]), t, tuple(vals[3:])
         self.cand = None
 
     def _reject(self, t: float, vals: tuple, reason: str) -> str:
