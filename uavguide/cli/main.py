@@ -132,7 +132,7 @@ def _restore_sigterm(previous) -> None:
 
 
 def cmd_sim(args) -> int:
-    from uavguide.log.mcap_log import write_flight_log
+    from uavguide.log.mcap_log import LiveFlightLog, replace_flight_log
     from uavguide.metrics import cross_track_by_run
     from uavguide.mission.loader import load_mission
     from uavguide.plots import plot_all
@@ -146,9 +146,14 @@ def cmd_sim(args) -> int:
     opts = SimOptions(model=args.model, duration_s=args.duration, wind_ned_m_s=args.wind, seed=args.seed,
                       turbulence=args.turbulence)
     show = args.progress if args.progress is not None else sys.stderr.isatty()
+    # the flight is streamed to flight.mcap as it flies (flushed twice a second), so that a
+    # kill -9 or a power loss leaves a log that read_flight_log(recover=True) and plot read;
+    # a failing disk is said once and the flight goes on
+    live = LiveFlightLog(out / "flight.mcap", on_failure=lambda reason: print(
+        f"LOG_FAILED: {reason}; flying on without the live log", file=sys.stderr))
     previous = _sigterm_interrupts()     # SIGTERM stops the flight like Ctrl-C: status "stopped"
     try:
-        result = fly_mission(mission, opts, progress_factory=_progress_factory(show))
+        result = fly_mission(mission, opts, progress_factory=_progress_factory(show), log_sink=live)
     except MissionError:
         raise                     # bad input found by the runner: exit 2, as at load time
     except (UavguideError, ArithmeticError, ValueError) as exc:
@@ -163,6 +168,7 @@ def cmd_sim(args) -> int:
         return EXIT_FLIGHT_FAILED
     finally:
         _restore_sigterm(previous)
+        live.close()             # a failed flight keeps its live log: a cut log, status log_cut
     if any(r.status == "stopped" for r in result.log.runs):
         print("stopped: the flight was interrupted; writing what was flown", file=sys.stderr)
     cross_track = cross_track_by_run(result.log)
@@ -170,7 +176,7 @@ def cmd_sim(args) -> int:
     summary["mission_file"] = str(args.mission)
     result.log.meta["warnings"] = summary["warnings"]      # every warning is in the log too
     _warn_flight(summary)
-    write_flight_log(result.log, out / "flight.mcap")
+    replace_flight_log(result.log, out / "flight.mcap", live)    # the complete log, in one step
     figures = plot_all(result.log, out, cross_track)
     (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n")
     _print_table(summary)
@@ -210,7 +216,7 @@ def cmd_missions(args) -> int:
 
 def cmd_fly(args) -> int:
     from uavguide.link.connection import load_signing_key
-    from uavguide.link.daemon import fly
+    from uavguide.link.daemon import STATUS_EXIT, NoVehicleError, fly
     from uavguide.mission.loader import load_mission
 
     mission = load_mission(args.mission)
@@ -220,15 +226,36 @@ def cmd_fly(args) -> int:
     kwargs = {}
     if args.pitch_offset_deg is not None:
         kwargs["pitch_offset_rad"] = math.radians(args.pitch_offset_deg)
-    summary = fly(mission, connect=args.connect, profile=args.profile, log_dir=out,
-                  take_control=args.take_control or args.connect is None, duration_s=args.duration,
-                  signing_key=key, speedup=args.speedup, sitl_model=args.sitl_model, **kwargs)
+    for name, value, hi in (("--target-system", args.target_system, 255),
+                            ("--target-component", args.target_component, 255)):
+        if value is not None and not 1 <= value <= hi:
+            raise UavguideError(f"{name} must be 1..{hi}, got {value}")
+    if args.sitl_fault:
+        if args.connect is not None:
+            raise UavguideError("--sitl-fault works only with the built-in SITL (no --connect)")
+        from uavguide.link.faults import parse_faults
+
+        parse_faults(args.sitl_fault)        # a bad spec is bad input (exit 2) before anything starts
+        kwargs["sitl_faults"] = tuple(args.sitl_fault)
+    try:
+        summary = fly(mission, connect=args.connect, profile=args.profile, log_dir=out,
+                      take_control=args.take_control or args.connect is None, duration_s=args.duration,
+                      signing_key=key, speedup=args.speedup, sitl_model=args.sitl_model,
+                      target_system=args.target_system, target_component=args.target_component, **kwargs)
+    except NoVehicleError as exc:           # nothing answered: not bad input, a flight that never began
+        print(f"error: {exc}", file=sys.stderr)
+        print("status no_vehicle: nothing was flown", file=sys.stderr)
+        return STATUS_EXIT["no_vehicle"]
     if summary is None:
         return EXIT_FLIGHT_FAILED
     if "runs" in summary:
         _print_table(summary)
-    print(f"status {summary.get('status')}; wrote {out}")
-    return EXIT_OK if summary.get("status") == "completed" else EXIT_FLIGHT_FAILED
+    status = summary.get("status")
+    link = summary.get("link") or {}
+    if status == "link_lost":
+        print(f"link lost at mission time {link.get('link_lost_at_s', ['?'])[-1]} s", file=sys.stderr)
+    print(f"status {status}; wrote {out}")
+    return STATUS_EXIT.get(status, EXIT_FLIGHT_FAILED)
 
 
 def cmd_sitl(args) -> int:
@@ -236,7 +263,7 @@ def cmd_sitl(args) -> int:
 
     return run_sitl(args.mission, model=args.model, listen=args.listen, speedup=args.speedup,
                     autopilot=args.autopilot, duration_s=args.duration, signing_key_file=args.signing_key,
-                    initial_mode=args.mode)
+                    initial_mode=args.mode, faults=args.fault or ())
 
 
 def cmd_bench_link(args) -> int:
@@ -295,6 +322,12 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--speedup", type=_positive, help="built-in SITL only: run the vehicle N times faster")
     f.add_argument("--sitl-model", choices=["jsbsim", "reduced"], default="jsbsim",
                    help="built-in SITL only: the aircraft model (default jsbsim)")
+    f.add_argument("--sitl-fault", action="append", default=[], metavar="SPEC",
+                   help="built-in SITL only: inject a fault (repeatable; the language of 'uavguide sitl --fault')")
+    f.add_argument("--target-system", type=int, metavar="ID",
+                   help="the vehicle's MAVLink system id (default: the first autopilot that heartbeats and answers)")
+    f.add_argument("--target-component", type=int, default=1, metavar="ID",
+                   help="the autopilot component that speaks for the vehicle (default 1)")
     f.add_argument("--pitch-offset-deg", type=float,
                    help="trim angle of attack added to the flight-path command (default 2.25, the "
                         "Paparazzi-class airframe)")
@@ -312,6 +345,10 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--mode", default="LOITER", help="initial flight mode (default LOITER)")
     v.add_argument("--duration", type=_positive, help="stop after this many seconds of vehicle time")
     v.add_argument("--signing-key", help="MAVLink 2 signing key file")
+    v.add_argument("--fault", action="append", metavar="SPEC",
+                   help="inject a fault, KIND[:ARGS][@START[+DURATION]] in vehicle seconds (repeatable), "
+                        "e.g. --fault loss:20%%@30+10 --fault latency:150ms,jitter=50@0; "
+                        "kinds and keys: uavguide/link/faults.py")
     v.set_defaults(func=cmd_sitl)
 
     m = sub.add_parser("missions", help="list the shipped missions")

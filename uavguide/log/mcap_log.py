@@ -51,6 +51,9 @@ import json
 import math
 import os
 import re
+import struct
+import time
+import zlib
 from dataclasses import asdict, dataclass
 from typing import IO, Any, Callable, Iterable, Union
 
@@ -330,6 +333,15 @@ class McapFlightWriter:
         self._writer.add_message(channel_id=cid, log_time=time_ns, data=text.encode(),
                                  publish_time=time_ns, sequence=seq)
 
+    def _add_bytes(self, cid: int, time_ns: int, data: bytes) -> None:
+        """A message whose payload is already encoded (the text write_row would build)."""
+        if self._closed:
+            raise LogError(f"{self.name}: writer is closed")
+        seq = self._sequence[cid]
+        self._sequence[cid] = seq + 1
+        self._writer.add_message(channel_id=cid, log_time=time_ns, data=data,
+                                 publish_time=time_ns, sequence=seq)
+
     # ---- public API
     def write_meta(self, meta: dict[str, Any], path_spec: dict[str, Any]) -> None:
         """Log the mission metadata and the path spec (once, ideally first), at time 0."""
@@ -495,6 +507,13 @@ def write_flight_log(flight: FlightLog, dest: PathOrStream, **writer_options: An
     there is no home point) and finally the run's status at its last time.
     ``writer_options`` go to :class:`McapFlightWriter`.
     """
+    _write_flight_log(flight, dest, None, **writer_options)
+
+
+def _write_flight_log(flight: FlightLog, dest: PathOrStream, live: "LiveFlightLog | None",
+                      **writer_options: Any) -> None:
+    """:func:`write_flight_log`, taking a run's row texts from ``live`` (the same bytes,
+    encoded while flying) when it kept them all, one per row of every channel."""
     from uavguide.geometry.geodesy import ned_to_geodetic
 
     home = flight.meta.get("home")
@@ -504,11 +523,19 @@ def write_flight_log(flight: FlightLog, dest: PathOrStream, **writer_options: An
             names = list(run.channels)
             streams = []
             rows_by_channel = []
+            texts = live.row_texts(run.name) if live is not None else None
+            if texts is not None and (list(texts) != names or any(
+                    texts[ch][0] != tuple(cols) or any(len(texts[ch][1]) != len(c)
+                                                       for c in cols.values())
+                    for ch, cols in run.channels.items())):
+                texts = None             # not the same rows (an interrupt between two): encode
             for ci, ch in enumerate(names):
                 cols = run.channels[ch]
                 keys = list(cols)
                 if "t_s" not in cols:
                     raise LogError(f"{w.name}: run {run.name!r} channel {ch!r} has no t_s column")
+                if texts is not None:    # the rows are encoded already: their times only
+                    keys = ["t_s"]
                 lists = [np.asarray(cols[k]).tolist() for k in keys]
                 n = len(lists[0]) if lists else 0
                 if any(len(c) != n for c in lists):
@@ -527,14 +554,494 @@ def write_flight_log(flight: FlightLog, dest: PathOrStream, **writer_options: An
                        np.atleast_1d(alt).tolist())
             state_ci = names.index("state") if "state" in names else -1
             t_last = 0.0
+            if texts is not None:
+                by_ci = [texts[ch][1] for ch in names]
+                cids: list[int | None] = [w._channel_ids.get(TOPIC_PREFIX + ch) for ch in names]
             for t, ci, i in heapq.merge(*streams):
-                keys, lists = rows_by_channel[ci]
-                w.write_row(run.name, names[ci], {k: col[i] for k, col in zip(keys, lists)})
+                if texts is not None:
+                    cid = cids[ci]
+                    if cid is None:          # registered in the same order as write_row does
+                        cid = cids[ci] = w._register_row_channel(names[ci])
+                    w._add_bytes(cid, _time_ns(t), by_ci[ci][i])
+                else:
+                    keys, lists = rows_by_channel[ci]
+                    w.write_row(run.name, names[ci], {k: col[i] for k, col in zip(keys, lists)})
                 if ci == state_ci and geo is not None:
                     w.write_location(run.name, t, geo[0][i], geo[1][i], geo[2][i])
                 if t > t_last:
                     t_last = t
             w.write_status(run.name, run.status, t_last)
+
+# --------------------------------------------------------------------------- live logs
+
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")     # opcode, record length, channel, sequence, 2 times
+_MESSAGE_FIXED_LEN = 2 + 4 + 8 + 8
+_NO_TIME = 2 ** 64 - 1
+_FIELD_NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_LOCATION_TEMPLATE = ('{"timestamp":{"sec":%d,"nsec":%d},"frame_id":%s,"latitude":%r,'
+                      '"longitude":%r,"altitude":%r,"position_covariance":'
+                      + _ZERO_COVARIANCE_JSON + ',"position_covariance_type":0}')
+
+
+def _live_compressor() -> tuple[str, Callable[[bytes], bytes]]:
+    """The live log's chunk compression: lz4 (fast) when installed, else zstd level 1."""
+    global _LIVE_COMPRESSOR
+    if _LIVE_COMPRESSOR is None:
+        try:
+            import lz4.frame
+
+            _LIVE_COMPRESSOR = ("lz4", lz4.frame.compress)
+        except ImportError:
+            import zstandard
+
+            _LIVE_COMPRESSOR = ("zstd", zstandard.ZstdCompressor(level=1).compress)
+    return _LIVE_COMPRESSOR
+
+
+_LIVE_COMPRESSOR: tuple[str, Callable[[bytes], bytes]] | None = None
+
+
+def _fix_values(body: str) -> str:
+    """``%r`` text of a row -> JSON: nan/None -> null, +/-inf -> +/-1e999, True -> true."""
+    if ":nan" in body:
+        body = body.replace(":nan", ":null")
+    if "inf" in body:
+        body = body.replace(":inf", ":" + _POS_INF_JSON).replace(":-inf", ":" + _NEG_INF_JSON)
+    if ":None" in body:
+        body = body.replace(":None", ":null")
+    if ":True" in body:
+        body = body.replace(":True", ":true")
+    if ":False" in body:
+        body = body.replace(":False", ":false")
+    return body
+
+
+class _LiveChannel:
+    """One channel of a live run: its MCAP channel id and its row encoder.
+
+    A row's text is exactly what :meth:`McapFlightWriter.write_row` writes for the same row
+    read back from the run's arrays (non-boolean fields as float64, None as NaN, boolean
+    fields as bool), so the complete log can reuse it byte for byte."""
+
+    __slots__ = ("cid", "name", "fields", "t_index", "prefix", "template", "exact_types",
+                 "bools", "has_bools", "texts")
+
+    def __init__(self, cid: int, run: str, name: str, fields: tuple[str, ...]):
+        self.cid = cid
+        self.name = name
+        self.fields = fields
+        self.t_index = fields.index("t_s")
+        self.prefix = '{"run":' + json.dumps(run)
+        self.bools = tuple(f in BOOL_FIELDS for f in fields)
+        self.exact_types = tuple(bool if b else float for b in self.bools)
+        self.has_bools = any(self.bools)
+        if all(_FIELD_NAME_RE.match(f) for f in fields):
+            self.template = "".join(',"%s":%%r' % f for f in fields) + "}"
+        else:
+            self.template = None
+        self.texts: list[bytes] | None = []   # every row's text so far (None: not kept)
+
+    def encode(self, row) -> str:
+        if tuple(map(type, row)) != self.exact_types:
+            if len(row) != len(self.fields):
+                raise LogError(f"channel {self.name!r}: a row of {len(row)} values for "
+                               f"{len(self.fields)} fields")
+            nan = math.nan
+            row = tuple(bool(v) if b else (nan if v is None else float(v))
+                        for v, b in zip(row, self.bools))
+        if self.template is not None:
+            body = self.template % tuple(row)
+            total = sum(row)
+            if total - total != 0.0:            # a NaN or an infinity in the row
+                return self.prefix + _fix_values(body)
+            if self.has_bools:
+                body = body.replace(":True", ":true").replace(":False", ":false")
+            return self.prefix + body
+        return self.prefix + "".join("," + json.dumps(k) + ":" + _encode(v)
+                                     for k, v in zip(self.fields, row)) + "}"
+
+
+class LiveFlightLog:
+    """The log of a flight in progress, streamed to ``path`` so that a flight killed with
+    kill -9 (or a power loss) still leaves a log that :func:`read_flight_log` reads with
+    ``recover=True`` up to its last complete chunk.
+
+    A sink for :func:`uavguide.sim.runner.fly_mission` (``log_sink=``): ``begin(meta,
+    path_spec)`` once, then per run ``begin_run(run, channels)`` (channel name -> field
+    names, each with ``t_s``), ``add_step(rows)`` per guidance step (one row tuple per
+    channel, in that order) and ``end_run(status, t_s)``; :meth:`close` at the end.  Every
+    ``flush_interval_s`` of wall-clock time (default 0.5 s; sooner when the simulation makes
+    steps faster than they are encoded) the steps so far are written as one CRC-checked MCAP
+    chunk (lz4, or zstd level 1 without lz4) and the file is flushed to the OS; with
+    ``fsync`` (default) a helper thread then fsyncs it, so the flight does not wait for the
+    disk.  Messages are those of :func:`write_flight_log` (meta and path, each channel's rows,
+    a LocationFix per ``state`` row, the run's status), in step order.
+
+    The file is created on the first step (nothing flown: no file).  It never gets a footer:
+    it is a cut log by design, which the finished flight replaces with the complete one
+    (see :func:`replace_flight_log`).  A failing disk is reported once through
+    ``on_failure(reason)`` and logging stops; the flight is never stopped by it.
+
+    The row texts are kept (up to ``keep_texts_bytes`` in all) so that
+    :func:`replace_flight_log` writes the complete log without encoding the rows again:
+    streaming then costs little more than the final write alone.
+    """
+
+    def __init__(self, path: Union[str, "os.PathLike[str]"], *, flush_interval_s: float = 0.5,
+                 fsync: bool = True, on_failure: Callable[[str], None] | None = None,
+                 keep_texts_bytes: int = 512 * 1024 * 1024):
+        self.path = os.fspath(path)
+        self.keep_texts_bytes = int(keep_texts_bytes)
+        self._kept_bytes = 0
+        self._runs: dict[str, list[_LiveChannel]] = {}
+        self.flush_interval_s = float(flush_interval_s)
+        self.fsync = fsync
+        self.on_failure = on_failure
+        self.failed: str | None = None
+        self._file: IO[bytes] | None = None
+        self._head: list[bytes] = []          # records not yet on disk, outside chunks
+        self._pending: list[tuple] = []        # steps not yet on disk
+        self._meta: tuple[str, str] | None = None
+        self._schema_ids: dict[str, int] = {}
+        self._channel_ids: dict[str, int] = {}
+        self._sequence: dict[int, int] = {}
+        self._run: str | None = None
+        self._channels: list[_LiveChannel] = []
+        self._state_index = -1
+        self._home: tuple[float, float, float] | None = None
+        self._location: _LiveChannel | None = None
+        self._extra_chunks: list[bytes] = []   # encoded messages not belonging to a step
+        self._next_flush = 0.0
+        self._max_pending = 1024               # steps per batch, then measured
+        self._closed = False
+        self._t_lo, self._t_hi = _NO_TIME, 0      # log times of the chunk in progress
+        self._sync_thread = None
+        self._sync_stop = False
+        self._sync_error: OSError | None = None
+
+    # ---- records
+    def _schema_id(self, name: str, schema: dict[str, Any]) -> int:
+        from mcap.data_stream import RecordBuilder
+        from mcap.records import Schema
+
+        sid = self._schema_ids.get(name)
+        if sid is None:
+            sid = self._schema_ids[name] = len(self._schema_ids) + 1
+            b = RecordBuilder()
+            Schema(id=sid, name=name, encoding=SCHEMA_ENCODING, data=_schema_bytes(schema)).write(b)
+            self._head.append(b.end())
+        return sid
+
+    def _channel_id(self, topic: str, schema_name: str, schema: dict[str, Any],
+                    metadata: dict[str, str] | None = None) -> int:
+        from mcap.data_stream import RecordBuilder
+        from mcap.records import Channel
+
+        cid = self._channel_ids.get(topic)
+        if cid is None:
+            sid = self._schema_id(schema_name, schema)
+            cid = self._channel_ids[topic] = len(self._channel_ids)
+            self._sequence[cid] = 0
+            b = RecordBuilder()
+            Channel(id=cid, schema_id=sid, topic=topic, message_encoding=MESSAGE_ENCODING,
+                    metadata=metadata or {}).write(b)
+            self._head.append(b.end())
+        return cid
+
+    def _message(self, cid: int, time_ns: int, data: bytes) -> bytes:
+        if time_ns < self._t_lo:
+            self._t_lo = time_ns
+        if time_ns > self._t_hi:
+            self._t_hi = time_ns
+        seq = self._sequence[cid]
+        self._sequence[cid] = seq + 1
+        return _MESSAGE_HEAD.pack(0x05, _MESSAGE_FIXED_LEN + len(data), cid, seq, time_ns,
+                                  time_ns) + data
+
+    # ---- guarded operations
+    def _fail(self, what: str, exc: BaseException) -> None:
+        self.failed = f"{self.path}: {what} failed: {type(exc).__name__}: {exc}"
+        self._drop_texts()
+        self._pending.clear()
+        self._head.clear()
+        self._extra_chunks.clear()
+        if self.on_failure is not None:
+            self.on_failure(self.failed)
+
+    def begin(self, meta: dict[str, Any], path_spec: dict[str, Any]) -> None:
+        """The mission's meta and path spec: the log's first messages."""
+        self._meta = (_encode(meta), _encode(path_spec))    # as they are now
+        home = meta.get("home") if isinstance(meta, dict) else None
+        if home is not None:
+            self._home = (float(home["lat_deg"]), float(home["lon_deg"]), float(home["alt_msl_m"]))
+
+    def begin_run(self, run: str, channels: dict[str, tuple[str, ...]]) -> None:
+        """A run starts; ``channels`` are the row layouts of :meth:`add_step`, in order."""
+        if self.failed is not None:
+            return
+        try:
+            self._flush()
+            self._run = run
+            self._channels = []
+            for ch, fields in channels.items():
+                std = STANDARD_CHANNELS.get(ch)
+                if not _CHANNEL_NAME_RE.match(ch) or ch in _RESERVED_CHANNELS:
+                    raise LogError(f"bad channel name {ch!r}")
+                name = "uavguide.Channel" if std is None else f"uavguide.{ch.capitalize()}"
+                cid = self._channel_id(TOPIC_PREFIX + ch, name, _channel_schema(ch, std))
+                self._channels.append(_LiveChannel(cid, run, ch, tuple(fields)))
+            self._runs[run] = self._channels
+            self._state_index = list(channels).index("state") if "state" in channels else -1
+        except Exception as exc:       # the log never stops the flight
+            self._fail("begin_run", exc)
+
+    def add_step(self, rows: tuple) -> None:
+        """One guidance step: a row tuple per channel of :meth:`begin_run`."""
+        if self.failed is None:
+            pending = self._pending
+            pending.append(rows)
+            if len(pending) >= self._max_pending or time.perf_counter() >= self._next_flush:
+                self.flush()
+
+    def end_run(self, status: str, t_s: float) -> None:
+        """How the run ended, at time ``t_s``; written at once (with the steps before it)."""
+        if self.failed is not None or self._run is None:
+            return
+        try:
+            self._encode_pending()
+            cid = self._channel_id(STATUS_TOPIC, "uavguide.Status", _STATUS_SCHEMA)
+            text = ('{"run":' + json.dumps(self._run) + ',"t_s":' + _encode(float(t_s))
+                    + ',"status":' + json.dumps(str(status)) + "}")
+            self._extra_chunks.append(self._message(cid, _time_ns(t_s), text.encode()))
+            self._run = None
+        except Exception as exc:       # the log never stops the flight
+            self._fail("end_run", exc)
+            return
+        self.flush()
+
+    def flush(self) -> None:
+        """Write the steps so far as a chunk, flush the file (and fsync it)."""
+        if self.failed is not None or self._closed:
+            return
+        # the next flush is due an interval after this one started, or sooner when a fast
+        # simulation makes steps faster than they are encoded: a batch is then kept to what
+        # encodes in half an interval, so that the disk never lags by much more than one
+        start = time.perf_counter()
+        self._next_flush = start + self.flush_interval_s
+        n = len(self._pending)
+        try:
+            self._flush()
+        except Exception as exc:       # the log never stops the flight
+            self._fail("flush", exc)
+        if n >= 64:
+            per_step = (time.perf_counter() - start) / n
+            self._max_pending = max(64, int(0.5 * self.flush_interval_s / per_step))
+
+    def close(self) -> None:
+        """Write what is pending and close the file (still without a footer)."""
+        if self._closed:
+            return
+        self.flush()
+        self._closed = True
+        self._stop_sync()
+        if self._file is not None:
+            try:
+                if self.fsync and self.failed is None:
+                    os.fsync(self._file.fileno())
+                self._file.close()
+            except OSError as exc:
+                if self.failed is None:
+                    self._fail("close", exc)
+
+    def _drop_texts(self) -> None:
+        for chans in self._runs.values():
+            for ch in chans:
+                ch.texts = None
+
+    def row_texts(self, run: str) -> dict[str, tuple[tuple[str, ...], list[bytes]]] | None:
+        """The encoded rows of ``run`` so far: channel -> (fields, row texts); None if they
+        were not all kept (or the log failed)."""
+        chans = self._runs.get(run)
+        if self.failed is not None or not chans or any(ch.texts is None for ch in chans):
+            return None
+        return {ch.name: (ch.fields, ch.texts) for ch in chans}
+
+    # ---- the work
+    def _open(self) -> None:
+        from mcap.data_stream import RecordBuilder
+        from mcap.records import Header
+
+        from uavguide import __version__
+
+        try:
+            self._file = open(self.path, "wb")
+        except OSError as exc:
+            raise LogError(f"cannot open for writing: {exc}") from None
+        b = RecordBuilder()
+        Header(profile="", library=f"uavguide {__version__}").write(b)
+        self._file.write(_MCAP_MAGIC + b.end())
+        if self._meta is not None:
+            meta_text, path_text = self._meta
+            cid = self._channel_id(META_TOPIC, "uavguide.Meta", _META_SCHEMA,
+                                   {"uavguide_log_version": LOG_FORMAT_VERSION})
+            first = [self._message(cid, 0, meta_text.encode())]
+            cid = self._channel_id(PATH_TOPIC, "uavguide.PathSpec", _PATH_SCHEMA)
+            first.append(self._message(cid, 0, path_text.encode()))
+            self._extra_chunks[:0] = first
+
+    def _encode_pending(self) -> None:
+        """Steps -> encoded messages (in ``_extra_chunks``), state rows with their fix."""
+        steps, self._pending = self._pending, []
+        if not steps:
+            return
+        if self._file is None:
+            self._open()
+        out = self._extra_chunks
+        chans = self._channels
+        si = self._state_index
+        geo = None
+        if si >= 0 and self._home is not None:
+            from uavguide.geometry.geodesy import ned_to_geodetic
+
+            st = chans[si]
+            fi = st.fields
+            i_n, i_e, i_d = fi.index("north_m"), fi.index("east_m"), fi.index("down_m")
+            lat, lon, alt = ned_to_geodetic([s[si][i_n] for s in steps], [s[si][i_e] for s in steps],
+                                            [s[si][i_d] for s in steps], *self._home)
+            geo = (np.atleast_1d(lat).tolist(), np.atleast_1d(lon).tolist(),
+                   np.atleast_1d(alt).tolist())
+            loc_cid = self._channel_id(LOCATION_TOPIC, LOCATION_SCHEMA_NAME, _location_schema())
+            frame = json.dumps(str(self._run))
+            isfinite = math.isfinite
+        keep = self._kept_bytes < self.keep_texts_bytes and all(c.texts is not None for c in chans)
+        if not keep:
+            self._drop_texts()
+        kept = 0
+        # the hot loop: a message record per row (as _message builds it), inlined
+        pack = _MESSAGE_HEAD.pack
+        seqs = self._sequence
+        fixed = _MESSAGE_FIXED_LEN
+        lo, hi = self._t_lo, self._t_hi
+        append = out.append
+        layout = [(ci, ch, ch.cid, ch.t_index, ch.encode, ch.texts if keep else None)
+                  for ci, ch in enumerate(chans)]
+        for k, rows in enumerate(steps):
+            for (ci, ch, cid, ti, encode, texts), row in zip(layout, rows):
+                ns = round(row[ti] * 1e9)
+                if ns < lo:
+                    if ns < 0:
+                        raise LogError(f"t_s must be >= 0, got {row[ti]!r}")
+                    lo = ns
+                if ns > hi:
+                    hi = ns
+                data = encode(row).encode()
+                if texts is not None:
+                    texts.append(data)
+                    kept += len(data)
+                seq = seqs[cid]
+                seqs[cid] = seq + 1
+                append(pack(0x05, fixed + len(data), cid, seq, ns, ns) + data)
+                if ci == si and geo is not None:
+                    la, lg, al = geo[0][k], geo[1][k], geo[2][k]
+                    if isfinite(la) and isfinite(lg) and isfinite(al):
+                        sec, nsec = divmod(ns, 1_000_000_000)
+                        data = (_LOCATION_TEMPLATE % (sec, nsec, frame, la, lg, al)).encode()
+                        seq = seqs[loc_cid]
+                        seqs[loc_cid] = seq + 1
+                        append(pack(0x05, fixed + len(data), loc_cid, seq, ns, ns) + data)
+        self._t_lo, self._t_hi = lo, hi
+        self._kept_bytes += kept
+
+    def _flush(self) -> None:
+        from mcap.data_stream import RecordBuilder
+        from mcap.records import Chunk
+
+        self._encode_pending()
+        if self._file is None:
+            return
+        parts = self._head
+        if self._sync_error is not None:
+            raise self._sync_error
+        if self._extra_chunks:
+            records = b"".join(self._extra_chunks)
+            name, compress = _live_compressor()
+            b = RecordBuilder()
+            Chunk(message_start_time=self._t_lo, message_end_time=self._t_hi,
+                  uncompressed_size=len(records), uncompressed_crc=zlib.crc32(records),
+                  compression=name, data=compress(records)).write(b)
+            parts.append(b.end())
+            self._t_lo, self._t_hi = _NO_TIME, 0
+        if parts:
+            self._file.write(b"".join(parts))
+            self._file.flush()
+            if self.fsync:
+                self._request_sync()
+        self._head = []
+        self._extra_chunks = []
+
+    # ---- fsync off the flight's thread (it waits for the disk, not for the interpreter)
+    def _request_sync(self) -> None:
+        if self._sync_thread is None:
+            import threading
+
+            self._sync_wanted = threading.Event()
+            self._sync_thread = threading.Thread(target=self._sync_loop, args=(self._file.fileno(),),
+                                                 name="uavguide-live-log-fsync", daemon=True)
+            self._sync_thread.start()
+        self._sync_wanted.set()
+
+    def _sync_loop(self, fd: int) -> None:
+        while True:
+            self._sync_wanted.wait()
+            self._sync_wanted.clear()
+            if self._sync_stop:
+                return
+            try:
+                os.fsync(fd)
+            except OSError as exc:
+                self._sync_error = exc
+                return
+
+    def _stop_sync(self) -> None:
+        if self._sync_thread is not None:
+            self._sync_stop = True
+            self._sync_wanted.set()
+            self._sync_thread.join()
+            self._sync_thread = None
+
+
+def replace_flight_log(flight: FlightLog, dest: Union[str, "os.PathLike[str]"],
+                       live: LiveFlightLog | None = None, **writer_options: Any) -> None:
+    """:func:`write_flight_log` to a temporary file beside ``dest`` (fsynced), then
+    :func:`os.replace` it over ``dest``: a live log there is replaced by the complete log
+    in one step, so there is never a moment without a log.  The same bytes as
+    ``write_flight_log(flight, dest)``; on an error the temporary file is removed.  With
+    ``live`` (the flight's :class:`LiveFlightLog`) the rows it encoded are not encoded again."""
+    dest = os.fspath(dest)
+    folder, base = os.path.split(os.path.abspath(dest))
+    tmp = os.path.join(folder, f".{base}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as f:
+            _write_flight_log(flight, f, live, **writer_options)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, dest)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    try:                                  # the rename itself, on disk
+        dir_fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(dir_fd)
+    except OSError:
+        pass
+    finally:
+        os.close(dir_fd)
 
 
 def _open_source(src: PathOrStream) -> tuple[IO[bytes], str, bool]:
@@ -750,6 +1257,7 @@ def read_flight_log(src: PathOrStream, *, recover: bool = False) -> FlightLog:
 
 
 __all__ = [
-    "McapFlightWriter", "GuardedWriter", "write_flight_log", "read_flight_log", "Recovery", "STATUS_LOG_CUT",
+    "McapFlightWriter", "GuardedWriter", "LiveFlightLog", "write_flight_log", "replace_flight_log",
+    "read_flight_log", "Recovery", "STATUS_LOG_CUT",
     "META_TOPIC", "PATH_TOPIC", "STATUS_TOPIC", "LOCATION_TOPIC", "TOPIC_PREFIX",
 ]

@@ -76,8 +76,13 @@ def _noisy(state: VehicleState, rng: np.random.Generator, pos_m: float, vel_m_s:
 
 def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
             seed: int, run_index: int = 0,
-            progress: Callable[[int], None] | None = None) -> RunResult:
-    """Fly one initial state in the mission's wind; returns the record and its cost."""
+            progress: Callable[[int], None] | None = None, log_sink=None) -> RunResult:
+    """Fly one initial state in the mission's wind; returns the record and its cost.
+
+    ``log_sink`` (optional, e.g. :class:`uavguide.log.mcap_log.LiveFlightLog`) receives the
+    flight as it is flown: ``begin_run(run_name, {channel: fields})``, ``add_step(rows)`` per
+    recorded step (one tuple per channel, in that order) and ``end_run(status, t_s)``.  It
+    gets the same immutable row tuples the record keeps; the record does not depend on it."""
     aircraft = build_model(mission, initial, model, seed=(seed * 1009 + run_index) % 2147483647)
     law = build_law(mission, aircraft.pitch_offset_rad, initial)
     rate = mission.guidance.rate_hz
@@ -100,6 +105,15 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
     # extra channels: the aircraft's (surfaces, air data) and the law's (active primitive, w)
     sources = [src for src in (aircraft, law) if getattr(src, "extra_channels", None)]
     extras = {name: [] for src in sources for name in src.extra_channels}
+    extra_rows = list(extras.values())
+    add_step = None
+    if log_sink is not None:
+        layout = {"state": STATE_FIELDS, "command": COMMAND_FIELDS, "diagnostics": DIAGNOSTIC_FIELDS}
+        for src in sources:
+            for name, fields_ in src.extra_channels.items():
+                layout[name] = ("t_s",) + tuple(fields_)
+        log_sink.begin_run(run_name, layout)
+        add_step = log_sink.add_step
 
     def record(st, cmd, out, step_us):
         states.append(st)
@@ -109,6 +123,8 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
         for src in sources:
             for name, vals in src.extra_values().items():
                 extras[name].append((t, *vals))
+        if add_step is not None:
+            add_step((st, cmd, diags[-1], *[rows[-1] for rows in extra_rows]))
 
     last_cmd = None
     rejected = 0
@@ -166,6 +182,8 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
         for name, fields_ in src.extra_channels.items():
             channels[name] = _columns(extras[name], ("t_s",) + tuple(fields_))
     sim_s = float(channels["state"]["t_s"][-1])
+    if log_sink is not None:
+        log_sink.end_run(status.value, sim_s)
     result = RunResult(RunRecord(run_name, channels, status.value), wall_s, sim_s, rejected)
     result.geometry = law_geometry_ned(law)      # 3-D laws: the flown path, for metrics and plots
     return result
@@ -177,8 +195,12 @@ class FlightResult:
     results: list[RunResult] = field(default_factory=list)
 
 
-def fly_mission(mission, opts: SimOptions = SimOptions(), progress_factory=None) -> FlightResult:
-    """Fly every initial state of the mission; returns the FlightLog and per-run costs."""
+def fly_mission(mission, opts: SimOptions = SimOptions(), progress_factory=None,
+                log_sink=None) -> FlightResult:
+    """Fly every initial state of the mission; returns the FlightLog and per-run costs.
+
+    ``log_sink`` (optional) gets ``begin(meta, path_spec)`` before the first run, then the
+    runs as :func:`fly_run` feeds it (a live log for a flight that may be killed)."""
     model = opts.model or mission.model
     duration = opts.duration_s if opts.duration_s is not None else mission.sim.duration_s
     if opts.wind_ned_m_s is not None:           # --wind replaces the mission's mean wind
@@ -214,10 +236,12 @@ def fly_mission(mission, opts: SimOptions = SimOptions(), progress_factory=None)
     }
     flight = FlightLog(meta=meta, path=mission.path_spec())
     result = FlightResult(flight)
+    if log_sink is not None:
+        log_sink.begin(meta, flight.path)
     for i, (name, init) in enumerate(mission.initial_states_map().items()):
         cb = progress_factory(name, int(round(duration * mission.guidance.rate_hz))) if progress_factory else None
         r = fly_run(mission, name, init, model=model, duration_s=duration, seed=seed,
-                    run_index=i, progress=cb)
+                    run_index=i, progress=cb, log_sink=log_sink)
         flight.runs.append(r.record)
         result.results.append(r)
         if r.geometry is not None:
