@@ -72,7 +72,13 @@ def test_decoder_propagates_and_goes_stale():
     assert d.feed(_msg("VFR_HUD", 12.0, 11.0, 0, 50, 60.0, 0.0), 0.0)
     st = d.state_at(1.2)
     assert st is not None
-    assert st.north_m == pytest.approx(12.0) and st.east_m == pytest.approx(21.0) and st.down_m == -50.0
+    # a constant turn at the Euler yaw rate w (no wind): the velocity (10, 5) m/s turns by w t over
+    # t = 0.2 s, and the position follows the arc: integral of R(w s) v ds
+    w, t = 0.2 * math.cos(0.1) / math.cos(0.05), 0.2
+    arc_n = 10.0 * math.sin(w * t) / w - 5.0 * (1 - math.cos(w * t)) / w
+    arc_e = 5.0 * math.sin(w * t) / w + 10.0 * (1 - math.cos(w * t)) / w
+    assert st.north_m == pytest.approx(10.0 + arc_n, abs=1e-9) and st.east_m == pytest.approx(20.0 + arc_e, abs=1e-9)
+    assert abs(arc_n - 2.0) < 0.05 and abs(arc_e - 1.0) < 0.05 and st.down_m == -50.0       # ~ the straight line
     # constant body yaw rate r = 0.2 rad/s (roll 0.1, pitch 0.05): yaw advances ~ r cos(roll)/cos(pitch) * dt
     assert st.yaw_rad == pytest.approx(0.5 + 0.2 * math.cos(0.1) / math.cos(0.05) * 0.2, abs=1e-6)
     assert st.airspeed_m_s == 12.0

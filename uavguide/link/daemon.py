@@ -71,6 +71,13 @@ command in more than that share of them), ``link_lost`` (1), ``mode_changed`` (1
 ``stopped`` (1: Ctrl-C/SIGTERM), ``timeout`` (1: the wall-clock limit), ``no_vehicle``
 (1, an error line and no outputs).
 
+Latency: once a second the daemon sends TIMESYNC (tc1 = 0, ts1 = its monotonic clock in
+ns); the vehicle's answer gives the round trip, and half its median (over the newest 7, in
+vehicle seconds) is the one-way latency reported in ``summary.json`` (``link.latency_one_way_s``,
+``link.round_trip_ms_p50``).  It is measured, not compensated: propagating each cycle's state
+two latencies ahead (a constant-turn prediction) did not reduce the tracking error that a
+100 ms latency causes on JSBSim (README, fault matrix).
+
 Raw MAVLink in the log is rate-limited: at most ``RAW_LOG_PER_TYPE_HZ`` rows per second
 per message type (bursts of ``RAW_LOG_BURST``); the rest are counted
 (``mavlink_in_unlogged`` in the ``link`` block), so a flood cannot fill the disk.
@@ -112,7 +119,7 @@ STREAM_ACK_WAIT_S = 1.0
 RUN_NAME = "main"
 LINK_LOST_S = 3.0            # nothing accepted from the vehicle this long (vehicle s): link lost
 CANDIDATE_ANSWER_S = 5.0     # a heartbeating system must send telemetry within this (wall s)
-STREAM_RETRY_S = 2.0         # telemetry silent while heartbeats go on: ask again this often
+STREAM_RETRY_S = 2.0         # telemetry silent while heartbeats go on: ask again this often (vehicle s)
 DEGRADED_FRACTION = 0.01     # share of guidance cycles unusable or uncommanded that makes a flight degraded
 RAW_LOG_PER_TYPE_HZ = 250.0
 RAW_LOG_BURST = 500.0
@@ -265,6 +272,8 @@ class Companion:
         self._stream_asked: dict[int, float] = {}      # message id -> wall time it was last asked for
         self._type_wall: dict[str, float] = {}         # message type -> wall time of the newest from the vehicle
         self._stream_reasks = 0
+        self._rtts: list[float] = []                   # newest TIMESYNC round trips (wall s)
+        self.latency_s = 0.0                           # one-way link latency estimate (vehicle s)
         self._stream_retries = 0
         self._cycles_started = 0                       # guidance cycles since the first one
         self._cycles_unusable = 0                      # of those, with stale or implausible telemetry
@@ -410,7 +419,12 @@ class Companion:
             src = refused_unsigned_source(msg)
             if src is not None:
                 self._unsigned_refused[src] = self._unsigned_refused.get(src, 0) + 1
-        if mtype == "COMMAND_ACK" and (self.vehicle_found or self._candidate_wall is not None) \
+        if mtype == "TIMESYNC" and self.vehicle_found and msg.get_srcSystem() == dec.vehicle_system_id \
+                and msg.get_srcComponent() == dec.vehicle_component and msg.tc1 != 0:
+            accepted, reason = self._on_timesync(msg, wall), None
+            if not accepted:
+                reason = "timesync_not_ours"
+        elif mtype == "COMMAND_ACK" and (self.vehicle_found or self._candidate_wall is not None) \
                 and msg.get_srcSystem() == dec.vehicle_system_id \
                 and msg.get_srcComponent() == dec.vehicle_component:
             accepted, reason = True, None
@@ -444,6 +458,21 @@ class Companion:
                 "t_s": self._now_t(wall), "wall_s": wall - self._start_wall, "msg_id": mid, "type": mtype,
                 "src_system": src_s, "src_component": src_c, "accepted": int(bool(accepted)),
                 "reason": reason, "fields": _fields_text(msg)})
+
+    def _timesync(self) -> None:
+        """Ask the vehicle for a TIMESYNC round trip (tc1 = 0, ts1 = our monotonic clock in ns)."""
+        self._send(self.conn.mav.timesync_encode(0, time.monotonic_ns()))
+
+    def _on_timesync(self, msg, wall: float) -> bool:
+        """A TIMESYNC answer: the round trip gives the one-way latency (half of it, in vehicle time)."""
+        rtt = wall - msg.ts1 / 1e9
+        if not 0.0 <= rtt <= 5.0:          # not an answer to one of ours (or absurd): ignored
+            return False
+        self._last_vehicle_wall = wall
+        self._rtts = (self._rtts + [rtt])[-7:]
+        # the median of the newest round trips, half of it one way, in vehicle seconds
+        self.latency_s = 0.5 * float(np.median(self._rtts)) * self.decoder.clock_rate
+        return True
 
     def _raw_log_allowed(self, mtype: str, wall: float) -> bool:
         """Token bucket per message type (``RAW_LOG_PER_TYPE_HZ``): a flood is counted, not logged."""
@@ -853,6 +882,8 @@ class Companion:
                     return
             if now >= next_hb:
                 self._heartbeat()
+                if self.vehicle_found:
+                    self._timesync()     # at the heartbeat's 1 Hz: the link's round trip
                 next_hb += 1.0
                 if next_hb < now:
                     next_hb = now + 1.0
@@ -927,16 +958,18 @@ class Companion:
         if self.link_lost_now:
             return
         # a stream asked for that has not arrived (the request or its ACK lost on a lossy link)
+        rate = dec.clock_rate           # retries in vehicle time, like the vehicle's own timeouts
         missing = [mid for mid, hz in STREAM_RATES_HZ.items()
-                   if now - max(self._type_wall.get(STREAM_NAMES[mid], -math.inf),
-                                self._stream_asked.get(mid, -math.inf)) >= max(STREAM_RETRY_S, 3.0 / hz)]
+                   if (now - max(self._type_wall.get(STREAM_NAMES[mid], -math.inf),
+                                 self._stream_asked.get(mid, -math.inf))) * rate >= max(STREAM_RETRY_S, 3.0 / hz)]
         if missing:
             self._stream_reasks += 1
             self._event("streams", f"asking again for {', '.join(STREAM_NAMES[m] for m in missing)} "
                                    f"(not arriving)", say=self._stream_reasks <= 3)
             self._request_streams(only=missing)
         timed = dec.last_timed_wall
-        if (timed is None or now - timed >= STREAM_RETRY_S) and now - self._stream_retry_wall >= STREAM_RETRY_S:
+        if (timed is None or (now - timed) * rate >= STREAM_RETRY_S) \
+                and (now - self._stream_retry_wall) * rate >= STREAM_RETRY_S:
             self._stream_retry_wall = now
             self._stream_retries += 1
             self._event("streams", "telemetry stopped while the vehicle's heartbeats go on: asking for it again",
@@ -998,6 +1031,8 @@ class Companion:
             "telemetry_to_send_ms_p50": _pct(self._telemetry_to_send_ms, 50),
             "telemetry_to_send_ms_p99": _pct(self._telemetry_to_send_ms, 99),
             "cycle_jitter_ms_p99": _pct(jitter, 99),
+            "latency_one_way_s": self.latency_s,
+            "round_trip_ms_p50": _pct([r * 1e3 for r in self._rtts], 50),
             "vehicle_clock_rate": self.decoder.clock_rate,
             "signing": None if sig is None or sig.secret_key is None else {
                 "good": sig.goodsig_count, "bad": sig.badsig_count, "unsigned": sig.unsigned_count,

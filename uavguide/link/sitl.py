@@ -559,6 +559,10 @@ class SitlVehicle:
                 self._ack(msg, MSG_SET_MODE, result)
             else:
                 self._count("messages_ignored")
+        elif kind == "TIMESYNC":
+            # answer a request (tc1 = 0) with our clock in ns and its ts1 echoed, as autopilots do
+            if msg.tc1 == 0:
+                self.conn.mav.timesync_send(int(self.t_s * 1e9), msg.ts1)
         elif kind == "REQUEST_DATA_STREAM":
             if self._for_us(msg):
                 self._on_request_data_stream(msg)

@@ -630,7 +630,6 @@ class TelemetryDecoder:
         # never extrapolate backwards by more than a sample gap's worth
         dta, dtp = max(dta, -0.1), max(dtp, -0.1)
         n, e, d, vn, ve, vd = pos.values
-        n, e, d = n + vn * dtp, e + ve * dtp, d + vd * dtp
         r, p, y, wr, wp, wy = att.values
         # Euler-angle rates of constant body rates (Z-Y-X), one step over the gap
         sr, cr = math.sin(r), math.cos(r)
@@ -643,6 +642,19 @@ class TelemetryDecoder:
         p = max(-0.5 * math.pi, min(0.5 * math.pi, p + p_dot * dta))
         y = _wrap(y + y_dot * dta)
         wind = self.wind.values if self.wind is not None else (0.0, 0.0, 0.0)
+        # position: a constant turn at the yaw rate - the velocity through the air turns with
+        # the heading, the wind stays (exact for a steady turn over the sample's age)
+        an, ae = vn - wind[0], ve - wind[1]
+        wt = y_dot * dtp
+        if abs(wt) > 1e-6:
+            sw, cw = math.sin(wt), math.cos(wt)
+            k1, k2 = sw / y_dot, (1.0 - cw) / y_dot
+            n += wind[0] * dtp + an * k1 - ae * k2
+            e += wind[1] * dtp + ae * k1 + an * k2
+            vn, ve = wind[0] + an * cw - ae * sw, wind[1] + ae * cw + an * sw
+        else:
+            n, e = n + vn * dtp, e + ve * dtp
+        d = d + vd * dtp
         vfr = self.vfr
         if vfr is not None and t_vehicle_s - vfr.t_s <= AIRSPEED_STALE_S:
             airspeed = float(vfr.values[0])

@@ -1,0 +1,78 @@
+"""Every fault of the SITL harness, flown end to end through ``fly()`` (the daemon against the
+built-in SITL process on loopback): the daemon names the fault, sends no target on a state far
+from the SITL's recorded truth, and ends with the status the fault deserves.
+
+The flights are short (40 s of vehicle time on the reduced model at 8x, faults from 15 s);
+``scripts/fault_matrix.py`` flies the same rows on JSBSim for the README.  ``fly()`` stops the
+SITL process it starts, whatever happens.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from uavguide.link.daemon import fly
+from uavguide.link.fault_check import KEY, bad_commands, matrix_rows, named_reasons
+from uavguide.mission.loader import load_mission
+
+SPEEDUP = 8.0
+DURATION_S = 40.0
+FAULT_AT_S = 15.0
+ROWS = matrix_rows(FAULT_AT_S, SPEEDUP)
+
+
+@pytest.fixture(scope="module")
+def mission():
+    return load_mission("seed000_sinusoid")
+
+
+def _fly(mission, tmp_path, row, duration_s=DURATION_S):
+    summary = fly(mission, log_dir=tmp_path, duration_s=duration_s, speedup=SPEEDUP, sitl_model="reduced",
+                  signing_key=KEY if row.signed else None, sitl_faults=row.specs,
+                  sitl_truth_path=tmp_path / "truth.npy", console=None, wall_timeout_s=60.0)
+    assert summary is not None, "no guidance cycle ran"
+    return summary
+
+
+@pytest.mark.parametrize("row", ROWS, ids=[r.name for r in ROWS])
+def test_each_fault_is_named_never_commanded_on_and_ends_honestly(mission, tmp_path, row):
+    s = _fly(mission, tmp_path, row)
+    reasons = named_reasons(s)
+    assert s["status"] == row.expected_status, (s["status"], reasons, s["link"].get("degraded_reasons"))
+    if row.expected_reason is not None:
+        assert any(row.expected_reason in r for r in reasons), reasons
+    bad = bad_commands(tmp_path / "flight.mcap", tmp_path / "truth.npy")
+    assert bad == 0, f"{bad} targets sent on a state more than 10 m / 0.3 rad from the truth"
+    assert s["link"]["commands_sent"] > 100
+    if row.expected_status == "link_lost":
+        assert s["link"]["link_lost_at_s"] and FAULT_AT_S - 5.0 < s["link"]["link_lost_at_s"][-1] < DURATION_S
+
+
+def test_loss_and_latency_cost_under_half_the_clean_error_on_the_reduced_model(mission, tmp_path):
+    # 150 s flights: the steady window (after 75 s) is past the capture of the path
+    clean, lossy = ROWS[0], ROWS[1]
+    assert lossy.specs[0] == "loss:20" and lossy.specs[1].startswith("latency:")
+    a = _fly(mission, tmp_path / "clean", clean, duration_s=150.0)
+    b = _fly(mission, tmp_path / "lossy", lossy, duration_s=150.0)
+    assert b["status"] == "completed"
+    assert b["steady_cross_track_rms_m"] <= 1.5 * a["steady_cross_track_rms_m"], \
+        (a["steady_cross_track_rms_m"], b["steady_cross_track_rms_m"])
+
+
+def test_the_fly_command_exits_1_when_the_link_dies_and_2_on_a_bad_fault(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    base = [sys.executable, "-m", "uavguide.cli.main", "fly", "seed000_sinusoid", "--sitl-model", "reduced",
+            "--speedup", "8", "--duration", "30", "--log", str(tmp_path / "out")]
+    p = subprocess.run(base + ["--sitl-fault", "link_down@15"], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 1, (p.stdout, p.stderr)
+    assert "link lost at mission time" in p.stderr and "Traceback" not in p.stderr
+    s = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert s["status"] == "link_lost" and len(s["link"]["link_lost_at_s"]) == 1
+    for extra, words in ((["--sitl-fault", "loss:120%"], "loss:120%"),
+                         (["--sitl-fault", "loss:5", "--connect", "udpout:127.0.0.1:9"], "--sitl-fault"),
+                         (["--target-system", "0"], "--target-system")):
+        p = subprocess.run(base + extra, capture_output=True, text=True, timeout=60)
+        assert p.returncode == 2 and words in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
