@@ -66,8 +66,8 @@ every ``STREAM_RETRY_S``.
 Status at the end (``summary.json`` ``status``; :data:`STATUS_EXIT` gives the exit code of
 ``uavguide fly``): ``completed`` (0), ``degraded`` (1: the link was lost and came back, the
 vehicle rebooted, telemetry was unusable - stale or implausible - in more than
-``DEGRADED_FRACTION`` of the guidance cycles, or, once in control, the daemon did not
-command in more than that share of them), ``link_lost`` (1), ``mode_changed`` (1), ``geofence`` (1),
+``DEGRADED_FRACTION`` of the guidance cycles and more than ``DEGRADED_MIN_S`` in all, or,
+once in control, the daemon did not command in that much of them), ``link_lost`` (1), ``mode_changed`` (1), ``geofence`` (1),
 ``stopped`` (1: Ctrl-C/SIGTERM), ``timeout`` (1: the wall-clock limit), ``no_vehicle``
 (1, an error line and no outputs).
 
@@ -120,7 +120,8 @@ RUN_NAME = "main"
 LINK_LOST_S = 3.0            # nothing accepted from the vehicle this long (vehicle s): link lost
 CANDIDATE_ANSWER_S = 5.0     # a heartbeating system must send telemetry within this (wall s)
 STREAM_RETRY_S = 2.0         # telemetry silent while heartbeats go on: ask again this often (vehicle s)
-DEGRADED_FRACTION = 0.01     # share of guidance cycles unusable or uncommanded that makes a flight degraded
+DEGRADED_FRACTION = 0.01     # share of guidance cycles unusable or uncommanded that makes a flight degraded,
+DEGRADED_MIN_S = 1.0         # ... and at least this much of it (vehicle s): a sub-second blip is not
 RAW_LOG_PER_TYPE_HZ = 250.0
 RAW_LOG_BURST = 500.0
 
@@ -993,10 +994,13 @@ class Companion:
             why.append(f"link lost at {', '.join(f'{t:.1f}' for t in self.link_lost_at_s)} s")
         if self.decoder.counters.get("vehicle_reboot", 0):
             why.append(f"vehicle rebooted {self.decoder.counters['vehicle_reboot']} time(s)")
-        if self.unusable_fraction() > DEGRADED_FRACTION:
-            why.append(f"telemetry unusable in {100 * self.unusable_fraction():.1f} % of the cycles")
-        if self.uncommanded_fraction() > DEGRADED_FRACTION:
-            why.append(f"no target sent in {100 * self.uncommanded_fraction():.1f} % of the cycles in control")
+        dt = 1.0 / self.rate_hz
+        if self.unusable_fraction() > DEGRADED_FRACTION and self._cycles_unusable * dt > DEGRADED_MIN_S:
+            why.append(f"telemetry unusable in {100 * self.unusable_fraction():.1f} % of the cycles "
+                       f"({self._cycles_unusable * dt:.1f} s)")
+        if self.uncommanded_fraction() > DEGRADED_FRACTION and self._cycles_uncommanded * dt > DEGRADED_MIN_S:
+            why.append(f"no target sent in {100 * self.uncommanded_fraction():.1f} % of the cycles in control "
+                       f"({self._cycles_uncommanded * dt:.1f} s)")
         return why
 
     def _final_status(self) -> str:

@@ -55,6 +55,9 @@ a valid setpoint (thrust not ignored) arrived in the last 0.5 s; attitude target
 without thrust do not keep OFFBOARD alive; 1 s without one, the vehicle switches to
 AUTO.LOITER and loiters around its current position.
 
+TIMESYNC: a request (tc1 = 0) is answered with the vehicle clock in ns as tc1 and the
+request's ts1 echoed, as ArduPilot and PX4 do, so a companion can measure the round trip.
+
 Robustness: garbage, truncated frames, bad signatures and unknown messages are counted
 and skipped (pymavlink robust parsing); with a signing key, unsigned messages are
 refused, and a signature is verified before its timestamp may move the stream's
