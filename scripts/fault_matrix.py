@@ -19,7 +19,9 @@ Columns:
   0.3 rad (roll, pitch) away from the vehicle's true state, which the SITL records every tick
   (independent of what it sent); must be 0;
 - the steady cross-track RMS and the end status, with the status expected for that fault.
-The README's fault table is this script's output.
+The README's fault table is this script's output.  The script exits 1 when a row misses its
+status, its reason or has a bad command, or when the loss + latency row's steady error is more
+than 1.5 times the clean row's (the goal); it says which on stderr.
 """
 
 from __future__ import annotations
@@ -29,6 +31,9 @@ import math
 import sys
 import tempfile
 from pathlib import Path
+
+LOSS_LATENCY_GOAL = 1.5     # steady RMS of "20 % loss + 100 ms latency" over the clean row's
+
 
 def main() -> int:
     from uavguide.link.daemon import fly
@@ -52,6 +57,7 @@ def main() -> int:
           "| status (expected) |")
     print("|---|---|---|---|---|---|")
     failures = 0
+    rms_by_row: dict[int, float] = {}
     rows = matrix_rows(args.fault_at, args.speedup)
     for i, row in enumerate(rows):
         if args.only and args.only not in row.name:
@@ -66,12 +72,21 @@ def main() -> int:
         bad = bad_commands(d / "flight.mcap", d / "truth.npy") if (d / "flight.mcap").exists() else None
         rms = summary.get("steady_cross_track_rms_m")
         reasons = named_reasons(summary)
+        if rms is not None and math.isfinite(rms):
+            rms_by_row[i] = rms
         seen = row.expected_reason is None or any(row.expected_reason in r for r in reasons)
         failures += not (status == row.expected_status and bad == 0 and seen)
         spec_text = " ".join(f"`{s}`" for s in row.specs) or "-"
         print(f"| {row.name} | {spec_text} | {', '.join(reasons) or '-'} | {'-' if bad is None else bad} | "
               f"{'-' if rms is None or not math.isfinite(rms) else f'{rms:.3f}'} | {status}"
               f"{'' if status == row.expected_status else f' (expected {row.expected_status})'} |", flush=True)
+    if 0 in rms_by_row and 1 in rms_by_row:      # the issue's goal: loss + latency within 50 % of clean
+        ratio = rms_by_row[1] / rms_by_row[0]
+        ok = ratio <= LOSS_LATENCY_GOAL
+        failures += not ok
+        print(f"{rows[1].name}: steady RMS {rms_by_row[1]:.3f} m = {ratio:.2f} x clean "
+              f"({rms_by_row[0]:.3f} m); goal <= {LOSS_LATENCY_GOAL:g} x: {'met' if ok else 'NOT met'}",
+              file=sys.stderr)
     return 1 if failures else 0
 
 
