@@ -148,6 +148,25 @@ def test_a_forged_clock_never_wins_while_the_real_one_speaks():
     assert d.state_at(3.98).east_m == pytest.approx(11.5 * 3.98, abs=0.2)
 
 
+def test_system_time_tells_a_reboot_the_stamps_cannot():
+    unix0 = 1_765_000_000.0                   # UNIX time of the first boot
+    d = TelemetryDecoder(1, HOME)
+    for k in range(60):                       # 60 s up, SYSTEM_TIME at 1 Hz: one boot instant
+        d.feed(_msg("SYSTEM_TIME", int((unix0 + k) * 1e6), k * 1000), float(k))
+        _fly_east(d, float(k), k + 1.0)
+    assert d.boot_epoch_s == pytest.approx(unix0, abs=0.01) and d.clock_epoch == 0
+    # it reboots at wall 60 and is silent for 70 s: the new boot clock reads 70 s, later than
+    # the old clock's 60 s, so the stamps alone look like a continuation
+    wall = 130.0
+    for k in range(3):
+        w = wall + k
+        d.feed(_hb(mode=FBWA), w - 0.5)
+        assert d.feed(_att((70 + k) * 1000), w)
+        d.feed(_msg("SYSTEM_TIME", int((unix0 + w) * 1e6), (70 + k) * 1000), w)
+    assert d.counters["vehicle_reboot"] == 1 and d.clock_epoch == 1
+    assert d.boot_epoch_s == pytest.approx(unix0 + 60.0, abs=0.01) and d.custom_mode == FBWA
+
+
 # ------------------------------------------------------------------ who speaks for the vehicle
 
 def test_only_the_autopilot_component_sets_mode_and_arming():

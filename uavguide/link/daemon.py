@@ -135,10 +135,12 @@ STREAM_RATES_HZ = {30: 50.0,      # ATTITUDE
                    32: 20.0,      # LOCAL_POSITION_NED
                    74: 10.0,      # VFR_HUD
                    168: 2.0,      # WIND (ardupilotmega)
-                   242: 1.0}      # HOME_POSITION
+                   242: 1.0,      # HOME_POSITION
+                   2: 1.0}        # SYSTEM_TIME (UNIX and boot time: tells a reboot)
 #: message id -> name, to tell which asked-for stream has not arrived
 STREAM_NAMES = {30: "ATTITUDE", 33: "GLOBAL_POSITION_INT", 32: "LOCAL_POSITION_NED", 74: "VFR_HUD",
-                168: "WIND", 242: "HOME_POSITION"}
+                168: "WIND", 242: "HOME_POSITION", 2: "SYSTEM_TIME"}
+STREAM_REASKS_MAX = 5        # a stream that never comes (unsupported) is asked for this often, then left
 #: MAV_DATA_STREAM id -> rate (Hz) for the REQUEST_DATA_STREAM fallback
 #: (POSITION 6, EXTRA1 10 = ATTITUDE, EXTRA2 11 = VFR_HUD, EXTRA3 12 = WIND)
 DATA_STREAM_RATES_HZ = {6: 20, 10: 50, 11: 10, 12: 2}
@@ -273,6 +275,7 @@ class Companion:
         self._stream_asked: dict[int, float] = {}      # message id -> wall time it was last asked for
         self._type_wall: dict[str, float] = {}         # message type -> wall time of the newest from the vehicle
         self._stream_reasks = 0
+        self._stream_reask_count: dict[int, int] = {}  # message id -> re-asks since it last arrived
         self._rtts: list[float] = []                   # newest TIMESYNC round trips (wall s)
         self.latency_s = 0.0                           # one-way link latency estimate (vehicle s)
         self._stream_retries = 0
@@ -962,7 +965,13 @@ class Companion:
         rate = dec.clock_rate           # retries in vehicle time, like the vehicle's own timeouts
         missing = [mid for mid, hz in STREAM_RATES_HZ.items()
                    if (now - max(self._type_wall.get(STREAM_NAMES[mid], -math.inf),
-                                 self._stream_asked.get(mid, -math.inf))) * rate >= max(STREAM_RETRY_S, 3.0 / hz)]
+                                 self._stream_asked.get(mid, -math.inf))) * rate >= max(STREAM_RETRY_S, 3.0 / hz)
+                   and self._stream_reask_count.get(mid, 0) < STREAM_REASKS_MAX]
+        for mid in missing:
+            self._stream_reask_count[mid] = self._stream_reask_count.get(mid, 0) + 1
+        for name_mid in [m for m in self._stream_reask_count if STREAM_NAMES[m] in self._type_wall
+                         and now - self._type_wall[STREAM_NAMES[m]] < 1.0]:
+            del self._stream_reask_count[name_mid]      # it came: a later loss may be asked for again
         if missing:
             self._stream_reasks += 1
             self._event("streams", f"asking again for {', '.join(STREAM_NAMES[m] for m in missing)} "

@@ -98,6 +98,7 @@ from uavguide.types import AttitudeCommand, VehicleState
 # ---- message ids the vehicle sends or handles --------------------------------------------
 MSG_HEARTBEAT = 0
 MSG_SYS_STATUS = 1
+MSG_SYSTEM_TIME = 2
 MSG_SET_MODE = 11
 MSG_ATTITUDE = 30
 MSG_LOCAL_POSITION_NED = 32
@@ -119,7 +120,7 @@ SIGN_POISON_TIMESTAMP = (1 << 48) - 1
 # legacy data streams (MAV_DATA_STREAM) -> messages, grouped like ArduPilot's SRx_* parameters
 STREAM_ALL, STREAM_EXTENDED_STATUS, STREAM_POSITION = 0, 2, 6
 STREAM_EXTRA1, STREAM_EXTRA2, STREAM_EXTRA3 = 10, 11, 12
-STREAMABLE = (MSG_SYS_STATUS, MSG_ATTITUDE, MSG_LOCAL_POSITION_NED, MSG_GLOBAL_POSITION_INT,
+STREAMABLE = (MSG_SYS_STATUS, MSG_SYSTEM_TIME, MSG_ATTITUDE, MSG_LOCAL_POSITION_NED, MSG_GLOBAL_POSITION_INT,
               MSG_NAV_CONTROLLER_OUTPUT, MSG_VFR_HUD, MSG_WIND, MSG_HOME_POSITION)
 DATA_STREAMS = {
     STREAM_ALL: STREAMABLE,
@@ -131,7 +132,7 @@ DATA_STREAMS = {
 }
 #: interval (vehicle s) used for SET_MESSAGE_INTERVAL with interval 0 ("default rate")
 DEFAULT_INTERVAL_S = {
-    MSG_HEARTBEAT: 1.0, MSG_SYS_STATUS: 1.0, MSG_ATTITUDE: 0.1, MSG_LOCAL_POSITION_NED: 0.2,
+    MSG_HEARTBEAT: 1.0, MSG_SYS_STATUS: 1.0, MSG_SYSTEM_TIME: 1.0, MSG_ATTITUDE: 0.1, MSG_LOCAL_POSITION_NED: 0.2,
     MSG_GLOBAL_POSITION_INT: 0.2, MSG_NAV_CONTROLLER_OUTPUT: 0.5, MSG_VFR_HUD: 0.25, MSG_WIND: 0.5,
     MSG_HOME_POSITION: 1.0,
 }
@@ -273,6 +274,7 @@ class SitlVehicle:
 
         # ---- faults: the link ones in the shim, the message ones here (state per fault index)
         self._shim = FaultShim(self.conn, faults) if faults else None
+        self._unix0_us = int(time.time() * 1e6)   # UNIX time at vehicle time 0 (SYSTEM_TIME)
         #: set to a list to record the true state every navigation tick (see :meth:`_tick`)
         self.truth: list[tuple] | None = None
         self._fired: set[int] = set()             # one-shot faults done
@@ -928,6 +930,9 @@ class SitlVehicle:
                                            int(_clip(round(dist), 0, 65535)),
                                            self._loiter_alt - st.altitude_m,
                                            self._airspeed_cmd - st.airspeed_m_s, dist - LOITER_RADIUS_M)
+        elif mid == MSG_SYSTEM_TIME:
+            # UNIX time (a GPS-synced clock: it goes on through a reboot) and the boot clock
+            mav.system_time_send(self._unix0_us + int(round(t * 1e6)), self._stamp(mid, t))
         elif mid == MSG_HOME_POSITION:
             lat, lon, alt = self._geodetic(0.0, 0.0, 0.0)
             mav.home_position_send(lat, lon, alt, 0.0, 0.0, 0.0, (1.0, 0.0, 0.0, 0.0), 0.0, 0.0, 0.0,

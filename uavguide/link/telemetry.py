@@ -43,7 +43,9 @@ candidate's extrapolation, a HEARTBEAT from the vehicle arriving meanwhile - and
 clock has fallen silent (no sample on it for ``CLOCK_ADOPT_SILENCE_S`` of wall time).  A
 candidate behind the old clock is a reboot (every sample dropped, counter
 ``vehicle_reboot``); one ahead is a clock jump (``vehicle_clock_jump``); both bump
-:attr:`clock_epoch`.  SYSTEM_TIME (2) counts as a clock sample.
+:attr:`clock_epoch`.  SYSTEM_TIME (2) counts as a clock sample, and its UNIX time (when set)
+gives the instant of boot, UNIX minus boot time: a different one in two SYSTEM_TIMEs with a
+heartbeat in between is a reboot too, even when the new boot clock reads later than the old.
 
 Plausibility: each position sample (per source: LOCAL_POSITION_NED, GLOBAL_POSITION_INT)
 is checked against the track so far: its innovation against the previous accepted sample
@@ -91,6 +93,8 @@ CLOCK_RATE_UNCERTAINTY = 0.5
 CLOCK_ADOPT_SAMPLES = 10
 CLOCK_ADOPT_SPAN_S = 0.5
 CLOCK_ADOPT_SILENCE_S = 0.5
+UNIX_VALID_US = 1_000_000_000 * 1_000_000   # SYSTEM_TIME's UNIX time is set (after 2001)
+BOOT_EPOCH_TOL_S = 2.0                       # UNIX - boot time of one boot agrees within this
 # plausibility gates (see the module docstring)
 POS_JUMP_GATE_M = 15.0
 ACCEL_MAX_M_S2 = 30.0
@@ -248,6 +252,8 @@ class TelemetryDecoder:
         self._clock_ref: tuple[float, float] | None = None   # (wall, vehicle) of the rate estimate
         self._last_sync: tuple[float, float] | None = None   # newest (wall, vehicle)
         self._clock_candidate: dict | None = None
+        self.boot_epoch_s: float | None = None       # UNIX time of the boot (SYSTEM_TIME)
+        self._epoch_votes: tuple[float, int] | None = None   # (a new boot instant, heartbeats then)
         self.clock_rate = 1.0
         self._tracks = {"local": _PositionTrack(), "global": _PositionTrack()}
         self._att_raw: tuple | None = None           # (t, values) of the newest ATTITUDE received
@@ -409,7 +415,30 @@ class TelemetryDecoder:
         t = self._vehicle_time(m.time_boot_ms, wall_s, "SYSTEM_TIME")
         if t is None:
             return self._reject("out_of_range")
-        return False if t is False else self._accept()
+        if t is False:
+            return False
+        unix = m.time_unix_usec
+        if isinstance(unix, int) and unix > UNIX_VALID_US:
+            # UNIX time minus boot time is the instant of boot: one value per boot.  A new one,
+            # said twice and with a heartbeat in between, is a reboot even when the new boot
+            # clock happens to read later than the old one (a vehicle silent for longer than
+            # it had been up)
+            epoch = unix / 1e6 - t
+            known = self.boot_epoch_s
+            if known is None or abs(epoch - known) <= BOOT_EPOCH_TOL_S:
+                self.boot_epoch_s = epoch if known is None else known + 0.1 * (epoch - known)
+                self._epoch_votes = None
+            elif self._epoch_votes is None or abs(epoch - self._epoch_votes[0]) > BOOT_EPOCH_TOL_S:
+                self._epoch_votes = (epoch, self._hb_count)
+            elif self._hb_count > self._epoch_votes[1]:
+                self._count("vehicle_reboot")
+                hb, rate = self.heartbeat, self.clock_rate
+                self._reset()
+                self.heartbeat, self.clock_rate = hb, rate
+                self.clock_epoch += 1
+                self.boot_epoch_s = epoch
+                self._on_clock(t, wall_s)
+        return self._accept()
 
     def _course(self) -> float | None:
         pos = self.position_sample()
