@@ -10,7 +10,6 @@ import math
 import os
 import threading
 import time
-from types import SimpleNamespace
 
 import pytest
 
@@ -22,6 +21,7 @@ from uavguide.link.connection import open_connection  # noqa: E402
 from uavguide.link.daemon import Companion, Failsafe, fly, free_udp_port  # noqa: E402
 from uavguide.link.telemetry import TelemetryDecoder  # noqa: E402
 from uavguide.mission.loader import load_mission_text  # noqa: E402
+from linkkit import DaemonRunner, received, until  # noqa: E402
 from uavguide.types import AttitudeCommand, GuidanceDiagnostics, GuidanceOutput  # noqa: E402
 
 HOME = (53.2194, 6.5665, 10.0)
@@ -43,14 +43,7 @@ def mission():
 
 # ------------------------------------------------------------------ decoder unit tests
 
-_ENC = mav2.MAVLink(None, srcSystem=1, srcComponent=1)
-
-
-def _msg(name, *args, sysid=1, comp=1):
-    """A pymavlink message object as if received from (sysid, comp)."""
-    m = getattr(_ENC, name.lower() + "_encode")(*args)
-    m._header = SimpleNamespace(srcSystem=sysid, srcComponent=comp)
-    return m
+_msg = received
 
 
 def _att(t_ms, roll=0.1, pitch=0.05, yaw=0.5, p=0.0, q=0.0, r=0.2, **kw):
@@ -207,32 +200,8 @@ def fake():
         v.close()
 
 
-class DaemonThread:
-    def __init__(self, comp: Companion, duration_s=math.inf, wall_timeout_s=10.0):
-        self.comp, self.stop, self.error = comp, threading.Event(), None
-        self.thread = threading.Thread(target=self._run, args=(duration_s, wall_timeout_s), daemon=True)
-        self.thread.start()
-
-    def _run(self, d, w):
-        try:
-            self.comp.run(self.stop, duration_s=d, wall_timeout_s=w)
-        except BaseException as exc:  # reported by the test
-            self.error = exc
-
-    def join(self):
-        self.stop.set()
-        self.thread.join(10.0)
-        assert not self.thread.is_alive()
-        assert self.error is None, self.error
-
-
-def _until(cond, timeout_s):
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(0.01)
-    return False
+DaemonThread = DaemonRunner
+_until = until
 
 
 def _companion(mission, url, tmp_path=None, **kw):
@@ -248,14 +217,14 @@ def test_hostile_input_is_ignored_and_counted(mission, fake):
         other = mav2.MAVLink(None, srcSystem=42, srcComponent=1)
         good = mav2.MAVLink(None, srcSystem=1, srcComponent=1)
         for _ in range(5):        # well-formed but hostile: another system, NaN, a foreign "MANUAL"
-            v.send_raw(_ENC.attitude_encode(int(v.vt() * 1000), 3.0, 0, 0, 0, 0, 0).pack(other))
-            v.send_raw(_ENC.attitude_encode(int(v.vt() * 1000), float("nan"), 0, 0, 0, 0, 0).pack(good))
-            v.send_raw(_ENC.heartbeat_encode(P.MAV_TYPE_FIXED_WING, P.MAV_AUTOPILOT_ARDUPILOTMEGA, 0,
+            v.send_raw(good.attitude_encode(int(v.vt() * 1000), 3.0, 0, 0, 0, 0, 0).pack(other))
+            v.send_raw(good.attitude_encode(int(v.vt() * 1000), float("nan"), 0, 0, 0, 0, 0).pack(good))
+            v.send_raw(good.heartbeat_encode(P.MAV_TYPE_FIXED_WING, P.MAV_AUTOPILOT_ARDUPILOTMEGA, 0,
                                              P.ARDUPLANE_MODES["MANUAL"], 0).pack(other))
             time.sleep(0.02)
         for _ in range(5):        # garbage and truncated frames
             v.send_raw(os.urandom(200))
-            v.send_raw(_ENC.attitude_encode(1, 0, 0, 0, 0, 0, 0).pack(good)[:15])
+            v.send_raw(good.attitude_encode(1, 0, 0, 0, 0, 0, 0).pack(good)[:15])
             time.sleep(0.02)
         n = len(v.targets)
         assert _until(lambda: len(v.targets) > n + 30, 5.0), "daemon stopped commanding"

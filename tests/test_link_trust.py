@@ -14,7 +14,6 @@ import os
 import socket
 import threading
 import time
-from types import SimpleNamespace
 
 import pytest
 
@@ -27,6 +26,7 @@ from uavguide.link.connection import open_connection  # noqa: E402
 from uavguide.link.daemon import Companion, Failsafe, free_udp_port  # noqa: E402
 from uavguide.link.telemetry import TelemetryDecoder  # noqa: E402
 from uavguide.mission.loader import load_mission_text  # noqa: E402
+from linkkit import DaemonRunner, received, until  # noqa: E402
 
 HOME = (53.2194, 6.5665, 10.0)
 MISSION_YAML = """
@@ -47,13 +47,7 @@ def mission():
 
 # ------------------------------------------------------------------ messages for the decoder
 
-_ENC = mav2.MAVLink(None, srcSystem=1, srcComponent=1)
-
-
-def _msg(name, *args, sysid=1, comp=1):
-    m = getattr(_ENC, name.lower() + "_encode")(*args)
-    m._header = SimpleNamespace(srcSystem=sysid, srcComponent=comp)
-    return m
+_msg = received
 
 
 def _att(t_ms, roll=0.0, pitch=0.05, yaw=math.pi / 2, p=0.0, q=0.0, r=0.0, **kw):
@@ -336,33 +330,8 @@ def vehicle():
         v.close()
 
 
-class Daemon:
-    def __init__(self, comp: Companion, duration_s=math.inf, wall_timeout_s=20.0):
-        self.comp, self.stop, self.error = comp, threading.Event(), None
-        self.thread = threading.Thread(target=self._run, args=(duration_s, wall_timeout_s), daemon=True)
-        self.thread.start()
-
-    def _run(self, d, w):
-        try:
-            self.comp.run(self.stop, duration_s=d, wall_timeout_s=w)
-        except BaseException as exc:  # reported by join()
-            self.error = exc
-
-    def join(self, stop=True):
-        if stop:
-            self.stop.set()
-        self.thread.join(25.0)
-        assert not self.thread.is_alive()
-        assert self.error is None, self.error
-
-
-def _until(cond, timeout_s):
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(0.01)
-    return False
+Daemon = DaemonRunner
+_until = until
 
 
 def _companion(mission, url, **kw):

@@ -26,10 +26,13 @@ in ``SignatureCheck.bad_signature_by_source``.
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import hmac
 import os
 import re
+import socket
+import time
 from pathlib import Path
 
 from uavguide.errors import UavguideError
@@ -176,8 +179,6 @@ class SourceFilter:
     """
 
     def __init__(self, conn):
-        import socket
-
         self.conn = conn
         self.port = conn.port
         self.server = bool(getattr(conn, "udp_server", False))
@@ -210,10 +211,6 @@ class SourceFilter:
             self.locked = None
 
     def __call__(self, n=None):
-        import errno
-        import socket
-        import time as _time
-
         try:
             data, addr = self.port.recvfrom(65535)
         except socket.error as exc:
@@ -230,7 +227,7 @@ class SourceFilter:
         self.last_source = addr
         if self.server:
             self.conn.clients.add(addr)
-            self.conn.clients_last_alive[addr] = _time.time()
+            self.conn.clients_last_alive[addr] = time.time()
         return data
 
 

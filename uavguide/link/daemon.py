@@ -108,7 +108,7 @@ from uavguide.link import protocol as P
 from uavguide.errors import LogError
 from uavguide.link.connection import (LinkError, install_source_filter, open_connection, refused_unsigned_source,
                                       signature_check)
-from uavguide.link.telemetry import STALE_AFTER_S, TelemetryDecoder
+from uavguide.link.telemetry import TelemetryDecoder
 from uavguide.mission.checks import mission_warnings
 from uavguide.types import AttitudeCommand
 
@@ -140,6 +140,7 @@ STREAM_RATES_HZ = {30: 50.0,      # ATTITUDE
 #: message id -> name, to tell which asked-for stream has not arrived
 STREAM_NAMES = {30: "ATTITUDE", 33: "GLOBAL_POSITION_INT", 32: "LOCAL_POSITION_NED", 74: "VFR_HUD",
                 168: "WIND", 242: "HOME_POSITION", 2: "SYSTEM_TIME"}
+WATCH_PERIOD_S = 0.05         # the stream checks run at most this often (wall s), not per message
 STREAM_REASKS_MAX = 5        # a stream that never comes (unsupported) is asked for this often, then left
 #: MAV_DATA_STREAM id -> rate (Hz) for the REQUEST_DATA_STREAM fallback
 #: (POSITION 6, EXTRA1 10 = ATTITUDE, EXTRA2 11 = VFR_HUD, EXTRA3 12 = WIND)
@@ -276,6 +277,7 @@ class Companion:
         self._type_wall: dict[str, float] = {}         # message type -> wall time of the newest from the vehicle
         self._stream_reasks = 0
         self._stream_reask_count: dict[int, int] = {}  # message id -> re-asks since it last arrived
+        self._watch_wall = -math.inf                   # last time the streams were checked
         self._rtts: list[float] = []                   # newest TIMESYNC round trips (wall s)
         self.latency_s = 0.0                           # one-way link latency estimate (vehicle s)
         self._stream_retries = 0
@@ -382,6 +384,9 @@ class Companion:
                 self._stream_asked[msg_id] = now
         if only is not None:
             return
+        # a full request waits for its own COMMAND_ACK (else the REQUEST_DATA_STREAM fallback)
+        self._stream_acks.clear()
+        self._fallback_streams_sent = False
         self._stream_request_wall = now
         self._event("streams", "asked for telemetry with SET_MESSAGE_INTERVAL", say=False)
 
@@ -508,8 +513,6 @@ class Companion:
         if msg.autopilot != self.facts.vehicle_autopilot:
             self._event("vehicle", f"warning: autopilot {msg.autopilot} is not the {self.profile.value} "
                                    f"profile's ({self.facts.vehicle_autopilot})")
-        self._stream_acks.clear()
-        self._fallback_streams_sent = False
         self._request_streams()
 
     def _confirm_vehicle(self, msg) -> None:
@@ -565,8 +568,6 @@ class Companion:
                                            f"streams again; resuming only in "
                                            f"{P.mode_name(self.profile, self.facts.guided_custom_mode)}",
                        active=False)
-        self._stream_acks.clear()
-        self._fallback_streams_sent = False
         self._request_streams()
 
     def _on_new_clock(self, now: float) -> None:
@@ -583,8 +584,6 @@ class Companion:
         self._event("vehicle", f"the vehicle's clock {'restarted (reboot)' if rebooted else 'jumped'} "
                                f"(now {vt:.2f} s): asking for streams again; resuming only in "
                                f"{P.mode_name(self.profile, self.facts.guided_custom_mode)}")
-        self._stream_acks.clear()
-        self._fallback_streams_sent = False
         self._request_streams()
 
     def _signing_problem(self, min_count: int = 1) -> str | None:
@@ -959,19 +958,21 @@ class Companion:
         if not self.link_lost_now and last is not None and (now - last) * dec.clock_rate >= LINK_LOST_S:
             self._link_lost(now)
             return
-        if self.link_lost_now:
+        if self.link_lost_now or now - self._watch_wall < WATCH_PERIOD_S:
             return
+        self._watch_wall = now          # the stream checks below: 20 times a second is plenty
         # a stream asked for that has not arrived (the request or its ACK lost on a lossy link)
         rate = dec.clock_rate           # retries in vehicle time, like the vehicle's own timeouts
-        missing = [mid for mid, hz in STREAM_RATES_HZ.items()
-                   if (now - max(self._type_wall.get(STREAM_NAMES[mid], -math.inf),
-                                 self._stream_asked.get(mid, -math.inf))) * rate >= max(STREAM_RETRY_S, 3.0 / hz)
-                   and self._stream_reask_count.get(mid, 0) < STREAM_REASKS_MAX]
-        for mid in missing:
-            self._stream_reask_count[mid] = self._stream_reask_count.get(mid, 0) + 1
-        for name_mid in [m for m in self._stream_reask_count if STREAM_NAMES[m] in self._type_wall
-                         and now - self._type_wall[STREAM_NAMES[m]] < 1.0]:
-            del self._stream_reask_count[name_mid]      # it came: a later loss may be asked for again
+        missing = []
+        for mid, hz in STREAM_RATES_HZ.items():
+            seen = self._type_wall.get(STREAM_NAMES[mid], -math.inf)
+            asked = self._stream_asked.get(mid, -math.inf)
+            if seen > asked:
+                self._stream_reask_count.pop(mid, None)     # it came: a later loss may be asked for again
+            if (now - max(seen, asked)) * rate >= max(STREAM_RETRY_S, 3.0 / hz) \
+                    and self._stream_reask_count.get(mid, 0) < STREAM_REASKS_MAX:
+                self._stream_reask_count[mid] = self._stream_reask_count.get(mid, 0) + 1
+                missing.append(mid)
         if missing:
             self._stream_reasks += 1
             self._event("streams", f"asking again for {', '.join(STREAM_NAMES[m] for m in missing)} "
@@ -984,8 +985,6 @@ class Companion:
             self._stream_retries += 1
             self._event("streams", "telemetry stopped while the vehicle's heartbeats go on: asking for it again",
                         say=self._stream_retries <= 3)
-            self._stream_acks.clear()
-            self._fallback_streams_sent = False
             self._request_streams()
 
     def unusable_fraction(self) -> float:
