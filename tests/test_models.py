@@ -39,7 +39,9 @@ def test_coordinated_turn_radius():
     for _ in range(600):            # settle the bank
         m.step(cmd(30.0), 1 / 60)
     s0 = m.state()
-    rate = s0.yaw_rate_rad_s
+    # the Euler yaw rate of the body rates (p, q, r): (q sin(roll) + r cos(roll)) / cos(pitch)
+    rate = (s0.pitch_rate_rad_s * math.sin(s0.roll_rad) + s0.yaw_rate_rad_s * math.cos(s0.roll_rad)) \
+        / math.cos(s0.pitch_rad)
     assert rate == pytest.approx(G_M_S2 * math.tan(math.radians(30)) / 11.5, rel=1e-3)
     # a full circle returns to its start: radius Va^2 / (g tan phi)
     pts = []
@@ -90,3 +92,32 @@ def test_unicycle_is_exact_for_a_held_turn_rate():
     # closed form: circle of radius s/u plus the drift
     r = 1.0 / 0.7
     assert a.n == pytest.approx(r * (math.sin(0.3 + 1.4) - math.sin(0.3)) + 1.0, abs=1e-12)
+
+
+def test_body_rates_carry_the_attitude_change():
+    """The model's rates are body rates (MAVLink ATTITUDE): converted to Euler-angle rates
+    (Z-Y-X: phi_dot = p + (q sin phi + r cos phi) tan theta, theta_dot = q cos phi - r sin phi,
+    psi_dot = (q sin phi + r cos phi) / cos theta) they move the attitude the way the model
+    does, in a banked climbing turn and while rolling in."""
+    m = reduced()
+    dt = 1 / 240
+    checked = 0
+    for i in range(400):
+        m.step(cmd(35.0 if i > 100 else -10.0, 8.0), dt)   # rolling from -10 to 35 deg, climbing
+        if i in (120, 160, 399):
+            s0 = m.state()
+            phi, th = s0.roll_rad, s0.pitch_rad
+            p, q, r = s0.roll_rate_rad_s, s0.pitch_rate_rad_s, s0.yaw_rate_rad_s
+            rates = (p + (q * math.sin(phi) + r * math.cos(phi)) * math.tan(th),
+                     q * math.cos(phi) - r * math.sin(phi),
+                     (q * math.sin(phi) + r * math.cos(phi)) / math.cos(th))
+            m.step(cmd(35.0, 8.0), dt)
+            s1 = m.state()
+            for rate, now, before in zip(rates, (s1.roll_rad, s1.pitch_rad, s1.yaw_rad),
+                                         (s0.roll_rad, s0.pitch_rad, s0.yaw_rad)):
+                change = now - before
+                # one step of the rates: the change agrees to first order (error ~ rate change x dt)
+                assert abs(before + rate * dt - now) <= 0.05 * abs(change) + 2e-5, (i, rate, change)
+            assert abs(s1.yaw_rad - s0.yaw_rad) > 1e-4          # it is turning: the check has teeth
+            checked += 1
+    assert checked == 3

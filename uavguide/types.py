@@ -27,7 +27,9 @@ class VehicleState(NamedTuple):
     """What guidance knows about the aircraft at time ``t_s``.
 
     ``wind_*`` is the wind *estimate* (what an autopilot would report), the
-    velocity of the air mass relative to the ground, NED, m/s.
+    velocity of the air mass relative to the ground, NED, m/s.  Attitude is Z-Y-X Euler
+    angles (rad); ``roll_rate_rad_s``, ``pitch_rate_rad_s``, ``yaw_rate_rad_s`` are *body*
+    rates p, q, r (rad/s, as in MAVLink ATTITUDE), not Euler-angle rates.
     """
 
     t_s: float

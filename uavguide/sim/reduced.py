@@ -159,13 +159,18 @@ class ReducedOrderModel(NoAngleOfAttack):
         if est is None:
             est = w if self.estimator is None else self.estimator.estimate(
                 self.t_s, self.wind_model.steady_ned(self.t_s, h), w)
+        # body rates (p, q, r) of the Euler-angle rates (phi_dot, theta_dot, psi_dot), Z-Y-X,
+        # with the pitch theta = gamma (the model flies at zero angle of attack):
+        #   p = phi_dot - psi_dot sin(theta),  q = theta_dot cos(phi) + psi_dot sin(phi) cos(theta),
+        #   r = -theta_dot sin(phi) + psi_dot cos(phi) cos(theta)
+        # (MAVLink ATTITUDE carries body rates; the SITL sends these as they are)
+        sphi, cphi, sg = math.sin(phi), math.cos(phi), math.sin(gamma)
         # positional (the field order of VehicleState): a third of the keyword cost
         return VehicleState(
             self.t_s, n, e, -h,
-            va * cg * math.cos(psi) + w[0], va * cg * math.sin(psi) + w[1], -va * math.sin(gamma) + w[2],
+            va * cg * math.cos(psi) + w[0], va * cg * math.sin(psi) + w[1], -va * sg + w[2],
             phi, gamma, psi,
-            # Euler-angle rates stand in for body rates (the model has no body axes)
-            pr, gamma_rate, yaw_rate,
+            pr - yaw_rate * sg, gamma_rate * cphi + yaw_rate * sphi * cg, -gamma_rate * sphi + yaw_rate * cphi * cg,
             va, est[0], est[1], est[2])
 
     def extra_values(self) -> dict[str, tuple[float, ...]]:
