@@ -18,10 +18,13 @@ Columns:
 - *bad commands sent*: targets sent in a cycle whose state was more than 10 m (3-D) or
   0.3 rad (roll, pitch) away from the vehicle's true state, which the SITL records every tick
   (independent of what it sent); must be 0;
-- the steady cross-track RMS and the end status, with the status expected for that fault.
+- the steady cross-track RMS of the *true* track (the SITL's truth; the daemon's own figure,
+  from the states it believed, is in each flight's ``summary.json``), the lead the daemon
+  predicted by at the end (the measured round trip, ``uavguide fly --lead``) and the end
+  status, with the status expected for that fault.
 The README's fault table is this script's output.  The script exits 1 when a row misses its
 status, its reason or has a bad command, or when the loss + latency row's steady error is more
-than 1.5 times the clean row's (the goal); it says which on stderr.
+than 1.5 times the clean row's (the goal, on the true track); it says which on stderr.
 """
 
 from __future__ import annotations
@@ -37,7 +40,8 @@ LOSS_LATENCY_GOAL = 1.5     # steady RMS of "20 % loss + 100 ms latency" over th
 
 def main() -> int:
     from uavguide.link.daemon import fly
-    from uavguide.link.fault_check import KEY, bad_commands, matrix_rows, named_reasons
+    from uavguide.link.fault_check import KEY, bad_commands, matrix_rows, named_reasons, \
+        truth_steady_cross_track_rms
     from uavguide.mission.loader import load_mission
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -48,14 +52,15 @@ def main() -> int:
     ap.add_argument("--fault-at", type=float, default=170.0, help="vehicle time (s) the faults start")
     ap.add_argument("--only", help="fly only the rows whose name contains this")
     ap.add_argument("--out", help="keep each flight's outputs under this folder")
+    ap.add_argument("--lead", default="auto", help="uavguide fly --lead for every row (default auto)")
     args = ap.parse_args()
     mission = load_mission(args.mission)
     out_root = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="fault_matrix_"))
     print(f"{args.mission} on the {args.model} SITL at {args.speedup:g}x, faults from {args.fault_at:g} s; "
           f"outputs in {out_root}", file=sys.stderr)
-    print("| fault | `--sitl-fault` | named reasons | bad commands sent | steady cross-track RMS (m) "
-          "| status (expected) |")
-    print("|---|---|---|---|---|---|")
+    print("| fault | `--sitl-fault` | named reasons | bad commands sent | steady cross-track RMS, true (m) "
+          "| lead (ms) | status (expected) |")
+    print("|---|---|---|---|---|---|---|")
     failures = 0
     rms_by_row: dict[int, float] = {}
     rows = matrix_rows(args.fault_at, args.speedup)
@@ -67,10 +72,12 @@ def main() -> int:
         print(f"[{i + 1}/{len(rows)}] {row.name} ...", file=sys.stderr, flush=True)
         summary = fly(mission, log_dir=d, duration_s=args.duration, speedup=args.speedup, sitl_model=args.model,
                       signing_key=KEY if row.signed else None, sitl_faults=row.specs,
-                      sitl_truth_path=d / "truth.npy", console=None) or {}
+                      sitl_truth_path=d / "truth.npy", console=None, lead=args.lead) or {}
         status = summary.get("status", "no outputs")
         bad = bad_commands(d / "flight.mcap", d / "truth.npy") if (d / "flight.mcap").exists() else None
-        rms = summary.get("steady_cross_track_rms_m")
+        rms = truth_steady_cross_track_rms(d / "flight.mcap", d / "truth.npy") \
+            if (d / "flight.mcap").exists() else None
+        lead_ms = (summary.get("link") or {}).get("lead_s")
         reasons = named_reasons(summary)
         if rms is not None and math.isfinite(rms):
             rms_by_row[i] = rms
@@ -78,7 +85,8 @@ def main() -> int:
         failures += not (status == row.expected_status and bad == 0 and seen)
         spec_text = " ".join(f"`{s}`" for s in row.specs) or "-"
         print(f"| {row.name} | {spec_text} | {', '.join(reasons) or '-'} | {'-' if bad is None else bad} | "
-              f"{'-' if rms is None or not math.isfinite(rms) else f'{rms:.3f}'} | {status}"
+              f"{'-' if rms is None or not math.isfinite(rms) else f'{rms:.3f}'} | "
+              f"{'-' if lead_ms is None else f'{1e3 * lead_ms:.0f}'} | {status}"
               f"{'' if status == row.expected_status else f' (expected {row.expected_status})'} |", flush=True)
     if 0 in rms_by_row and 1 in rms_by_row:      # the issue's goal: loss + latency within 50 % of clean
         ratio = rms_by_row[1] / rms_by_row[0]

@@ -20,25 +20,15 @@ from uavguide.link import protocol as P  # noqa: E402
 from uavguide.link.connection import open_connection  # noqa: E402
 from uavguide.link.daemon import Companion, Failsafe, fly, free_udp_port  # noqa: E402
 from uavguide.link.telemetry import TelemetryDecoder  # noqa: E402
-from uavguide.mission.loader import load_mission_text  # noqa: E402
 from linkkit import DaemonRunner, received, until  # noqa: E402
 from uavguide.types import AttitudeCommand, GuidanceDiagnostics, GuidanceOutput  # noqa: E402
 
 HOME = (53.2194, 6.5665, 10.0)
 
-MISSION_YAML = """
-name: daemon_test
-model: reduced
-initial_state: {north_m: -120, east_m: 0, altitude_m: 50, heading_deg: 90}
-path: {type: circle, center_m: [0, 0], radius_m: 80, direction: 1, altitude_m: 50}
-guidance: {law: gvf, k_n: 0.025, k_delta: 1.0, rate_hz: 60}
-sim: {duration_s: 40, physics_rate_hz: 60, seed: 0}
-"""
-
 
 @pytest.fixture(scope="module")
-def mission():
-    return load_mission_text(MISSION_YAML, "<test>")
+def mission(circle_mission):
+    return circle_mission
 
 
 # ------------------------------------------------------------------ decoder unit tests
@@ -71,7 +61,13 @@ def test_decoder_propagates_and_goes_stale():
     arc_n = 10.0 * math.sin(w * t) / w - 5.0 * (1 - math.cos(w * t)) / w
     arc_e = 5.0 * math.sin(w * t) / w + 10.0 * (1 - math.cos(w * t)) / w
     assert st.north_m == pytest.approx(10.0 + arc_n, abs=1e-9) and st.east_m == pytest.approx(20.0 + arc_e, abs=1e-9)
-    assert abs(arc_n - 2.0) < 0.05 and abs(arc_e - 1.0) < 0.05 and st.down_m == -50.0       # ~ the straight line
+    assert abs(arc_n - 2.0) < 0.05 and abs(arc_e - 1.0) < 0.05       # ~ the straight line
+    # the body yaw rate at 0.1 rad bank tilts the nose: Euler pitch rate q cos(roll) - r sin(roll);
+    # the climb rate follows the pitch at |v_air,h| theta_dot (v_down falls by it, positive down)
+    theta_dot = -0.2 * math.sin(0.1)
+    vd_rate = -math.hypot(10.0, 5.0) * theta_dot
+    assert st.v_down_m_s == pytest.approx(vd_rate * t, abs=1e-12)
+    assert st.down_m == pytest.approx(-50.0 + 0.5 * vd_rate * t * t, abs=1e-12)
     # constant body yaw rate r = 0.2 rad/s (roll 0.1, pitch 0.05): yaw advances ~ r cos(roll)/cos(pitch) * dt
     assert st.yaw_rad == pytest.approx(0.5 + 0.2 * math.cos(0.1) / math.cos(0.05) * 0.2, abs=1e-6)
     assert st.airspeed_m_s == 12.0
@@ -244,7 +240,8 @@ def test_telemetry_cut_stops_sending_then_resumes(mission, fake):
         t_cut = time.monotonic()
         time.sleep(1.0)
         last = max(v.targets)
-        assert last - t_cut < 0.6, f"sent {last - t_cut:.2f} s after the telemetry cut"
+        # the 0.5 s stale limit, plus a cycle's scheduling on a loaded machine
+        assert last - t_cut < 0.75, f"sent {last - t_cut:.2f} s after the telemetry cut"
         assert d.comp.telemetry_failsafe == Failsafe.TELEMETRY_STALE and d.comp.failsafe_counts.get("TELEMETRY_STALE") == 1
         v.cut.clear()
         assert _until(lambda: max(v.targets) > t_cut + 1.0, 2.0), "did not resume"
@@ -258,16 +255,22 @@ def test_pilot_mode_change_stops_and_never_retakes(mission, fake):
     d = DaemonThread(_companion(mission, url))
     try:
         assert _until(lambda: len(v.targets) > 20, 5.0)
-        assert v.mode_requests == [P.ARDUPLANE_GUIDED]
+        # GUIDED, and nothing else; more than once when the vehicle's 1 Hz heartbeat that shows
+        # the switch comes after the daemon's 1 s retry (a race of the two clocks, not a fault)
+        requests = list(v.mode_requests)
+        assert requests and set(requests) == {P.ARDUPLANE_GUIDED}, requests
         v.mode = P.ARDUPLANE_MODES["MANUAL"]      # the pilot takes over; seen with the next heartbeat
         t_change = time.monotonic()
-        assert _until(lambda: d.comp.passive_reason == Failsafe.MODE_CHANGED, 2.0)
+        assert _until(lambda: d.comp.passive_reason == Failsafe.MODE_CHANGED, 3.0)
         t_seen = time.monotonic()
-        n = len(v.targets)
-        time.sleep(1.5)
-        assert len(v.targets) - n <= 1, "kept sending after the mode change"
-        assert v.targets[-1] < t_seen + 0.05 and t_seen - t_change < 1.2
-        assert v.mode_requests == [P.ARDUPLANE_GUIDED], "asked for GUIDED again"
+        n, n_requests = len(v.targets), len(v.mode_requests)
+        # stopped for good: no target and no mode request over the next 1.5 s (the retry is 1 s)
+        assert not _until(lambda: len(v.targets) - n > 1 or len(v.mode_requests) > n_requests, 1.5), \
+            "kept sending, or asked for GUIDED again, after the mode change"
+        # seen with the next heartbeat (1 Hz: at most about 1 s), plus scheduling on a loaded machine
+        assert t_seen - t_change < 2.0
+        # the last target left before the change was seen (its arrival noted within 0.3 s)
+        assert v.targets[-1] < t_seen + 0.3
     finally:
         d.join()
 

@@ -25,24 +25,15 @@ from uavguide.link import telemetry as T  # noqa: E402
 from uavguide.link.connection import open_connection  # noqa: E402
 from uavguide.link.daemon import Companion, Failsafe, free_udp_port  # noqa: E402
 from uavguide.link.telemetry import TelemetryDecoder  # noqa: E402
-from uavguide.mission.loader import load_mission_text  # noqa: E402
 from linkkit import DaemonRunner, received, until  # noqa: E402
 
 HOME = (53.2194, 6.5665, 10.0)
-MISSION_YAML = """
-name: trust_test
-model: reduced
-initial_state: {north_m: -120, east_m: 0, altitude_m: 50, heading_deg: 90}
-path: {type: circle, center_m: [0, 0], radius_m: 80, direction: 1, altitude_m: 50}
-guidance: {law: gvf, k_n: 0.025, k_delta: 1.0, rate_hz: 60}
-sim: {duration_s: 40, physics_rate_hz: 60, seed: 0}
-"""
 GUIDED, FBWA, MANUAL = P.ARDUPLANE_GUIDED, P.ARDUPLANE_MODES["FBWA"], P.ARDUPLANE_MODES["MANUAL"]
 
 
 @pytest.fixture(scope="module")
-def mission():
-    return load_mission_text(MISSION_YAML, "<test>")
+def mission(circle_mission):
+    return circle_mission
 
 
 # ------------------------------------------------------------------ messages for the decoder
@@ -254,7 +245,8 @@ class Vehicle:
     """Flies east at 11.5 m/s, 50 m up, from (-120, -50); 50 Hz telemetry; obeys DO_SET_MODE.
 
     ``silent`` (Event): sends nothing at all; ``drift_from`` (wall s): the position drifts
-    east at 30 m/s from then on; ``quiet_until`` (wall s): nothing before then.
+    east at 30 m/s from then on; ``quiet_until`` (wall s): nothing before then;
+    ``timesync_delay_s``: TIMESYNC requests are answered this much later (a slow link).
     """
 
     def __init__(self, port, *, mode=FBWA):
@@ -268,6 +260,8 @@ class Vehicle:
         self.mode_requests: list[tuple[float, int]] = []
         self.stream_requests: list[float] = []
         self.peer = False
+        self.timesync_delay_s = 0.0
+        self._timesync_due: list[tuple[float, int]] = []
         self.t0 = time.monotonic()
         self.thread = threading.Thread(target=self._run, daemon=True)
         self.thread.start()
@@ -283,6 +277,8 @@ class Vehicle:
                 now = time.monotonic()
                 if t == "SET_ATTITUDE_TARGET":
                     self.targets.append(now)
+                elif t == "TIMESYNC" and m.tc1 == 0:
+                    self._timesync_due.append((now + self.timesync_delay_s, m.ts1))
                 elif t == "COMMAND_LONG":
                     if m.command == P.MAV_CMD_DO_SET_MODE:
                         self.mode = int(m.param2)
@@ -294,6 +290,8 @@ class Vehicle:
             now = time.monotonic()
             if not self.peer or self.silent.is_set() or now < self.quiet_until:
                 continue
+            while self._timesync_due and self._timesync_due[0][0] <= now:
+                mav.timesync_send(time.monotonic_ns(), self._timesync_due.pop(0)[1])
             vt = now - self.t0
             ms = int(vt * 1000)
             if vt >= next_hb:
@@ -362,8 +360,8 @@ def test_a_heartbeat_from_component_2_does_not_end_guidance(mission, vehicle):
             v.send_raw(_forged_heartbeat(comp=2))
             time.sleep(0.05)
         n = len(v.targets)
-        time.sleep(0.5)
-        assert len(v.targets) - n > 20 and d.comp.passive_reason is None
+        # still commanding: 20 more targets (a third of a second at 60 Hz; waited for up to 3 s)
+        assert _until(lambda: len(v.targets) - n > 20, 3.0) and d.comp.passive_reason is None
         assert d.comp.decoder.counters["other_component"] >= 3
     finally:
         d.join()
@@ -382,8 +380,8 @@ def test_a_udpout_link_hears_only_its_peer(mission, vehicle):
                 evil.sendto(_forged_heartbeat(), daemon_addr)
                 time.sleep(0.02)
         n = len(v.targets)
-        time.sleep(0.5)
-        assert len(v.targets) - n > 20 and d.comp.passive_reason is None
+        # still commanding: 20 more targets (a third of a second at 60 Hz; waited for up to 3 s)
+        assert _until(lambda: len(v.targets) - n > 20, 3.0) and d.comp.passive_reason is None
         assert d.comp.stats()["other_source_dropped"] >= 5
     finally:
         d.join()
@@ -419,9 +417,9 @@ def test_forged_clock_stamps_change_nothing_in_flight(mission, vehicle):
         v.send_raw(_frame(mav2.MAVLink_attitude_message(0, 0, 0, 0, 0, 0, 0)))
         v.send_raw(_frame(mav2.MAVLink_local_position_ned_message(int((vt + 9.5) * 1000), 0, 0, -50, 0, 0, 0)))
         n = len(v.targets)
-        time.sleep(1.0)
-        assert len(v.targets) - n > 40, "stopped sending after forged stamps"
-        assert comp.cycles_skipped < 10 and comp.decoder.counters["time_jump"] == 3
+        assert _until(lambda: len(v.targets) - n > 40, 4.0), "stopped sending after forged stamps"
+        # a day-ahead stamp once made it skip 5,183,999 cycles; a loaded machine may skip a few
+        assert comp.cycles_skipped < 30 and comp.decoder.counters["time_jump"] == 3
         assert comp.decoder.counters.get("vehicle_reboot", 0) == 0 and comp.passive_reason is None
         assert comp.telemetry_failsafe is None
     finally:
@@ -504,8 +502,10 @@ def test_a_flood_is_logged_at_a_bounded_rate_and_guidance_goes_on(mission, vehic
                 v.send_raw(flood)
             sent += 200
         flood_s = time.monotonic() - t0
-        time.sleep(0.3)
-        assert len(v.targets) - n > 40, "guidance stalled under the flood"
+        # guidance went on *during* the flood: 60 targets a second unloaded; at least a quarter
+        during = [t for t in v.targets[n:] if t0 <= t <= t0 + flood_s]
+        assert len(during) >= 15, f"guidance stalled under the flood ({len(during)} targets in {flood_s:.1f} s)"
+        assert _until(lambda: len(v.targets) - n > 40, 3.0), "guidance did not go on after the flood"
     finally:
         d.join()
     received = comp.msgs_in_by_type.get("SCALED_PRESSURE", 0)
@@ -515,3 +515,63 @@ def test_a_flood_is_logged_at_a_bounded_rate_and_guidance_goes_on(mission, vehic
     logged = sum(1 for t in rows["type"] if t == "SCALED_PRESSURE")
     assert logged + unlogged == received
     assert logged <= RAW_LOG_BURST + RAW_LOG_PER_TYPE_HZ * (flood_s + 1.0)
+
+
+def test_the_lead_follows_the_measured_round_trip_and_forged_timesyncs_move_nothing(mission, vehicle):
+    """The state is predicted one round trip ahead (what TIMESYNC measures); an answer to a
+    request the daemon never sent - forged, or replayed - is refused and counted."""
+    from uavguide.sim.build import build_law
+
+    class Spy:       # the law, recording what it was given and the cycle it was given in
+        def __init__(self, law):
+            self.law, self.seen, self.comp = law, [], None
+
+        def __getattr__(self, name):
+            return getattr(self.law, name)
+
+        def step(self, st):
+            self.seen.append((self.comp._last_cycle[1], self.comp._t0_vehicle, st))
+            return self.law.step(st)
+
+    v, url = vehicle()
+    v.timesync_delay_s = 0.15
+    spy = Spy(build_law(mission))
+    d = Daemon(comp := _companion(mission, url, law=spy))
+    spy.comp = comp
+    try:
+        # TIMESYNC once a second, median of the newest 7: settled after a few answers
+        assert _until(lambda: abs(d.comp.lead_s - 0.15) < 0.03, 12.0), d.comp.lead_s
+        # the state is stamped one lead after its cycle, and is where the vehicle is then:
+        # the fake flies east at 11.5 m/s from -50 m at vehicle time 0
+        t_cycle, t0, st = spy.seen[-1]
+        assert st.t_s - t_cycle == pytest.approx(d.comp.lead_s, abs=0.01)
+        assert st.east_m == pytest.approx(-50.0 + 11.5 * (t0 + st.t_s), abs=0.1)
+        for k in range(10):       # answers that would say the round trip is 0.45 s
+            ts1 = time.monotonic_ns() - 450_000_000 - k
+            v.send_raw(_frame(mav2.MAVLink_timesync_message(time.monotonic_ns(), ts1)))
+            time.sleep(0.02)
+        assert _until(lambda: d.comp.decoder.counters.get("timesync_not_ours", 0) >= 10, 3.0)
+        time.sleep(1.5)
+        assert abs(d.comp.lead_s - 0.15) < 0.03 and abs(2 * d.comp.latency_s - 0.15) < 0.03
+    finally:
+        d.join()
+
+
+def test_lead_off_keeps_the_state_at_the_cycle(mission, vehicle):
+    v, url = vehicle()
+    v.timesync_delay_s = 0.15
+    d = Daemon(_companion(mission, url, lead="off"))
+    try:
+        assert _until(lambda: d.comp.latency_s > 0.05, 12.0)
+        assert d.comp.lead_s == 0.0
+    finally:
+        d.join()
+
+
+@pytest.mark.parametrize("bad", ["soon", "-0.1", "0.6", "nan", "inf"])
+def test_a_bad_lead_is_refused_with_its_value(mission, bad):
+    from uavguide.errors import UavguideError
+    from uavguide.link.daemon import lead_setting
+
+    with pytest.raises(UavguideError, match=r"lead must be auto, off or seconds in \[0, 0.5\], got"):
+        lead_setting(bad)

@@ -216,7 +216,7 @@ def cmd_missions(args) -> int:
 
 def cmd_fly(args) -> int:
     from uavguide.link.connection import load_signing_key
-    from uavguide.link.daemon import STATUS_EXIT, NoVehicleError, fly
+    from uavguide.link.daemon import STATUS_EXIT, NoVehicleError, fly, lead_setting
     from uavguide.mission.loader import load_mission
 
     mission = load_mission(args.mission)
@@ -230,6 +230,7 @@ def cmd_fly(args) -> int:
                             ("--target-component", args.target_component, 255)):
         if value is not None and not 1 <= value <= hi:
             raise UavguideError(f"{name} must be 1..{hi}, got {value}")
+    kwargs["lead"] = lead_setting(args.lead)     # a bad value is bad input (exit 2) before anything starts
     if args.sitl_fault:
         if args.connect is not None:
             raise UavguideError("--sitl-fault works only with the built-in SITL (no --connect)")
@@ -328,6 +329,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the vehicle's MAVLink system id (default: the first autopilot that heartbeats and answers)")
     f.add_argument("--target-component", type=int, default=1, metavar="ID",
                    help="the autopilot component that speaks for the vehicle (default 1)")
+    f.add_argument("--lead", default="auto", metavar="auto|off|SECONDS",
+                   help="predict each cycle's state this far ahead, for the link's delay: auto (default) "
+                        "is the round trip TIMESYNC measures; at most 0.5 s")
     f.add_argument("--pitch-offset-deg", type=float,
                    help="trim angle of attack added to the flight-path command (default 2.25, the "
                         "Paparazzi-class airframe)")

@@ -36,12 +36,13 @@ Log (``<log_dir>/flight.mcap``, :class:`uavguide.log.mcap_log.McapFlightWriter`,
 ``t_s`` is *mission time* = vehicle time minus the vehicle time of the first guidance cycle,
 0 before it):
 
-* ``state`` (the propagated state the law used), ``command`` (the command computed; a
+* ``state`` (the predicted state the law used, stamped with the time it is predicted for:
+  the cycle's ``t_s`` plus its ``lead_s``), ``command`` (the command computed; a
   refused command is logged as the last good one, as in ``uavguide sim``), ``diagnostics``
   (with ``guidance_step_us``) - the schema of ``uavguide sim``, so ``uavguide plot`` and
   :func:`read_flight_log` work;
 * ``link``: one row per guidance cycle: ``vehicle_t_s``, ``sent`` (0/1), ``armed``,
-  ``custom_mode``, ``pos_age_s``, ``att_age_s``, ``cycle_to_send_us``;
+  ``custom_mode``, ``pos_age_s``, ``att_age_s``, ``cycle_to_send_us``, ``lead_s``;
 * ``mavlink_in``: one row per received message: ``wall_s`` (since start), ``msg_id``,
   ``type``, ``src_system``, ``src_component``, ``accepted`` (0/1), ``reason`` (why ignored,
   or null) and ``fields`` (JSON text of the message's fields);
@@ -72,11 +73,19 @@ once in control, the daemon did not command in that much of them), ``link_lost``
 (1, an error line and no outputs).
 
 Latency: once a second the daemon sends TIMESYNC (tc1 = 0, ts1 = its monotonic clock in
-ns); the vehicle's answer gives the round trip, and half its median (over the newest 7, in
-vehicle seconds) is the one-way latency reported in ``summary.json`` (``link.latency_one_way_s``,
-``link.round_trip_ms_p50``).  It is measured, not compensated: propagating each cycle's state
-two latencies ahead (a constant-turn prediction) did not reduce the tracking error that a
-100 ms latency causes on JSBSim (README, fault matrix).
+ns); an answer counts only when its ts1 is one the daemon sent (a forged or replayed answer is
+``timesync_not_ours``).  The round trip's median over the newest 7 (vehicle seconds) is the
+*lead* (``lead="auto"``, at most ``LEAD_MAX_S``); half of it is the one-way latency reported in
+``summary.json`` (``link.latency_one_way_s``, ``link.round_trip_ms_p50``, ``link.lead_s``).
+The daemon's clock of the vehicle lags the vehicle by the downlink latency (it extrapolates
+the newest stamp it received) and a command reaches the vehicle an uplink latency later, so
+each cycle's state is propagated one round trip ahead of the cycle
+(:func:`uavguide.link.telemetry.propagate_state`: a constant turn, and the climb rate moved
+by the pitch rate) - the state the vehicle will be in when the command arrives.  The lead
+slews at most ``LEAD_SLEW`` of a cycle per cycle.  ``lead="off"`` or a number of seconds
+replace the measurement.  Measured on JSBSim (README, "Link latency"): with 20 % loss and
+100 ms each way the seed sinusoid's steady error went from 4.1x the clean run to 0.99x-1.40x
+(four runs, mean 1.16x).
 
 Raw MAVLink in the log is rate-limited: at most ``RAW_LOG_PER_TYPE_HZ`` rows per second
 per message type (bursts of ``RAW_LOG_BURST``); the rest are counted
@@ -88,6 +97,7 @@ with :meth:`Companion.stats`) and the plots of ``uavguide sim`` are written to `
 
 from __future__ import annotations
 
+import collections
 import inspect
 import json
 import math
@@ -105,7 +115,7 @@ import numpy as np
 
 from uavguide.guidance.base import law_geometry_ned
 from uavguide.link import protocol as P
-from uavguide.errors import LogError
+from uavguide.errors import LogError, UavguideError
 from uavguide.link.connection import (LinkError, install_source_filter, open_connection, refused_unsigned_source,
                                       signature_check)
 from uavguide.link.telemetry import TelemetryDecoder
@@ -124,6 +134,8 @@ DEGRADED_FRACTION = 0.01     # share of guidance cycles unusable or uncommanded 
 DEGRADED_MIN_S = 1.0         # ... and at least this much of it (vehicle s): a sub-second blip is not
 RAW_LOG_PER_TYPE_HZ = 250.0
 RAW_LOG_BURST = 500.0
+LEAD_MAX_S = 0.5             # the state is never predicted further ahead than this (vehicle s)
+LEAD_SLEW = 0.25             # the lead moves by at most this share of a cycle per cycle (state time stays monotonic)
 
 #: end status -> exit code of ``uavguide fly``
 STATUS_EXIT = {"completed": 0, "degraded": 1, "link_lost": 1, "mode_changed": 1, "geofence": 1,
@@ -188,6 +200,24 @@ def _fields_text(msg) -> str:
         return "{}"
 
 
+def lead_setting(lead: str | float) -> str | float:
+    """``"auto"``, ``"off"`` (0.0) or a lead in seconds within [0, LEAD_MAX_S]; else UavguideError."""
+    if isinstance(lead, str):
+        word = lead.strip().lower()
+        if word == "auto":
+            return "auto"
+        if word == "off":
+            return 0.0
+        try:
+            lead = float(word)
+        except ValueError:
+            raise UavguideError(f"lead must be auto, off or seconds in [0, {LEAD_MAX_S:g}], got {lead!r}") from None
+    value = float(lead)
+    if not 0.0 <= value <= LEAD_MAX_S:
+        raise UavguideError(f"lead must be auto, off or seconds in [0, {LEAD_MAX_S:g}], got {lead!r}")
+    return value
+
+
 class Companion:
     """The guidance daemon for one mission on one vehicle (see the module docstring).
 
@@ -205,7 +235,8 @@ class Companion:
                  limits: P.CommandLimits | None = None, law=None, connect_timeout_s: float = 30.0,
                  source_system: int = 1, console: Callable[[str], None] | None = print,
                  log_mavlink_in: bool = True, write_outputs: bool = True,
-                 target_system: int | None = None, target_component: int = P.MAV_COMP_ID_AUTOPILOT1):
+                 target_system: int | None = None, target_component: int = P.MAV_COMP_ID_AUTOPILOT1,
+                 lead: str | float = "auto"):
         from uavguide.sim.build import build_law
 
         self.mission = mission
@@ -280,6 +311,10 @@ class Companion:
         self._watch_wall = -math.inf                   # last time the streams were checked
         self._rtts: list[float] = []                   # newest TIMESYNC round trips (wall s)
         self.latency_s = 0.0                           # one-way link latency estimate (vehicle s)
+        self.lead_setting = lead_setting(lead)        # "auto", or a fixed lead (vehicle s)
+        self.lead_s = 0.0                              # how far ahead this cycle's state is predicted
+        self._timesync_sent: collections.deque = collections.deque(maxlen=16)
+        self._lead_max_s = 0.0
         self._stream_retries = 0
         self._cycles_started = 0                       # guidance cycles since the first one
         self._cycles_unusable = 0                      # of those, with stale or implausible telemetry
@@ -431,8 +466,9 @@ class Companion:
         if mtype == "TIMESYNC" and self.vehicle_found and msg.get_srcSystem() == dec.vehicle_system_id \
                 and msg.get_srcComponent() == dec.vehicle_component and msg.tc1 != 0:
             accepted, reason = self._on_timesync(msg, wall), None
-            if not accepted:
+            if not accepted:                 # counted with the decoder's refusals (messages_ignored)
                 reason = "timesync_not_ours"
+                dec.counters[reason] = dec.counters.get(reason, 0) + 1
         elif mtype == "COMMAND_ACK" and (self.vehicle_found or self._candidate_wall is not None) \
                 and msg.get_srcSystem() == dec.vehicle_system_id \
                 and msg.get_srcComponent() == dec.vehicle_component:
@@ -470,12 +506,17 @@ class Companion:
 
     def _timesync(self) -> None:
         """Ask the vehicle for a TIMESYNC round trip (tc1 = 0, ts1 = our monotonic clock in ns)."""
-        self._send(self.conn.mav.timesync_encode(0, time.monotonic_ns()))
+        ts1 = time.monotonic_ns()
+        self._timesync_sent.append(ts1)
+        self._send(self.conn.mav.timesync_encode(0, ts1))
 
     def _on_timesync(self, msg, wall: float) -> bool:
         """A TIMESYNC answer: the round trip gives the one-way latency (half of it, in vehicle time)."""
+        if msg.ts1 not in self._timesync_sent:      # not an answer to one of ours (forged, replayed)
+            return False
+        self._timesync_sent.remove(msg.ts1)          # each request is answered once
         rtt = wall - msg.ts1 / 1e9
-        if not 0.0 <= rtt <= 5.0:          # not an answer to one of ours (or absurd): ignored
+        if not 0.0 <= rtt <= 5.0:          # absurd: ignored
             return False
         self._last_vehicle_wall = wall
         self._rtts = (self._rtts + [rtt])[-7:]
@@ -610,6 +651,18 @@ class Companion:
             self._event("waiting", why)
 
     # ---------------------------------------------------------------- the guidance cycle
+    def _update_lead(self) -> None:
+        """Move the lead toward its target (the measured round trip, or the setting) by at most
+        ``LEAD_SLEW`` of a cycle."""
+        if self.lead_setting == "auto":
+            target = 2.0 * self.latency_s if self._rtts else 0.0
+        else:
+            target = self.lead_setting
+        target = min(max(target, 0.0), LEAD_MAX_S)
+        step = LEAD_SLEW / self.rate_hz
+        self.lead_s += max(-step, min(step, target - self.lead_s))
+        self._lead_max_s = max(self._lead_max_s, self.lead_s)
+
     def _in_guided(self) -> bool:
         mode = self.decoder.custom_mode
         if mode is None:
@@ -648,7 +701,8 @@ class Companion:
             self._failsafe(Failsafe.MODE_CHANGED,
                            "disarmed" if not armed else
                            f"vehicle now in {P.mode_name(self.profile, dec.custom_mode)}: not commanding any more")
-        raw = dec.state_at(vt)
+        self._update_lead()
+        raw = dec.state_at(vt, ahead_s=self.lead_s)
         if self._t0_vehicle is not None:
             self._cycles_started += 1
             self._cycles_unusable += raw is None
@@ -656,7 +710,8 @@ class Companion:
         sent = False
         link = {"t_s": 0.0, "vehicle_t_s": vt, "sent": 0, "armed": int(armed),
                 "custom_mode": dec.custom_mode if dec.custom_mode is not None else -1,
-                "pos_age_s": pos_age, "att_age_s": att_age, "cycle_to_send_us": None}
+                "pos_age_s": pos_age, "att_age_s": att_age, "cycle_to_send_us": None,
+                "lead_s": self.lead_s}
         if raw is None:
             if self.in_control or self._t0_vehicle is not None:
                 imp = dec.last_implausible
@@ -685,7 +740,7 @@ class Companion:
             self._event("start", f"guidance started at vehicle time {vt:.3f} s")
         t = vt - self._t0_vehicle
         self._last_cycle = (wall_start, t)
-        st = raw._replace(t_s=t)
+        st = raw._replace(t_s=t + self.lead_s)       # the time the state is predicted for
         # the law
         t0 = time.perf_counter_ns()
         problem = None
@@ -1044,6 +1099,8 @@ class Companion:
             "telemetry_to_send_ms_p99": _pct(self._telemetry_to_send_ms, 99),
             "cycle_jitter_ms_p99": _pct(jitter, 99),
             "latency_one_way_s": self.latency_s,
+            "lead_s": self.lead_s, "lead_max_s": self._lead_max_s,
+            "lead_setting": self.lead_setting,
             "round_trip_ms_p50": _pct([r * 1e3 for r in self._rtts], 50),
             "vehicle_clock_rate": self.decoder.clock_rate,
             "signing": None if sig is None or sig.secret_key is None else {
@@ -1192,7 +1249,7 @@ def fly(mission, *, connect: str | None = None, profile: str = "ardupilot", log_
         geofence_alt_band_m: tuple[float, float] | None = None, wall_timeout_s: float | None = None,
         console: Callable[[str], None] | None = print, sitl_faults=(), sitl_truth_path=None,
         target_system: int | None = None,
-        target_component: int = P.MAV_COMP_ID_AUTOPILOT1) -> dict[str, Any] | None:
+        target_component: int = P.MAV_COMP_ID_AUTOPILOT1, lead: str | float = "auto") -> dict[str, Any] | None:
     """Fly ``mission`` over MAVLink; returns the summary dict (also in ``log_dir/summary.json``).
 
     ``connect`` None: start the built-in SITL vehicle (``uavguide.link.sitl``) in a separate
@@ -1226,7 +1283,7 @@ def fly(mission, *, connect: str | None = None, profile: str = "ardupilot", log_
                          signing_key=signing_key, pitch_offset_rad=pitch_offset_rad,
                          geofence_radius_m=geofence_radius_m, geofence_alt_band_m=geofence_alt_band_m,
                          console=console, connect_timeout_s=60.0 if proc is not None else 30.0,
-                         target_system=target_system, target_component=target_component)
+                         target_system=target_system, target_component=target_component, lead=lead)
         if proc is not None:
             comp.abort_check = lambda: None if proc.poll() is None else \
                 f"the SITL vehicle process exited (code {proc.returncode})"

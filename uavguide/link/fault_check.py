@@ -102,10 +102,12 @@ def bad_commands(log_path: Path, truth_path: Path) -> int | None:
     ch = read_flight_log(log_path, recover=True).run("main").channels
     link, state = ch["link"], ch["state"]
     sent = np.asarray(link["sent"]) == 1
-    vt = np.asarray(link["vehicle_t_s"], float)[sent]
-    lt = np.asarray(link["t_s"], float)[sent]
+    # the state of a cycle is predicted lead_s ahead of it (logs before the lead: 0)
+    lead = np.asarray(link["lead_s"], float)[sent] if "lead_s" in link else 0.0
+    vt = np.asarray(link["vehicle_t_s"], float)[sent] + lead
+    lt = np.asarray(link["t_s"], float)[sent] + lead
     st_t = np.asarray(state["t_s"], float)
-    idx = np.searchsorted(st_t, lt)
+    idx = np.searchsorted(st_t, lt - 1e-6)
     idx = np.clip(idx, 0, len(st_t) - 1)
     ok = np.abs(st_t[idx] - lt) < 1e-6
     est = np.column_stack([np.asarray(state[k], float)[idx] for k in
@@ -124,3 +126,43 @@ def bad_commands(log_path: Path, truth_path: Path) -> int | None:
         att_err = np.max(np.abs(e[:, 3:5] - true[:, 3:5]), axis=1)
         bad += int(np.sum(ok[vs] & ((pos_err > BAD_POS_M) | (att_err > BAD_ATT_RAD))))
     return bad
+
+
+def truth_steady_cross_track_rms(log_path: Path, truth_path: Path) -> float | None:
+    """Steady cross-track RMS (m) of the vehicle's *true* track, from the SITL's truth, over the
+    log's steady window (``meta["steady_after_s"]`` to the last guidance cycle); None without
+    truth or a steady window.
+
+    The daemon's own figure (``summary.json``) is computed from the states it believed; over a
+    lossy or slow link the two differ by its prediction error, and only this one says how
+    the aircraft flew.  Mission time of a truth row = its boot-clock time minus the vehicle
+    time at which guidance began (from the ``link`` channel); rows after a reboot are left out.
+    """
+    from uavguide.log.mcap_log import read_flight_log
+    from uavguide.metrics import cross_track_3d, cross_track_m, is_3d, rms
+    from uavguide.paths.spec import path_from_spec
+
+    if not truth_path.exists():
+        return None
+    truth = np.load(truth_path)
+    if len(truth) < 2:
+        return None
+    log = read_flight_log(log_path, recover=True)
+    link = log.run("main").channels["link"]
+    t_s, vt = np.asarray(link["t_s"], float), np.asarray(link["vehicle_t_s"], float)
+    started = t_s > 0.0
+    if not np.any(started):
+        return None
+    t0 = float(np.median(vt[started] - t_s[started]))
+    tb = truth[_segments(truth[:, 0])[0]]
+    mt = tb[:, 0] - t0
+    steady = (mt >= float(log.meta.get("steady_after_s", 0.0))) & (mt <= float(t_s[-1]))
+    if not np.any(steady):
+        return None
+    tb, mt = tb[steady], mt[steady]
+    if is_3d(log.path):
+        segs = next(iter(log.meta.get("geometry_ned_m", {}).values()), [])
+        xt = cross_track_3d(segs, tb[:, 2], tb[:, 3], tb[:, 4])[0]
+    else:
+        xt = cross_track_m(path_from_spec(log.path), mt, tb[:, 2], tb[:, 3])
+    return float(rms(xt))

@@ -212,6 +212,52 @@ class _PositionTrack:
         return reason
 
 
+def propagate_state(position: tuple, attitude: tuple, wind_ned_m_s: tuple, dt_position_s: float,
+                    dt_attitude_s: float) -> tuple[float, ...]:
+    """Move one position sample ``(n, e, d, v_n, v_e, v_d)`` (m, m/s, NED) by ``dt_position_s``
+    and one attitude sample ``(roll, pitch, yaw, p, q, r)`` (rad, rad/s body rates) by
+    ``dt_attitude_s``; returns ``(n, e, d, v_n, v_e, v_d, roll, pitch, yaw)``.
+
+    * Attitude: the Euler-angle rates of constant body rates (Z-Y-X), one step.
+    * Horizontal: a constant turn at the yaw rate. The velocity through the air turns with the
+      heading, the wind ``wind_ned_m_s`` (the air mass's velocity) stays (exact for a steady
+      turn).
+    * Vertical: the flight-path angle through the air follows the pitch, with the angle of
+      attack constant over the gap (gamma_a = theta - alpha), so the climb rate h_dot =
+      V_a sin(gamma_a) changes at V_a cos(gamma_a) theta_dot = |v_air,horizontal| theta_dot.
+      Sign: down is positive, so v_d falls by |v_air,h| theta_dot dt. This is what a pitch
+      command has already started and the climb rate does not show yet; without it a
+      prediction over a 200 ms round trip leaves the altitude loop its delay
+      (docs: README, "Link latency").
+    """
+    n, e, d, vn, ve, vd = position
+    r, p, y, wr, wp, wy = attitude
+    dta, dtp = dt_attitude_s, dt_position_s
+    sr, cr = math.sin(r), math.cos(r)
+    cp = max(math.cos(p), 1e-3)
+    tp = math.sin(p) / cp
+    r_dot = wr + (wp * sr + wy * cr) * tp
+    p_dot = wp * cr - wy * sr
+    y_dot = (wp * sr + wy * cr) / cp
+    r = _wrap(r + r_dot * dta)
+    p = max(-0.5 * math.pi, min(0.5 * math.pi, p + p_dot * dta))
+    y = _wrap(y + y_dot * dta)
+    an, ae = vn - wind_ned_m_s[0], ve - wind_ned_m_s[1]
+    wt = y_dot * dtp
+    if abs(wt) > 1e-6:
+        sw, cw = math.sin(wt), math.cos(wt)
+        k1, k2 = sw / y_dot, (1.0 - cw) / y_dot
+        n += wind_ned_m_s[0] * dtp + an * k1 - ae * k2
+        e += wind_ned_m_s[1] * dtp + ae * k1 + an * k2
+        vn, ve = wind_ned_m_s[0] + an * cw - ae * sw, wind_ned_m_s[1] + ae * cw + an * sw
+    else:
+        n, e = n + vn * dtp, e + ve * dtp
+    vd_rate = -math.hypot(an, ae) * p_dot          # d(v_down)/dt, m/s^2
+    d += vd * dtp + 0.5 * vd_rate * dtp * dtp
+    vd += vd_rate * dtp
+    return n, e, d, vn, ve, vd, r, p, y
+
+
 class TelemetryDecoder:
     """Newest vehicle telemetry, validated; see the module docstring.
 
@@ -648,8 +694,12 @@ class TelemetryDecoder:
         return (t_s - pos.t_s if pos else math.inf, t_s - att.t_s if att else math.inf)
 
     # ------------------------------------------------------------------ the state
-    def state_at(self, t_vehicle_s: float) -> VehicleState | None:
-        """The state propagated to vehicle time ``t_vehicle_s``; None when missing or stale."""
+    def state_at(self, t_vehicle_s: float, ahead_s: float = 0.0) -> VehicleState | None:
+        """The state propagated to vehicle time ``t_vehicle_s + ahead_s``; None when missing or
+        stale at ``t_vehicle_s`` (the lead ``ahead_s`` >= 0 never makes a sample stale).
+
+        The daemon leads by the link's round trip so that the state is the one the vehicle
+        will be in when the command it leads to arrives (:mod:`uavguide.link.daemon`)."""
         att, pos = self.attitude, self.position_sample(t_vehicle_s)
         if att is None or pos is None:
             return None
@@ -657,39 +707,17 @@ class TelemetryDecoder:
         if dta > self.max_age_s or dtp > self.max_age_s:
             return None
         # never extrapolate backwards by more than a sample gap's worth
-        dta, dtp = max(dta, -0.1), max(dtp, -0.1)
-        n, e, d, vn, ve, vd = pos.values
-        r, p, y, wr, wp, wy = att.values
-        # Euler-angle rates of constant body rates (Z-Y-X), one step over the gap
-        sr, cr = math.sin(r), math.cos(r)
-        cp = max(math.cos(p), 1e-3)
-        tp = math.sin(p) / cp
-        r_dot = wr + (wp * sr + wy * cr) * tp
-        p_dot = wp * cr - wy * sr
-        y_dot = (wp * sr + wy * cr) / cp
-        r = _wrap(r + r_dot * dta)
-        p = max(-0.5 * math.pi, min(0.5 * math.pi, p + p_dot * dta))
-        y = _wrap(y + y_dot * dta)
+        ahead = max(0.0, ahead_s)
+        dta, dtp = max(dta, -0.1) + ahead, max(dtp, -0.1) + ahead
         wind = self.wind.values if self.wind is not None else (0.0, 0.0, 0.0)
-        # position: a constant turn at the yaw rate - the velocity through the air turns with
-        # the heading, the wind stays (exact for a steady turn over the sample's age)
-        an, ae = vn - wind[0], ve - wind[1]
-        wt = y_dot * dtp
-        if abs(wt) > 1e-6:
-            sw, cw = math.sin(wt), math.cos(wt)
-            k1, k2 = sw / y_dot, (1.0 - cw) / y_dot
-            n += wind[0] * dtp + an * k1 - ae * k2
-            e += wind[1] * dtp + ae * k1 + an * k2
-            vn, ve = wind[0] + an * cw - ae * sw, wind[1] + ae * cw + an * sw
-        else:
-            n, e = n + vn * dtp, e + ve * dtp
-        d = d + vd * dtp
+        n, e, d, vn, ve, vd, r, p, y = propagate_state(pos.values, att.values, wind, dtp, dta)
+        wr, wp, wy = att.values[3:]
         vfr = self.vfr
         if vfr is not None and t_vehicle_s - vfr.t_s <= AIRSPEED_STALE_S:
             airspeed = float(vfr.values[0])
         else:
             airspeed = math.sqrt((vn - wind[0]) ** 2 + (ve - wind[1]) ** 2 + (vd - wind[2]) ** 2)
-        return VehicleState(t_vehicle_s, n, e, d, vn, ve, vd, r, p, y, wr, wp, wy, airspeed,
+        return VehicleState(t_vehicle_s + ahead, n, e, d, vn, ve, vd, r, p, y, wr, wp, wy, airspeed,
                             wind[0], wind[1], wind[2])
 
     # ------------------------------------------------------------------ choosing the vehicle

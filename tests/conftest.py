@@ -1,0 +1,35 @@
+"""Shared fixtures and the ``slow`` marker.
+
+* ``slow``: a test that flies a long or real-time flight (JSBSim SITL over MAVLink, the fault
+  matrix, MAVProxy, the mission fuzzer).  The quick loop skips them: ``pytest -m "not slow"``;
+  plain ``pytest`` (and CI) runs everything.  docs/testing.md lists what each kind costs.
+* ``circle_mission``: the reduced-model 80 m circle the daemon and link tests fly against
+  their fake vehicles (east at 11.5 m/s from (-120, 0), 50 m up).
+
+Helpers that are not fixtures (messages as if received, bounded waits, the daemon in a
+thread) are in ``tests/linkkit.py``.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from uavguide.mission.loader import load_mission_text
+
+CIRCLE_MISSION_YAML = """
+name: circle_test
+model: reduced
+initial_state: {north_m: -120, east_m: 0, altitude_m: 50, heading_deg: 90}
+path: {type: circle, center_m: [0, 0], radius_m: 80, direction: 1, altitude_m: 50}
+guidance: {law: gvf, k_n: 0.025, k_delta: 1.0, rate_hz: 60}
+sim: {duration_s: 40, physics_rate_hz: 60, seed: 0}
+"""
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "slow: a long or real-time flight; skipped by -m 'not slow'")
+
+
+@pytest.fixture(scope="session")
+def circle_mission():
+    return load_mission_text(CIRCLE_MISSION_YAML, "<test>")
