@@ -1,0 +1,89 @@
+"""Every command of the ``uavguide`` CLI, run end to end as a user runs it (a subprocess).
+
+``sim`` and ``plot`` are run by tests/test_sim.py, ``fly`` with faults by
+tests/test_fault_matrix.py; here: ``missions``, ``bench-step``, ``bench-link``, ``fly`` over
+loopback with each profile, and ``sitl`` in its own process with ``fly --connect`` against it.
+Every process a test starts, it stops (``timeout`` bounds each one).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+
+import pytest
+
+from uavguide.link.daemon import free_udp_port
+from uavguide.mission.loader import list_shipped_missions
+
+CLI = [sys.executable, "-m", "uavguide.cli.main"]
+
+
+def _run(args, timeout_s):
+    return subprocess.run(CLI + args, capture_output=True, text=True, timeout=timeout_s)
+
+
+def test_missions_lists_every_shipped_mission():
+    p = _run(["missions"], 60)
+    assert p.returncode == 0, p.stderr
+    names = [line.split()[0] for line in p.stdout.splitlines() if line.strip()]
+    assert names == list_shipped_missions()
+
+
+def test_bench_step_prints_finite_step_times():
+    p = _run(["bench-step", "--samples", "300", "--sim-seconds", "10"], 300)
+    assert p.returncode == 0, p.stderr
+    rows = re.findall(r"^(\w[\w/ .-]*?)\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)\s*$", p.stdout, re.M)
+    assert len(rows) >= 5, p.stdout
+    for _, p50, p99, mx in rows:
+        assert 0.0 < float(p50) <= float(p99) <= float(mx), p.stdout
+    assert "real-time factor" in p.stdout
+
+
+@pytest.mark.slow
+def test_bench_link_prints_latency_and_jitter():
+    p = _run(["bench-link", "--seconds", "3", "--model", "reduced"], 120)
+    assert p.returncode == 0, p.stderr
+    m = re.search(r"SET_ATTITUDE_TARGET sent: p50 ([\d.]+) ms, p99 ([\d.]+) ms", p.stdout)
+    assert m and 0.0 < float(m.group(1)) <= float(m.group(2)), p.stdout
+    assert re.search(r"jitter at 60 Hz: p99 [\d.]+ ms", p.stdout), p.stdout
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("profile, mode", [("ardupilot", "GUIDED"), ("px4", "OFFBOARD")])
+def test_fly_flies_the_builtin_sitl_with_each_profile(tmp_path, profile, mode):
+    out = tmp_path / "out"
+    p = _run(["fly", "circle_wind", "--profile", profile, "--sitl-model", "reduced", "--speedup", "8",
+              "--duration", "20", "--log", str(out)], 180)
+    assert p.returncode == 0, (p.stdout, p.stderr)
+    assert f"in control: sending attitude targets in {mode}" in p.stdout + p.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "completed", s["status"]
+    # 60 Hz for 20 s of vehicle time, less the start-up (mode switch; PX4 pre-streams 0.5 s)
+    assert s["link"]["commands_sent"] > 0.8 * 60 * 20, s["link"]["commands_sent"]
+    for name in ("flight.mcap", "track.png", "errors.png"):
+        assert (out / name).stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_sitl_process_and_fly_connect(tmp_path):
+    port = free_udp_port()
+    vehicle = subprocess.Popen(CLI + ["sitl", "--model", "reduced", "--listen", f"udpin:127.0.0.1:{port}",
+                                      "--speedup", "4", "--duration", "60"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        out = tmp_path / "out"
+        p = _run(["fly", "seed000_sinusoid", "--connect", f"udpout:127.0.0.1:{port}", "--take-control",
+                  "--duration", "15", "--log", str(out)], 120)
+        assert p.returncode == 0, (p.stdout, p.stderr)
+        s = json.loads((out / "summary.json").read_text())
+        assert s["status"] == "completed" and s["link"]["commands_sent"] > 0.8 * 60 * 15
+    finally:
+        vehicle.terminate()
+        try:
+            vehicle.wait(10)
+        except subprocess.TimeoutExpired:
+            vehicle.kill()
+            vehicle.wait(10)
