@@ -49,8 +49,9 @@ def test_trims_level_at_nominal_airspeed(trimmed):
     alpha = fdm["aero/alpha-deg"]
     elev = math.degrees(fdm["fcs/elevator-pos-rad"])
     thr = fdm["fcs/throttle-pos-norm"]
-    assert abs(fdm["velocities/vt-fps"] * FT - V_TRIM) < 0.01
-    assert abs(fdm["flight-path/gamma-deg"]) < 0.05
+    assert abs(fdm["velocities/vt-fps"] * FT - V_TRIM) < 1e-6    # measured 3e-14 m/s (floor)
+    assert abs(fdm["flight-path/gamma-deg"]) < 1e-6              # measured 2e-14 deg (floor)
+    # plausibility ranges (the figures themselves: test_trim_succeeds_with_the_realistic_...)
     assert 0.0 < alpha < 8.0, alpha
     assert -20.0 < elev < 15.0, elev
     assert 0.0 < thr < 1.0, thr
@@ -69,8 +70,8 @@ def test_free_flight_holds_the_trim_for_5_s(trimmed):
         worst_v = max(worst_v, abs(fdm["velocities/vt-fps"] * FT - v0))
     assert fdm["simulation/sim-time-sec"] - t0 == pytest.approx(5.0, abs=1e-6)
     assert math.isfinite(worst_h) and math.isfinite(worst_v)
-    assert worst_h < 3.0, worst_h
-    assert worst_v < 1.0, worst_v
+    assert worst_h < 2.5e-4, worst_h                             # measured 8.7e-5 m
+    assert worst_v < 1.5e-4, worst_v                             # measured 5.1e-5 m/s
 
 
 def test_static_stability_signs():
@@ -83,7 +84,8 @@ def test_static_stability_signs():
 
 def test_linear_modes_near_trim_are_found_and_plausible():
     """The linearisation at the 11.5 m/s trim gives the five rigid-body modes, with figures
-    plausible for a ~1 kg aircraft (see FIGURES.md, "Linear modes near trim")."""
+    plausible for a ~1 kg aircraft (see FIGURES.md, "Linear modes near trim"), bounded to
+    about half to twice the figures measured today (in the comments)."""
     fdm = load()
     bare_airframe(fdm)
     trim_level(fdm, level_ic(fdm, V_TRIM, ALT))
@@ -92,27 +94,27 @@ def test_linear_modes_near_trim_are_found_and_plausible():
 
     sp, ph, dr = modes["short period"], modes["phugoid"], modes["dutch roll"]
     roll, spiral = modes["roll subsidence"], modes["spiral"]
-    assert sp["stable"] and sp["damping"] > 0.3, sp
-    assert 0.2 < sp["natural_period_s"] < 2.0, sp
+    assert sp["stable"] and sp["damping"] > 0.5, sp                  # measured 1.05 (a real pair)
+    assert 0.4 < sp["natural_period_s"] < 1.6, sp                    # measured 0.79 s
     assert sp["lon_fraction"] > 0.5, sp
     assert ph["kind"] == "oscillatory" and ph["stable"], ph
-    assert 3.0 < ph["period_s"] < 30.0 and 0.0 < ph["damping"] < 0.7, ph
+    assert 4.3 < ph["period_s"] < 17.0 and 0.078 < ph["damping"] < 0.31, ph   # measured 8.5 s, 0.156
     assert ph["lon_fraction"] > 0.5, ph
-    assert dr["kind"] == "oscillatory" and dr["damping"] > 0.05, dr
-    assert 0.5 < dr["period_s"] < 5.0, dr
+    assert dr["kind"] == "oscillatory" and dr["damping"] > 0.06, dr  # measured 0.122
+    assert 1.0 < dr["period_s"] < 3.9, dr                            # measured 1.95 s
     assert dr["lon_fraction"] < 0.5, dr
-    assert roll["kind"] == "real" and roll["stable"] and roll["time_constant_s"] < 0.5, roll
+    assert roll["kind"] == "real" and roll["stable"] and roll["time_constant_s"] < 0.4, roll   # measured 0.19 s
     assert roll["lon_fraction"] < 0.5, roll
     assert spiral["kind"] == "real"
-    assert spiral["stable"] or spiral["time_to_double_s"] > 10.0, spiral
-    assert abs(spiral["eigenvalues"][0]) < abs(roll["eigenvalues"][0]) / 10
+    assert spiral["stable"] or spiral["time_to_double_s"] > 10.0, spiral   # measured stable, tau 48 s
+    assert abs(spiral["eigenvalues"][0]) < abs(roll["eigenvalues"][0]) / 100   # measured 1/250
 
     # The linearisation leaves the model flying: the time step is restored and trim holds.
     t0, v0 = fdm["simulation/sim-time-sec"], fdm["velocities/vt-fps"]
     for _ in range(int(RATE_HZ)):
         fdm.run()
     assert fdm["simulation/sim-time-sec"] - t0 == pytest.approx(1.0, abs=1e-6)
-    assert abs(fdm["velocities/vt-fps"] - v0) * FT < 0.05
+    assert abs(fdm["velocities/vt-fps"] - v0) * FT < 2e-5        # measured 8.0e-6 m/s
 
 
 # ---- trim_level with the realistic propeller inertia -------------------------------------
@@ -148,10 +150,10 @@ def test_trimmed_state_is_steady_with_the_controls_held():
     g = fdm.get_property_value
     for k in ("accelerations/udot-ft_sec2", "accelerations/vdot-ft_sec2",
               "accelerations/wdot-ft_sec2"):
-        assert abs(g(k)) < 1e-5, k
+        assert abs(g(k)) < 2e-6, k                               # measured 6.7e-7 ft/s^2 (udot)
     for k in ("accelerations/pdot-rad_sec2", "accelerations/qdot-rad_sec2",
               "accelerations/rdot-rad_sec2"):
-        assert abs(g(k)) < 1e-6, k
+        assert abs(g(k)) < 2e-7, k                               # measured 6.5e-8 rad/s^2 (pdot)
     controls = ("fcs/throttle-cmd-norm", "fcs/pitch-trim-cmd-norm", "fcs/aileron-cmd-norm",
                 "fcs/rudder-cmd-norm", "fcs/elevator-cmd-norm")
     held = [g(k) for k in controls]
@@ -164,11 +166,11 @@ def test_trimmed_state_is_steady_with_the_controls_held():
                          abs(g("velocities/r-rad_sec")))
         worst_dv = max(worst_dv, abs(g("velocities/vt-fps") - v0) * FT)
     assert [g(k) for k in controls] == held
-    assert worst_rate < 1e-4, worst_rate          # rad/s
-    assert worst_dv < 0.005, worst_dv             # m/s
-    assert abs(g("position/h-sl-ft") - h0) * FT < 0.01
-    assert abs(g("attitude/phi-deg")) < 0.01 and abs(g("aero/beta-deg")) < 0.01
-    assert abs(g("propulsion/engine/propeller-rpm") - rpm0) < 1.0
+    assert worst_rate < 1e-5, worst_rate          # rad/s: measured 2.9e-6
+    assert worst_dv < 1.5e-4, worst_dv            # m/s: measured 5.1e-5
+    assert abs(g("position/h-sl-ft") - h0) * FT < 2.5e-4                              # measured 8.7e-5 m
+    assert abs(g("attitude/phi-deg")) < 1.5e-4 and abs(g("aero/beta-deg")) < 2.5e-5   # measured 5.6e-5, 8.5e-6 deg
+    assert abs(g("propulsion/engine/propeller-rpm") - rpm0) < 0.012                   # measured 0.0043
 
 
 @pytest.mark.parametrize("wind_m_s, from_deg, heading_deg, speed_m_s, alt_m", [
@@ -209,9 +211,10 @@ def test_trim_level_keeps_the_mean_wind(wind_m_s, from_deg, heading_deg, speed_m
     for _ in range(int(5 * RATE_HZ)):
         fdm.run()
     check_wind()
-    assert abs(g("velocities/vt-fps") - v0) * FT < 0.005
-    assert abs(g("position/h-sl-ft") - h0) * FT < 0.01
-    assert abs(g("velocities/r-rad_sec")) < 1e-4 and abs(g("velocities/p-rad_sec")) < 1e-4
+    # measured over the six cases: at most 1.7e-4 m/s, 4.0e-4 m, 3.2e-6 rad/s
+    assert abs(g("velocities/vt-fps") - v0) * FT < 4e-4
+    assert abs(g("position/h-sl-ft") - h0) * FT < 1e-3
+    assert abs(g("velocities/r-rad_sec")) < 1e-5 and abs(g("velocities/p-rad_sec")) < 1e-5
 
 
 def test_trim_level_raises_beyond_the_envelope():

@@ -50,16 +50,18 @@ def updraft_mission(climb_gain: float, integral: float) -> str:
 
 def test_the_integral_removes_the_steady_altitude_error_in_an_updraft():
     """A P-only loop settles where k_h e = -w_up: 2 m high in a 1 m/s updraft with k_h 0.5;
-    with the integral the error goes to zero."""
-    for gains, expected in (((0.0, 0.0), 2.0), ((1.5, 0.25), 0.0)):
+    with the integral the error goes to zero.  Measured errors from those closed forms:
+    1e-13 m (P-only, at the floor) and 1.9e-5 m (with the integral)."""
+    for gains, expected, tol in (((0.0, 0.0), 2.0, 1e-6), ((1.5, 0.25), 0.0, 5e-5)):
         res = fly_mission(load_mission_text(updraft_mission(*gains), "u.yaml"), SimOptions())
         st = res.log.runs[0].channels["state"]
         late = st["t_s"] > 100.0
-        assert np.mean(-st["down_m"][late] - 60.0) == pytest.approx(expected, abs=0.05), gains
+        assert np.mean(-st["down_m"][late] - 60.0) == pytest.approx(expected, abs=tol), gains
 
 
 def test_seed_sinusoid_altitude_in_light_turbulence_on_jsbsim():
-    """Issue target: altitude RMS <= 1.0 m in light turbulence (2.1 m with the old P-only loop)."""
+    """Issue target: altitude RMS <= 1.0 m in light turbulence (2.1 m with the old P-only loop;
+    measured 0.46 m: the target is kept, it is already within 2.2x)."""
     s = flight_summary(fly_mission(load_mission("seed000_sinusoid"), SimOptions()))
     assert s["status"] == "completed"
-    assert s["altitude_rms_m"] <= 1.0
+    assert s["altitude_rms_m"] <= 1.0                  # target; measured 0.46 m

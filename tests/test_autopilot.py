@@ -6,10 +6,12 @@ the trimmed state (uavguide.sim.jsbsim_autopilot.engage).
 
 import math
 
+import numpy as np
 import pytest
 
 jsbsim = pytest.importorskip("jsbsim")
 
+from uavguide.commands import G_M_S2
 from uavguide.sim import jsbsim_autopilot as ap
 from uavguide.sim.jsbsim_airframe import FT, aircraft_dir, MODEL, init_level, level_ic, load, \
     trim, trim_level
@@ -69,24 +71,39 @@ def test_roll_step_30_deg_t90_within_1_s_overshoot_below_15_percent():
     phi = _run(fdm, 3.0, ("attitude/phi-rad",))["attitude/phi-rad"]
     t90 = next(i + 1 for i, p in enumerate(phi) if p >= 0.9 * step) * dt
     overshoot = max(phi) / step - 1.0
-    assert t90 <= 1.0, t90
-    assert overshoot < 0.15, overshoot
-    assert abs(phi[-1] - step) < math.radians(2.0)
+    assert t90 <= 1.0, t90                               # specification; measured 0.49 s
+    assert overshoot < 0.15, overshoot                   # specification; measured 0.068
+    assert abs(phi[-1] - step) < math.radians(2.0)       # measured 1.15 deg (kept: 1.7x)
 
 
 def test_30_deg_turn_with_altitude_hold_keeps_altitude_and_airspeed():
+    """60 s of a held 30 deg bank in still air: altitude, airspeed and bank held, and the track
+    (the ground velocity integrated, second half) a circle of the coordinated-turn radius
+    V^2 / (g tan phi)."""
     fdm, _ = _trimmed()
     h0 = fdm["position/h-sl-meters"]
     ap.set_altitude_hold(fdm, h0, V0, roll_rad=math.radians(30.0))
     o = _run(fdm, 60.0, ("position/h-sl-meters", "velocities/vt-fps", "attitude/phi-rad",
-                         "aero/beta-rad", "ap/throttle-out-norm"))
+                         "aero/beta-rad", "ap/throttle-out-norm", "velocities/v-north-fps",
+                         "velocities/v-east-fps"))
     dh = max(abs(h - h0) for h in o["position/h-sl-meters"])
     dv = max(abs(v * FT - V0) for v in o["velocities/vt-fps"])
-    assert dh <= 3.0, dh
-    assert dv <= 1.5, dv
-    late = o["attitude/phi-rad"][len(o["attitude/phi-rad"]) // 2:]
-    assert all(abs(p - math.radians(30.0)) < math.radians(1.0) for p in late)
-    assert max(abs(b) for b in o["aero/beta-rad"]) < math.radians(6.0)
+    assert dh <= 0.5, dh                                  # measured 0.18 m
+    assert dv <= 0.2, dv                                  # measured 0.079 m/s
+    half = len(o["attitude/phi-rad"]) // 2
+    late = o["attitude/phi-rad"][half:]
+    assert all(abs(p - math.radians(30.0)) < math.radians(0.02) for p in late)   # measured 0.0066 deg
+    assert max(abs(b) for b in o["aero/beta-rad"]) < math.radians(4.0)          # measured 1.97 deg
+    # the turn radius: a least-squares circle through the track against V^2 / (g tan phi)
+    dt = fdm.get_delta_t()
+    north = np.cumsum(np.array(o["velocities/v-north-fps"]) * FT * dt)[half:]
+    east = np.cumsum(np.array(o["velocities/v-east-fps"]) * FT * dt)[half:]
+    a = np.column_stack([2 * north, 2 * east, np.ones_like(north)])
+    cn, ce, c0 = np.linalg.lstsq(a, north ** 2 + east ** 2, rcond=None)[0]
+    radius = math.sqrt(c0 + cn ** 2 + ce ** 2)
+    assert np.max(np.abs(np.hypot(north - cn, east - ce) - radius)) < 0.05       # a circle: measured 0.015 m
+    va, phi = np.mean(np.array(o["velocities/vt-fps"][half:]) * FT), np.mean(late)
+    assert radius == pytest.approx(va ** 2 / (G_M_S2 * math.tan(phi)), rel=0.01)  # measured 0.44 % (23.46 m)
     # the turn needs more power than level flight: the energy controller gave it
     assert o["ap/throttle-out-norm"][-1] > fdm[ap.THROTTLE_TRIM]
 
@@ -119,8 +136,8 @@ def test_trim_level_disengages_the_autopilot_and_it_holds_a_trim_made_in_a_cross
     h0 = fdm["position/h-sl-meters"]
     o = _run(fdm, 20.0, ("position/h-sl-meters", "velocities/vt-fps", "attitude/phi-rad",
                          "atmosphere/wind-east-fps"))
-    assert max(abs(h - h0) for h in o["position/h-sl-meters"]) < 0.5
-    assert max(abs(v * FT - V0) for v in o["velocities/vt-fps"]) < 0.1
-    assert max(abs(p) for p in o["attitude/phi-rad"]) < math.radians(0.5)
+    assert max(abs(h - h0) for h in o["position/h-sl-meters"]) < 0.006    # measured 0.0024 m
+    assert max(abs(v * FT - V0) for v in o["velocities/vt-fps"]) < 0.004  # measured 0.0017 m/s
+    assert max(abs(p) for p in o["attitude/phi-rad"]) < math.radians(1e-3)   # measured 3.0e-4 deg
     assert all(w * FT == pytest.approx(6.93, abs=1e-9) for w in o["atmosphere/wind-east-fps"])
 

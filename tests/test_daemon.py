@@ -361,7 +361,8 @@ def test_fly_builtin_sitl_end_to_end(mission, tmp_path):
                   console=None, wall_timeout_s=30.0)
     assert time.monotonic() - t0 < 30.0
     assert summary["status"] == "completed" and summary["model"] == "mavlink:ardupilot"
-    assert summary["steady_cross_track_rms_m"] < 5.0
+    # the second half of 40 s on the 80 m circle: measured 0.21-0.23 m RMS, 0.70 m max
+    assert summary["steady_cross_track_rms_m"] < 0.6 and summary["steady_cross_track_max_m"] < 1.8
     link = summary["link"]
     assert link["commands_sent"] > 1500 and link["commands_refused"] == 0
     # at 8x a 60 ms hiccup of either process is 0.5 s of vehicle time: a stale blip is tolerated

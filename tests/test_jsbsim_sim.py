@@ -24,8 +24,8 @@ def test_seed000_sinusoid_on_jsbsim_in_light_turbulence_converges():
     res = fly_mission(mission, SimOptions())
     s = flight_summary(res)
     assert s["status"] == "completed"
-    assert s["steady_cross_track_rms_m"] <= 1.0          # issue 8 target
-    assert s["altitude_rms_m"] <= 1.0
+    assert s["steady_cross_track_rms_m"] <= 1.0          # issue 8 target; measured 0.64 m
+    assert s["altitude_rms_m"] <= 1.0                    # issue target; measured 0.46 m
     # The felt wind (ground minus air velocity) is JSBSim's total wind, turbulence included.
     # Its 150 s mean is not the 4 m/s mean wind to better than ~+-2 m/s: sigma_u ~ 1.2 m/s is
     # correlated over L_u / V ~ 17 s at 50 m (1200 s means over six seeds: within 0.45 m/s).
@@ -33,15 +33,15 @@ def test_seed000_sinusoid_on_jsbsim_in_light_turbulence_converges():
     steady = air["t_s"] >= s["steady_after_s"]
     felt = s["felt_wind_ned_m_s"]
     for i, axis in enumerate(("north", "east", "down")):
-        assert felt[i] == pytest.approx(np.mean(air[f"true_wind_{axis}_m_s"][steady]), abs=0.05)
-    assert np.std(air["true_wind_east_m_s"]) > 0.5                # the turbulence is there
+        assert felt[i] == pytest.approx(np.mean(air[f"true_wind_{axis}_m_s"][steady]), abs=1e-6)   # measured 1.9e-9 m/s
+    assert np.std(air["true_wind_east_m_s"]) > 0.7                # the turbulence is there: measured 1.39 m/s
 
 
 def test_seed000_sinusoid_on_jsbsim_in_steady_wind():
     s = flight_summary(fly_mission(load_mission("seed000_sinusoid"), SimOptions(turbulence="none")))
     assert s["status"] == "completed"
-    assert s["steady_cross_track_rms_m"] <= 0.6          # measured 0.41 m
-    assert s["felt_wind_ned_m_s"] == pytest.approx([0.0, 4.0, 0.0], abs=0.05)
+    assert s["steady_cross_track_rms_m"] <= 0.6          # measured 0.41 m (kept: 1.45x)
+    assert s["felt_wind_ned_m_s"] == pytest.approx([0.0, 4.0, 0.0], abs=1e-6)   # measured 1.7e-15 m/s
 
 
 def test_same_seed_same_turbulence_gives_identical_results():
@@ -123,7 +123,8 @@ def test_discrete_gust_and_wind_estimate_noise():
     ch = res.log.runs[0].channels
     t, wd = ch["air"]["t_s"], ch["air"]["true_wind_down_m_s"]
     assert np.max(np.abs(wd[t < 4.9])) < 1e-9
-    assert np.min(wd[(t > 6.2) & (t < 7.8)]) == pytest.approx(-3.0, abs=0.05)   # an updraft, 3 m/s
+    assert np.min(wd[(t > 6.2) & (t < 7.8)]) == pytest.approx(-3.0, abs=1e-6)   # an updraft, 3 m/s: measured 4e-16
     assert np.max(np.abs(wd[t > 9.5])) < 1e-6
     est = ch["state"]["wind_east_m_s"]
-    assert 0.2 < np.std(est) < 0.4 and abs(np.mean(est) - 3.0) < 0.05
+    # 900 samples of 0.3 m/s noise: std within ~2.4 % of 0.3, mean within ~0.01 (1 sigma)
+    assert abs(np.std(est) - 0.3) < 0.03 and abs(np.mean(est) - 3.0) < 0.05   # measured 0.009, 0.017 m/s

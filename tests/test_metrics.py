@@ -149,7 +149,7 @@ def test_2d_points_on_the_path_and_offsets_along_the_normal(name, duration_s):
     assert np.all(np.isfinite(xt))
     assert np.max(on) < TOL_M
     assert np.max(np.abs(off - np.abs(d))) < TOL_M
-    # in fact exact to rounding
+    # in fact exact to rounding: measured at most 1.3e-12 m (1200 s of the line), a floor here
     assert np.max(on) < 1e-8 and np.max(np.abs(off - np.abs(d))) < 1e-8
 
 
@@ -180,7 +180,7 @@ def test_2d_random_points_match_a_dense_independent_projection(name):
         x, y = f(u)[:2]
         ref = np.minimum(ref, np.hypot(x - px, y - py))
     xt = _measure(path, px, py, 60.0, rng)
-    assert np.max(np.abs(xt - ref)) < 1e-6
+    assert np.max(np.abs(xt - ref)) < 1e-8         # measured at most 1.0e-13 m: a floor
 
 
 def test_a_curve_far_outside_the_flight_is_found_and_measured_exactly():
@@ -190,7 +190,7 @@ def test_a_curve_far_outside_the_flight_is_found_and_measured_exactly():
     n, e = rng.uniform(-50, 50, 600), 2000.0 + rng.uniform(-50, 50, 600)
     exact = np.abs(-n * math.sin(math.radians(30)) + e * math.cos(math.radians(30)))
     xt = metrics.cross_track_m(path, np.zeros_like(n), n, e)
-    assert np.max(np.abs(xt - exact)) < 1e-8
+    assert np.max(np.abs(xt - exact)) < 1e-8       # measured 4.5e-13 m: a floor
 
 
 def test_a_small_feature_near_the_track_of_a_long_flight_is_kept():
@@ -201,20 +201,24 @@ def test_a_small_feature_near_the_track_of_a_long_flight_is_kept():
     n, e = -5000.0 + AIRSPEED_M_S * t, np.full_like(t, 5.0)
     exact = np.abs(np.hypot(n - 3000.0, e - 20.0) - 15.0)
     xt = metrics.cross_track_m(path, t, n, e)
-    assert np.max(np.abs(xt - exact)) < 1e-9
+    assert np.max(np.abs(xt - exact)) < 1e-9       # measured 1.8e-12 m: a floor
 
 
 def test_the_moving_frame_is_followed():
     """seed000_cassini_moving: a point fixed in the world is on the curve only at the instant
-    the frame carries the curve through it."""
+    the frame carries the curve through it; 0.25 s later (the frame has moved 0.05 m) it is at
+    the distance a dense sampling of the parametrisation gives for its new path-frame place."""
     path = path_from_spec(load_mission("seed000_cassini_moving").path_spec())
-    f, _ = parametrisation(load_mission("seed000_cassini_moving").path_spec())
+    f, period = parametrisation(load_mission("seed000_cassini_moving").path_spec())
     x, y = f(np.array([0.3]))[:2]
     n0, e0 = path.frame.to_world(x, y, 10.0)
-    t = np.array([10.0, 10.0 + 0.05 / 0.2])            # the frame moves 0.2 m/s east
+    t = np.array([10.0, 10.0 + 0.05 / 0.2])            # the frame moves 0.2 m/s (west)
     xt = metrics.cross_track_m(path, t, np.repeat(n0, 2), np.repeat(e0, 2))
-    assert xt[0] < 1e-9
-    assert 0.0 < xt[1] <= 0.05 + 1e-12
+    assert xt[0] < 1e-9                                  # measured 5.6e-17 m
+    px, py = path.frame.to_path(n0, e0, t[1])
+    exact = _dense_tree(f, period).query(np.column_stack([px, py]))[0][0]   # samples ~7 um apart
+    assert 0.03 < exact < 0.05
+    assert xt[1] == pytest.approx(exact, abs=1e-8)     # measured 2e-10 m (the sampling)
 
 
 def test_2d_cost_is_linear_in_the_number_of_samples():
@@ -241,6 +245,108 @@ def test_2d_cost_is_linear_in_the_number_of_samples():
     short, long_ = flight(300.0), flight(1200.0)
     best_time(flight(10.0), 1)                              # imports, caches
     assert best_time(long_) < 6.0 * best_time(short)
+
+
+# ------------------------------------------------------------------------------------------
+# closed forms, two-sided: a metric scaled by 0.7, or returning zeros, must fail
+# ------------------------------------------------------------------------------------------
+def _assert_matches(measured, exact, tol):
+    """|measured - exact| < tol everywhere, on distances spread well above tol (so that a
+    metric off by a factor, or one returning zeros, is caught by the same check)."""
+    assert np.all(np.isfinite(measured))
+    assert np.median(exact) > 1e4 * tol and np.max(exact) > 10.0
+    assert np.max(np.abs(measured - exact)) < tol
+    assert np.max(np.abs(0.7 * measured - exact)) > 1e3 * tol     # the check is discriminating
+
+
+def test_2d_line_is_the_distance_to_a_line():
+    """|(p - p0) x u| for the line through p0 = (12, -7) along 37 deg."""
+    path = path_from_spec({"type": "line", "point_m": [12, -7], "angle_deg": 37})
+    rng = np.random.default_rng(21)
+    n, e = rng.uniform(-300, 300, (2, 2000))
+    a = math.radians(37)
+    exact = np.abs((n - 12.0) * math.sin(a) - (e + 7.0) * math.cos(a))
+    _assert_matches(metrics.cross_track_m(path, np.zeros_like(n), n, e), exact, 1e-8)   # measured 5.7e-14 m
+
+
+def test_2d_circle_is_the_radial_distance():
+    """| |p - c| - R | for the 80 m circle about (30, -40), points inside and outside."""
+    path = path_from_spec({"type": "circle", "center_m": [30, -40], "radius_m": 80})
+    rng = np.random.default_rng(22)
+    rad, ang = rng.uniform(2.0, 250.0, 2000), rng.uniform(0.0, 2 * math.pi, 2000)
+    n, e = 30.0 + rad * np.cos(ang), -40.0 + rad * np.sin(ang)
+    exact = np.abs(np.hypot(n - 30.0, e + 40.0) - 80.0)
+    _assert_matches(metrics.cross_track_m(path, np.zeros_like(n), n, e), exact, 1e-8)   # measured 2.8e-14 m
+
+
+def test_2d_ellipse_matches_a_brute_force_dense_sampling():
+    """A rotated 100 x 40 m ellipse: the nearest of 2 million points of its parametrisation
+    (c + R(theta) (a cos t, b sin t), 0.24 mm apart), refined by Newton steps on t, inside
+    (near the medial axis too) and outside."""
+    cn, ce, a, b, rot = 10.0, 20.0, 100.0, 40.0, math.radians(25)
+    path = path_from_spec({"type": "ellipse", "center_m": [cn, ce], "semi_major_m": a, "semi_minor_m": b,
+                           "rotation_deg": 25})
+    rng = np.random.default_rng(23)
+    n, e = cn + rng.uniform(-250, 250, 2000), ce + rng.uniform(-250, 250, 2000)
+    qx = math.cos(rot) * (n - cn) + math.sin(rot) * (e - ce)          # in the ellipse's axes
+    qy = -math.sin(rot) * (n - cn) + math.cos(rot) * (e - ce)
+    grid = np.linspace(0.0, 2 * math.pi, 2_000_001)
+    t = grid[cKDTree(np.column_stack([a * np.cos(grid), b * np.sin(grid)])).query(np.column_stack([qx, qy]))[1]]
+    for _ in range(8):                     # g(t) = (x(t) - q) . x'(t) = 0
+        g = (a * np.cos(t) - qx) * (-a * np.sin(t)) + (b * np.sin(t) - qy) * (b * np.cos(t))
+        h = (a * a * np.sin(t) ** 2 - (a * np.cos(t) - qx) * a * np.cos(t)
+             + b * b * np.cos(t) ** 2 - (b * np.sin(t) - qy) * b * np.sin(t))
+        t = t - np.where(h > 0, g / np.where(h > 0, h, 1.0), 0.0)
+    exact = np.hypot(a * np.cos(t) - qx, b * np.sin(t) - qy)
+    _assert_matches(metrics.cross_track_m(path, np.zeros_like(n), n, e), exact, 1e-8)   # measured 8.5e-14 m
+
+
+def _polyline_3d(points):
+    """The path as the flight log stores it: vertices about 1 m apart, rounded to 1e-6 m."""
+    return [np.round(points, 6)]
+
+
+def test_3d_line_is_the_distance_to_a_climbing_line():
+    """A 400 m line climbing at 6 deg on course 50 deg: distance |(p - a) x u| and its split
+    (height above the path = -(down offset) of p - foot; horizontal = the rest), for points
+    whose foot is inside the segment."""
+    course, gam = math.radians(50), math.radians(6)
+    u = np.array([math.cos(course) * math.cos(gam), math.sin(course) * math.cos(gam), -math.sin(gam)])
+    start = np.array([100.0, -50.0, -60.0])
+    geometry = _polyline_3d(start + np.linspace(0.0, 400.0, 401)[:, None] * u)
+    rng = np.random.default_rng(31)
+    s = rng.uniform(20.0, 380.0, 2000)
+    p = start + s[:, None] * u + rng.uniform(-60, 60, (2000, 3))
+    rel = p - start
+    foot = start + (rel @ u)[:, None] * u
+    exact = np.linalg.norm(np.cross(rel, u), axis=1)
+    ok = ((rel @ u) > 1.0) & ((rel @ u) < 399.0)
+    dist, lateral, vertical = metrics.cross_track_3d(geometry, p[ok, 0], p[ok, 1], p[ok, 2])
+    _assert_matches(dist, exact[ok], 2e-6)                                  # measured 7.7e-7 m
+    # the split needs the foot, which a distance minimum fixes only to ~sqrt(error): looser
+    assert np.max(np.abs(vertical - (foot[ok, 2] - p[ok, 2]))) < 3e-5       # measured 1.3e-5 m
+    assert np.max(np.abs(lateral - np.hypot(*(p[ok, :2] - foot[ok, :2]).T))) < 1e-4   # measured 3.9e-5 m
+
+
+def test_3d_helix_radial_offsets_are_at_their_radial_distance():
+    """Helix c + R (cos t, sin t), down d0 - k t (R 60 m, 10 m per radian): a point at radius
+    rho at the height of the helix point of angle t is at distance |rho - R| (the squared
+    distance to the point of angle t + s exceeds (rho - R)^2 by 2 rho R (1 - cos s) + k^2 s^2
+    >= 0), its foot at the same height; a point on the axis is at distance R."""
+    cn, ce, d0, r, k = 40.0, -30.0, -80.0, 60.0, 10.0
+    t = np.linspace(0.0, 4 * math.pi, int(4 * math.pi * math.hypot(r, k)) + 1)      # ~1 m apart
+    geometry = _polyline_3d(np.column_stack([cn + r * np.cos(t), ce + r * np.sin(t), d0 - k * t]))
+    rng = np.random.default_rng(32)
+    ang, rho = rng.uniform(0.3, 4 * math.pi - 0.3, 2000), rng.uniform(0.0, 150.0, 2000)
+    n, e, d = cn + rho * np.cos(ang), ce + rho * np.sin(ang), d0 - k * ang
+    dist, lateral, vertical = metrics.cross_track_3d(geometry, n, e, d)
+    _assert_matches(dist, np.abs(rho - r), 2e-6)                            # measured 6.8e-7 m
+    assert np.max(np.abs(lateral - np.abs(rho - r))) < 2e-6                 # measured 6.8e-7 m
+    # the foot (hence the vertical part) is only weakly fixed near the axis, where every
+    # point of a turn is almost as near: checked away from it
+    assert np.max(np.abs(vertical[rho > 20.0])) < 5e-5                      # measured 2.0e-5 m
+    axis = metrics.cross_track_3d(geometry, np.full(50, cn), np.full(50, ce), d0 - k * np.linspace(2, 10, 50))[0]
+    assert np.max(np.abs(axis - r)) < 1.5e-6                                # measured 5.8e-7 m
 
 
 # ------------------------------------------------------------------------------------------
@@ -334,12 +440,13 @@ def test_3d_points_on_the_path_and_offsets_along_a_normal(name):
     dist, lateral, vertical = metrics.cross_track_3d(geometry, q[:, 0], q[:, 1], q[:, 2])
     on, offd = dist[:len(pts)], dist[len(pts):]
     assert np.max(on) < TOL_M and np.max(np.abs(offd - d[valid])) < TOL_M
-    # measured: about 1e-6 m (the stored rounding), well below 1 mm
-    assert np.max(on) < 1e-5 and np.max(np.abs(offd - d[valid])) < 1e-5
+    # measured: at most 8.2e-7 m (the stored 1e-6 m rounding), well below 1 mm
+    assert np.max(on) < 2e-6 and np.max(np.abs(offd - d[valid])) < 2e-6
     # the split: horizontal length and height above the path recompose the distance
     assert np.allclose(np.hypot(lateral, vertical), dist, atol=1e-9)
     vert_expected = -(d[valid] * normal[valid][:, 2])               # up = -down
-    assert np.max(np.abs(vertical[len(pts):] - vert_expected)) < 1e-5
+    # measured at most 9.5e-6 m (pgvf_ellipse3d_jsbsim): the foot is fixed less well than the distance
+    assert np.max(np.abs(vertical[len(pts):] - vert_expected)) < 2e-5
 
 
 def test_3d_geometry_is_exact_points_of_the_path():
@@ -348,7 +455,7 @@ def test_3d_geometry_is_exact_points_of_the_path():
     for name in ("hgvf_helix_jsbsim", "pgvf_trefoil_reduced", "hgvf_s3_holding"):
         geometry, _, _, _, _, dense = _path_3d(name, rng, n=10)
         verts = np.vstack([np.asarray(s, float) for s in geometry])
-        assert cKDTree(dense).query(verts)[0].max() < 0.02     # dense spacing <= 0.02 m
+        assert cKDTree(dense).query(verts)[0].max() < 0.02     # dense spacing <= 0.02 m (measured 0.01)
         chords = np.concatenate([np.linalg.norm(np.diff(np.asarray(s, float), axis=0), axis=1) for s in geometry])
         assert chords.max() <= 2.0 and all(len(s) <= 2000 for s in geometry)
         assert np.all(np.round(verts, 6) == verts)
@@ -360,7 +467,7 @@ def test_3d_old_logs_with_mm_rounding_and_repeated_end_points_still_measure():
     old = [np.round(s[::2], 3).tolist() + [np.round(s[-1], 3).tolist()] for s in law.segment_polylines(1.0)]
     p = _primitive_points(law.primitives[1], np.array([50.0, 100.0]))[0]
     dist = metrics.cross_track_3d(old, p[:, 0], p[:, 1], p[:, 2])[0]
-    assert np.max(dist) < 2e-3
+    assert np.max(dist) < 1e-3                     # measured 3.9e-4 m (the mm rounding)
 
 
 def test_3d_cost_is_linear_in_the_number_of_samples():
@@ -380,3 +487,4 @@ def test_3d_cost_is_linear_in_the_number_of_samples():
 
     best_time(100, 1)
     assert best_time(72_000) < 6.0 * best_time(18_000)
+

@@ -15,17 +15,19 @@ from uavguide.summary import flight_summary, without_timing
 def test_seed000_sinusoid_meets_the_foundation_target():
     """Reduced-order model, steady 4 m/s wind: steady cross-track RMS < 1 m, no roll
     saturation; in the mission's light turbulence (the reduced model flies it too, since
-    the wind is one model for every aircraft) the RMS stays below 2 m."""
+    the wind is one model for every aircraft) the RMS stays below 2 m.  Both bounds are the
+    foundation targets, not loosened to 2x the measured 0.72 m and 1.58 m; the felt wind is
+    the mean wind exactly (the reduced model flies in the air mass)."""
     mission = load_mission("seed000_sinusoid")
     assert mission.wind.east_m_s == 4.0 and mission.guidance.k_n == 0.006
     s = flight_summary(fly_mission(mission, SimOptions(model="reduced", turbulence="none")))
     assert s["status"] == "completed"
-    assert s["steady_cross_track_rms_m"] < 1.0
+    assert s["steady_cross_track_rms_m"] < 1.0         # target; measured 0.72 m
     assert s["steady_roll_cmd_saturated_fraction"] == 0.0
     assert s["cross_track_max_m"] > 20.0, "the mission should start well off the path"
-    assert s["felt_wind_ned_m_s"] == pytest.approx([0.0, 4.0, 0.0], abs=0.05)
+    assert s["felt_wind_ned_m_s"] == pytest.approx([0.0, 4.0, 0.0], abs=1e-6)   # measured exact
     t = flight_summary(fly_mission(mission, SimOptions(model="reduced")))
-    assert t["status"] == "completed" and t["steady_cross_track_rms_m"] < 2.0
+    assert t["status"] == "completed" and t["steady_cross_track_rms_m"] < 2.0   # target; measured 1.58 m
 
 
 def test_same_mission_and_seed_give_identical_summaries():
@@ -85,8 +87,8 @@ def test_altitude_and_airspeed_are_captured_and_held():
     cmd = res.log.runs[0].channels["command"]
     alt = -st["down_m"]
     assert np.max(cmd["flight_path_rad"]) == pytest.approx(math.radians(15))   # climbs at the limit
-    assert np.all(np.abs(alt[st["t_s"] > 60] - 50.0) < 0.05)
-    assert np.all(np.abs(st["airspeed_m_s"][st["t_s"] > 60] - 12.0) < 0.2)
+    assert np.all(np.abs(alt[st["t_s"] > 60] - 50.0) < 0.002)                  # measured 8.0e-4 m
+    assert np.all(np.abs(st["airspeed_m_s"][st["t_s"] > 60] - 12.0) < 1e-3)    # measured 0 (floor)
 
 
 @pytest.mark.parametrize("content, needle", [

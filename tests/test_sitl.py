@@ -209,13 +209,24 @@ def test_request_data_stream_groups_and_wind():
                                     "ATTITUDE"))
         kinds = {m.get_type() for m in got}
         assert kinds == {"GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "VFR_HUD", "WIND", "SYS_STATUS"}
-        gpi = [m for m in got if m.get_type() == "GLOBAL_POSITION_INT"][-1]
-        lpn = [m for m in got if m.get_type() == "LOCAL_POSITION_NED"][-1]
-        assert abs(gpi.relative_alt / 1000.0 - 50.0) < 5.0
-        assert abs(gpi.alt / 1000.0 - 60.0) < 5.0                    # home is 10 m MSL
+        # a GLOBAL_POSITION_INT and the same tick's LOCAL_POSITION_NED: two encodings of one state
+        lpns = {m.time_boot_ms: m for m in got if m.get_type() == "LOCAL_POSITION_NED"}
+        gpi, lpn = [(m, lpns[m.time_boot_ms]) for m in got
+                    if m.get_type() == "GLOBAL_POSITION_INT" and m.time_boot_ms in lpns][-1]
+        assert abs(gpi.relative_alt / 1000.0 - 50.0) < 0.5           # a level circle at 50 m: measured 50.000
+        assert abs(gpi.relative_alt / 1000.0 + lpn.z) < 1e-3          # mm resolution of relative_alt
+        assert gpi.alt - gpi.relative_alt == round(mission.home.alt_msl_m * 1000)   # home is 10 m MSL
+        # lat/lon against the local north/east: WGS84 meridian and prime-vertical radii at home
+        # (written out here, not the project's geodesy); 1e-7 deg is 1.1 cm
         lat0, lon0 = mission.home.lat_deg, mission.home.lon_deg
-        assert abs(gpi.lat / 1e7 - lat0) < 0.01 and abs(gpi.lon / 1e7 - lon0) < 0.01
-        assert abs(math.hypot(lpn.vx, lpn.vy) - math.hypot(gpi.vx, gpi.vy) / 100.0) < 3.0
+        a, e2 = 6378137.0, 6.69437999014e-3
+        w = 1.0 - e2 * math.sin(math.radians(lat0)) ** 2
+        r_north, r_east = a * (1.0 - e2) / w ** 1.5, a / math.sqrt(w) * math.cos(math.radians(lat0))
+        assert abs(math.radians(gpi.lat / 1e7 - lat0) * r_north - lpn.x) < 0.05
+        assert abs(math.radians(gpi.lon / 1e7 - lon0) * r_east - lpn.y) < 0.05
+        # cm/s quantisation of GLOBAL_POSITION_INT: 0.005 m/s a component
+        assert abs(gpi.vx / 100.0 - lpn.vx) <= 0.006 and abs(gpi.vy / 100.0 - lpn.vy) <= 0.006
+        assert abs(gpi.vz / 100.0 - lpn.vz) <= 0.006
         wind = [m for m in got if m.get_type() == "WIND"][-1]
         assert abs(wind.direction - 270.0) < 1e-3 and abs(wind.speed - 4.0) < 1e-3
         hud = [m for m in got if m.get_type() == "VFR_HUD"][-1]

@@ -50,31 +50,39 @@ def felt_wind(ch, t_from_s: float = 0.0) -> np.ndarray:
 @pytest.mark.parametrize("model", MODELS)
 @pytest.mark.parametrize("wind_ne", [(0.0, 0.0), (0.0, 8.0), (-8.0, 0.0), (4.0, -4.0), (2.0, 5.5)])
 def test_felt_wind_equals_the_mission_wind(model, wind_ne):
+    """Measured: the kinematic models exactly, JSBSim to 1.7e-9 m/s (mean) and 6e-14 m/s
+    (first step); the bounds are absolute floors."""
     res, ch = fly(line_mission(model, wind_ne, duration_s=40.0))
     assert res.log.runs[0].status == "completed"
     felt = felt_wind(ch, 5.0)
-    assert abs(felt[0] - wind_ne[0]) < 0.2 and abs(felt[1] - wind_ne[1]) < 0.2 and abs(felt[2]) < 0.2, felt
+    assert np.max(np.abs(felt - [wind_ne[0], wind_ne[1], 0.0])) < 1e-6, felt
     # the aircraft flies in the air mass from the first step: no start-up transient
     st, air = ch["state"], ch["air"]
     first = np.array([st["v_north_m_s"][0] - air["air_v_north_m_s"][0], st["v_east_m_s"][0] - air["air_v_east_m_s"][0]])
-    assert np.allclose(first, wind_ne, atol=0.05), first
-    assert abs(ch["state"]["airspeed_m_s"][0] - VA) < 0.05
+    assert np.allclose(first, wind_ne, rtol=0.0, atol=1e-6), first
+    assert abs(ch["state"]["airspeed_m_s"][0] - VA) < 1e-6       # measured 9e-15 m/s
 
 
 def test_felt_wind_is_reported_in_the_summary():
     res, _ = fly(line_mission("jsbsim", (0.0, 6.0), duration_s=30.0))
     s = flight_summary(res)
-    assert s["felt_wind_ned_m_s"][1] == pytest.approx(6.0, abs=0.2)
+    assert s["felt_wind_ned_m_s"] == pytest.approx([0.0, 6.0, 0.0], abs=1e-6)   # measured 9e-10 m/s
     assert s["wind_above_airspeed_fraction"] == 0.0
 
 
 # ------------------------------------------------------------------ crab angle
 
+# worst over w = 4 and 8 m/s of |mean course|, |crab - asin(w/Va)|, |yaw + asin(w/Va)|, deg:
+# JSBSim 2.0e-4, 7.0e-4, 8.0e-4; reduced 2.9e-5, 4e-11, 2.9e-5; unicycle 1.0e-5, 6e-12, 1.0e-5
+CRAB_TOL_DEG = {"jsbsim": 2e-3, "reduced": 1e-4, "unicycle": 3e-5}
+
+
 @pytest.mark.parametrize("model", MODELS)
 @pytest.mark.parametrize("w", [4.0, 8.0])
 def test_crab_angle_in_a_crosswind_is_asin_w_over_va(model, w):
     """Tracking North with the wind blowing East: the air velocity must point west of North
-    by asin(w / Va) so that its east part cancels the wind."""
+    by asin(w / Va) so that its east part cancels the wind (bounds: CRAB_TOL_DEG)."""
+    tol = CRAB_TOL_DEG[model]
     res, ch = fly(line_mission(model, (0.0, w), duration_s=60.0))
     st = ch["state"]
     k = st["t_s"] >= 30.0
@@ -82,18 +90,24 @@ def test_crab_angle_in_a_crosswind_is_asin_w_over_va(model, w):
     air = ch["air"]
     air_dir = np.arctan2(air["air_v_east_m_s"][k], air["air_v_north_m_s"][k])
     crab = np.degrees(np.mean(course - air_dir))
-    assert abs(np.degrees(np.mean(course))) < 0.5          # the track is North
-    assert crab == pytest.approx(math.degrees(math.asin(w / VA)), abs=1.0)
+    assert abs(np.degrees(np.mean(course))) < tol          # the track is North
+    assert crab == pytest.approx(math.degrees(math.asin(w / VA)), abs=tol)
     # and the heading (yaw) agrees with the air-velocity direction (coordinated flight)
     yaw_deg = np.degrees(np.angle(np.mean(np.exp(1j * st["yaw_rad"][k]))))   # JSBSim's yaw is 0..2 pi
-    assert abs(yaw_deg + math.degrees(math.asin(w / VA))) < 1.5
+    assert abs(yaw_deg + math.degrees(math.asin(w / VA))) < tol
 
 
 # ------------------------------------------------------------------ circle in wind
 
+# relative errors of (swing vs 2 w, max vs Va + w, min vs Va - w); measured JSBSim 2.7 %,
+# 1.3 %, 0.17 % (its airspeed is held only to ~0.1 m/s in the turn); kinematic models < 1.5e-7
+CIRCLE_REL_TOL = {"jsbsim": (0.06, 0.03, 0.005), "reduced": (1e-6,) * 3, "unicycle": (1e-6,) * 3}
+
+
 @pytest.mark.parametrize("model", MODELS)
 def test_circle_in_wind_swings_the_ground_speed_by_twice_the_wind(model):
     w = 4.0
+    tol_swing, tol_max, tol_min = CIRCLE_REL_TOL[model]
     text = (f"name: circ\nmodel: {model}\n"
             "initial_state: {north_m: -150, east_m: 0, altitude_m: 60, heading_deg: 90}\n"
             f"wind: {{north_m_s: 0, east_m_s: {w}}}\n"
@@ -106,9 +120,9 @@ def test_circle_in_wind_swings_the_ground_speed_by_twice_the_wind(model):
     vg = np.hypot(st["v_north_m_s"][k], st["v_east_m_s"][k])
     va = st["airspeed_m_s"][k]
     swing = np.max(vg) - np.min(vg)
-    assert swing == pytest.approx(2 * w, rel=0.10), (swing, np.ptp(va))
+    assert swing == pytest.approx(2 * w, rel=tol_swing), (swing, np.ptp(va))
     # tracking downwind Vg = Va + w, upwind Va - w (the airspeed is held)
-    assert np.max(vg) == pytest.approx(VA + w, rel=0.05) and np.min(vg) == pytest.approx(VA - w, rel=0.05)
+    assert np.max(vg) == pytest.approx(VA + w, rel=tol_max) and np.min(vg) == pytest.approx(VA - w, rel=tol_min)
 
 
 # ------------------------------------------------------------------ the wind model's parts
@@ -147,7 +161,7 @@ def test_sheared_wind_is_felt_at_flight_altitude_on_jsbsim():
     extra = ", shear: {profile: power, reference_altitude_m: 10, exponent: 0.142857}"
     res, ch = fly(line_mission("jsbsim", (0.0, 4.0), duration_s=30.0, extra=extra))
     expected = 4.0 * 6.0 ** 0.142857
-    assert felt_wind(ch, 5.0)[1] == pytest.approx(expected, abs=0.2)
+    assert felt_wind(ch, 5.0)[1] == pytest.approx(expected, abs=1e-5)     # measured 2.5e-6 m/s
 
 
 @pytest.mark.parametrize("model", ["jsbsim", "reduced"])
@@ -157,9 +171,10 @@ def test_discrete_gust_is_felt(model):
     st, air = ch["state"], ch["air"]
     t = st["t_s"]
     felt_d = st["v_down_m_s"] - air["air_v_down_m_s"]
-    assert np.max(np.abs(felt_d[t < 9.9])) < 0.05
-    assert np.mean(felt_d[(t > 11.5) & (t < 13.5)]) == pytest.approx(-3.0, abs=0.1)   # a 3 m/s updraft
-    assert np.max(np.abs(felt_d[t > 15.5])) < 0.05
+    # measured (both models) 9e-11, 0 and 2e-15 m/s: absolute floors
+    assert np.max(np.abs(felt_d[t < 9.9])) < 1e-6
+    assert np.mean(felt_d[(t > 11.5) & (t < 13.5)]) == pytest.approx(-3.0, abs=1e-6)   # a 3 m/s updraft
+    assert np.max(np.abs(felt_d[t > 15.5])) < 1e-6
     # the default estimate is the steady wind: gusts are not in it
     assert np.max(np.abs(st["wind_down_m_s"])) < 1e-9
 
@@ -174,13 +189,15 @@ def test_dryden_turbulence_has_the_milspec_intensities_and_correlation():
     n = 200_000
     x = np.array([turb.at((k + 1) * dt, alt) for k in range(n)])
     std = x.std(axis=0)
-    assert std[0] == pytest.approx(sig_uv, rel=0.10) and std[1] == pytest.approx(sig_uv, rel=0.10)
-    assert std[2] == pytest.approx(sig_w, rel=0.10)
+    # seeded; measured +1.0 %, -1.8 %, -0.4 % (the sampling spread of 200 000 correlated
+    # samples is ~1-2 %)
+    assert std[0] == pytest.approx(sig_uv, rel=0.04) and std[1] == pytest.approx(sig_uv, rel=0.04)
+    assert std[2] == pytest.approx(sig_w, rel=0.04)
     # u is first order: its autocorrelation at lag T = L/V is 1/e
     lag = int(round(l_uv / va / dt))
     u = x[:, 0] - x[:, 0].mean()
     rho = float(np.dot(u[:-lag], u[lag:]) / np.dot(u, u))
-    assert rho == pytest.approx(math.exp(-1.0), abs=0.06)
+    assert rho == pytest.approx(math.exp(-1.0), abs=0.04)                   # measured +0.019
     # seeded: the same seed gives the same series, another seed another
     again = DrydenTurbulence(w20, va, dt, seed=5)
     other = DrydenTurbulence(w20, va, dt, seed=6)
@@ -197,9 +214,10 @@ def test_reduced_and_jsbsim_fly_the_same_turbulence_class():
         felt = np.array([st[f"v_{a}_m_s"] - air[f"air_v_{a}_m_s"] for a in ("north", "east", "down")])
         spreads[model] = felt.std(axis=1)
     sig_uv, sig_w, _, _ = DrydenTurbulence.scales(7.7167, 60.0)
+    # measured s / sigma: JSBSim 0.76, 1.16, 1.00; reduced 1.07, 1.02, 0.89 (300 s, one seed)
     for model, s in spreads.items():
-        assert np.all(s[:2] > 0.5 * sig_uv) and np.all(s[:2] < 1.6 * sig_uv), (model, s, sig_uv)
-        assert 0.6 * sig_w < s[2] < 1.5 * sig_w, (model, s, sig_w)
+        assert np.all(np.abs(s[:2] / sig_uv - 1.0) < 0.4), (model, s, sig_uv)
+        assert abs(s[2] / sig_w - 1.0) < 0.25, (model, s, sig_w)
 
 
 def test_wind_estimates_noise_bias_and_lag():
@@ -208,7 +226,7 @@ def test_wind_estimates_noise_bias_and_lag():
     assert WindEstimator(bias_ned_m_s=(0.5, -1, 0)).estimate(0.0, steady, total) == (0.5, 3.0, 0.0)
     noisy = WindEstimator(noise_m_s=0.3, seed=1)
     xs = np.array([noisy.estimate(0.0, steady, total) for _ in range(4000)])
-    assert xs.std(axis=0) == pytest.approx([0.3, 0.3, 0.3], rel=0.08)
+    assert xs.std(axis=0) == pytest.approx([0.3, 0.3, 0.3], rel=0.02)       # measured -0.64 %
     lag = WindEstimator(lag_s=2.0)
     assert lag.estimate(0.0, steady, (0.0, 0.0, 0.0)) == (0.0, 0.0, 0.0)
     # a step of the true wind: 1 - 1/e of it after one time constant
