@@ -1,4 +1,10 @@
-"""Tests of the 3-D primitives, the hybrid GVF, the half-plane path manager and HgvfLaw."""
+"""Tests of the 3-D primitives, the hybrid GVF, the half-plane path manager and HgvfLaw.
+
+Flight bounds are about 2-3x the figures the kinematic point reaches today (measured figure
+beside each bound; deterministic runs).  The flown tracks are checked against closed forms
+computed here, not against the law's own error: the distance |(p - p0) x t| to a line, the
+radius and pitch of an arc or helix, the flight time arc length / speed, and the
+coordinated-turn bank atan(V^2 / (g R))."""
 
 from __future__ import annotations
 
@@ -135,8 +141,10 @@ def test_helix_branch_continuous_across_pi():
             a2 = prim.surfaces(c)[1]
             assert abs(a2 - 1.5) < 1e-6                           # vertical offset from the coil
             th = prim.unwrapped_turn_rad(c)
+            # closed form: the turn grows linearly with arc length, 3 pi s / length
+            assert abs(th - 3 * math.pi * s / prim.length_m) < 1e-6
             if prev is not None:
-                assert abs(th - prev) < 0.05
+                assert abs(th - prev) < 0.01        # measured 0.0031 rad = 3 pi / 2999 per sample
             prev = th
 
 
@@ -193,6 +201,9 @@ def fly_field(manager, point, duration_s, dt=0.02, k_conv=0.1, limit=15 * D2R, o
 
 # ---------------------------------------------------------------- (b) path manager
 def test_line_then_arc_switches_once_each():
+    """Line north 150 m, then a right quarter circle (R 40 m about (150, 40)) to (190, 40)
+    heading East.  The switches happen at the end half-planes (north >= 150, then
+    east >= 40), on the curve, and the arc takes its arc length / speed R (pi/2) / 12."""
     ln = Line3D((0.0, 0.0, -100.0), 0.0, 0.0, 150.0)
     arc = Helix3D((150.0, 40.0), 40.0, +1, -math.pi / 2, -100.0, 0.0, math.pi / 2)   # right turn to East
     assert np.allclose(arc.start_ned_m, ln.end_ned_m)
@@ -201,8 +212,12 @@ def test_line_then_arc_switches_once_each():
     log = fly_field(mgr, pt, 60.0)
     assert [(r[1], r[2]) for r in log] == [(1, 0), (1, 0)]     # line end -> arc; arc end -> finished
     assert mgr.finished and mgr.status == "path_complete" and mgr.switch_count == 2
-    assert log[0][4][0] >= 150.0 - 1e-6 and abs(log[0][4][1]) < 2.0   # switched at the line's end
-    assert abs(log[1][4][1] - 40.0) < 2.5 and log[1][4][0] > 190.0 - 2.5
+    # switched at the line's end: measured north 150.14 m, east 2e-9 m (one 0.24 m step past)
+    assert 150.0 - 1e-6 <= log[0][4][0] < 150.5 and abs(log[0][4][1]) < 0.05
+    # switched at the arc's end (190, 40): measured east 40.12 m, north 190.94 m
+    assert 40.0 - 1e-6 <= log[1][4][1] < 40.5 and abs(log[1][4][0] - 190.0) < 2.0
+    # time on the arc vs R (pi / 2) / V = 5.24 s: measured 5.34 s
+    assert abs((log[1][0] - log[0][0]) - 40.0 * (math.pi / 2) / 12.0) < 0.3
 
 
 def _arc_270_setup():
@@ -228,10 +243,12 @@ def test_270_arc_flown_completely_with_virtual_waypoint(progress_check):
     assert [(r[1], r[2]) for r in log] == [(1, 0), (1, 1), (2, 0), (2, 0)]
     assert mgr.finished
     switch_to_ln2 = [log[2]]
-    # progress on the arc when it ended: >= 260 deg of turn
-    assert turns["last"] >= 260 * D2R
+    # progress on the arc when it ended: measured 269.8 deg of the 270 deg turn
+    assert turns["last"] >= 265 * D2R
     end = prims[1].end_ned_m
-    assert np.linalg.norm(switch_to_ln2[0][4][:2] - end[:2]) < 3.0
+    assert np.linalg.norm(switch_to_ln2[0][4][:2] - end[:2]) < 2.0       # measured 0.94 m
+    # time on the arc vs its length / speed, R (3 pi / 2) / V = 15.71 s: measured 16.06 s
+    assert abs((log[2][0] - log[0][0]) - 40.0 * (1.5 * math.pi) / 12.0) < 1.0
 
 
 def test_270_arc_cut_short_without_virtual_waypoint():
@@ -246,8 +263,8 @@ def test_270_arc_cut_short_without_virtual_waypoint():
     log = fly_field(mgr, pt, 80.0, on_step=on_step)
     arc_end = [r for r in log if r[1] == 2][0]
     # the end half-plane of a 270 deg arc holds right at its start: the arc is skipped
-    assert turns["last"] is None or turns["last"] < 30 * D2R
-    assert arc_end[0] - log[0][0] < 1.0
+    assert turns["last"] is None or turns["last"] < 5 * D2R    # measured 0.11 deg
+    assert arc_end[0] - log[0][0] < 0.1                          # measured 0.02 s (one step)
 
 
 def test_progress_check_alone_fixes_full_circle():
@@ -260,8 +277,11 @@ def test_progress_check_alone_fixes_full_circle():
         rec = {}
         log = fly_field(mgr, pt, 60.0, on_step=lambda m, p: rec.update(last=m.progress_rad)
                         if m.active_index == 0 else None)
-        assert rec["last"] >= 350 * D2R
+        assert rec["last"] >= 355 * D2R                          # measured 359.7 deg
         assert log[-1][1] == 1 and mgr.finished
+        # left the circle at its end (40, 0): measured 0.94 m away
+        switch = [r for r in log if r[1] == 1][0]
+        assert np.linalg.norm(switch[4][:2] - arc.end_ned_m[:2]) < 2.0
 
 
 def test_closed_sequence_loops():
@@ -316,15 +336,19 @@ def test_law_step_finite_within_limits(n, e, d, chi, gam, va, yaw_off, which):
 
 
 def test_law_converges_to_line_from_large_offsets():
+    """172 m from the line, heading against it: the distance |(p - p0) x t| computed here
+    (closed form, not the law's surfaces) is below 1 m from 16.8 s on and at round-off from
+    40 s; the law's reported error is that distance; roll and rate obey the coordinated turn."""
     ln = Line3D((0.0, 0.0, -100.0), 30 * D2R, 0.0, 3000.0)
+    p0 = np.array([0.0, 0.0, -100.0])
+    t_line = np.array([math.cos(30 * D2R), math.sin(30 * D2R), 0.0])
     law = _law([ln])
     # 150 m to the side, 60 m above, heading opposite to the line
     pt = KinematicPoint((-80.0, 140.0, -160.0), 30 * D2R + 170 * D2R, speed=12.0)
     dt = 0.02
     dist = []
     for k in range(int(80.0 / dt)):
-        a1, a2 = ln.surfaces(pt.p)[:2]
-        dist.append(math.hypot(a1, a2))
+        dist.append(float(np.linalg.norm(np.cross(pt.p - p0, t_line))))
         out = law.step(pt.state(k * dt))
         assert abs(out.diagnostics.tracking_error - dist[-1]) < 1e-9     # metres for a line
         # roll -> course rate (coordinated turn, no wind): psi_dot = g tan(phi) / Va
@@ -333,28 +357,39 @@ def test_law_converges_to_line_from_large_offsets():
         pt.step_rate(rate, out.command.flight_path_rad, dt)
     dist = np.array(dist)
     assert dist[0] > 150.0
-    assert np.all(dist[int(40.0 / dt):] < 1.0)      # (it is below 0.1 m after about 20 s)
+    assert np.all(dist[int(25.0 / dt):] < 1.0)      # measured: last above 1 m at 16.8 s
+    assert np.all(dist[int(30.0 / dt):] < 1e-3)     # measured 1.6e-6 m
+    assert np.all(dist[int(40.0 / dt):] < 1e-6)     # measured 1.5e-10 m
     assert not law.finished
 
 
 def test_law_flies_line_arc_line_with_feedforward():
+    """Line, 270 deg right arc (R 40 m about (0, 40) at 80 m), line at 12 m/s.  On the arc
+    after 12 s: the radius |p - centre| stays at R and the altitude at 80 m (closed forms),
+    and the bank is the coordinated-turn bank atan(V^2 / (g R)) = 20.16 deg."""
     prims = _arc_270_setup()
+    bank = math.atan(12.0 ** 2 / (9.80665 * 40.0))
     law = _law(prims)
     pt = KinematicPoint((-100.0, 0.0, -80.0), 0.0)
     dt = 0.02
-    errs = []
+    radial, vertical, bank_err = [], [], []
     for k in range(int(80.0 / dt)):
         out = law.step(pt.state(k * dt))
         if law.finished:
             break
         pt.step_rate(9.80665 * math.tan(out.command.roll_rad) / 12.0, out.command.flight_path_rad, dt)
         if law.active_index == 1 and k * dt > 12.0:
-            errs.append(out.diagnostics.tracking_error)
+            radial.append(abs(math.hypot(pt.p[0], pt.p[1] - 40.0) - 40.0))
+            vertical.append(abs(pt.p[2] + 80.0))
+            bank_err.append(abs(out.command.roll_rad - bank))
         vals = law.extra_values()["hgvf"]
         assert vals[0] == law.active_index
     assert law.finished and law.status == "path_complete"
     # on the arc the coordinated-turn feed-forward keeps the error small (R = 40 m, 12 m/s)
-    assert max(errs) < 1.0
+    assert len(radial) > 500
+    assert max(radial) < 0.15                  # measured 0.066 m
+    assert max(vertical) < 1e-3                # measured 0.0 m (level arc)
+    assert max(bank_err) < 0.2 * D2R           # measured 0.03 deg
     poly = law.polyline_ned(1.0)
     segs = law.segment_polylines(1.0)
     assert poly.shape[1] == 3 and len(segs) == 3
@@ -362,16 +397,31 @@ def test_law_flies_line_arc_line_with_feedforward():
 
 
 def test_law_climbing_helix_tracks():
+    """Left helix R 50 m about (0, 0) from 50 m climbing at 6 deg through 2 turns, started
+    10 m below it.  After 30 s, from closed forms: |r - R| and the altitude versus
+    50 + R tan(6 deg) |theta| (theta the unwrapped polar angle); the flight ends near the end
+    point after about the helix length / speed."""
     hx = Helix3D((0.0, 0.0), 50.0, -1, 0.0, -50.0, 6 * D2R, 4 * math.pi)
     law = _law([hx])
     pt = KinematicPoint(hx.start_ned_m + np.array([0.0, 0.0, 10.0]), hx.start_course_rad)
     dt = 0.02
+    theta, prev = 0.0, 0.0          # unwrapped polar angle (the start is at angle 0)
+    radial, vertical = [], []
     for k in range(int(hx.length_m / 12.0 / dt) + 200):
         out = law.step(pt.state(k * dt))
         if law.finished:
             break
         pt.step_rate(9.80665 * math.tan(out.command.roll_rad) / 12.0, out.command.flight_path_rad, dt)
+        a = math.atan2(pt.p[1], pt.p[0])
+        theta += math.remainder(a - prev, 2 * math.pi)
+        prev = a
         if k * dt > 30.0:
-            assert out.diagnostics.tracking_error < 1.0
+            radial.append(abs(math.hypot(pt.p[0], pt.p[1]) - 50.0))
+            vertical.append(abs(-pt.p[2] - (50.0 + 50.0 * math.tan(6 * D2R) * abs(theta))))
+            assert out.diagnostics.tracking_error < 0.1        # measured 0.039
     assert law.finished
-    assert np.linalg.norm(pt.p - hx.end_ned_m) < 5.0
+    assert max(radial) < 0.1                                   # measured 0.039 m
+    assert max(vertical) < 0.06                                # measured 0.025 m
+    assert abs(theta + 4 * math.pi) < 0.05                     # 2 left turns; measured 0.005 rad
+    assert np.linalg.norm(pt.p - hx.end_ned_m) < 0.15          # measured 0.047 m
+    assert abs(k * dt - hx.length_m / 12.0) < 0.5              # measured 0.19 s

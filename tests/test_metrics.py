@@ -223,7 +223,7 @@ def test_the_moving_frame_is_followed():
 
 def test_2d_cost_is_linear_in_the_number_of_samples():
     """A weaving flight along the sinusoid, 300 s and 1200 s at 60 Hz (4x the samples and
-    4x the curve): the time grows about 4x (< 6x: generous on a shared machine)."""
+    4x the curve): the time grows about 4x (< 8x; a quadratic cost would be 16x)."""
     path = path_from_spec(load_mission("seed000_sinusoid").path_spec())
 
     def flight(duration_s):
@@ -244,7 +244,9 @@ def test_2d_cost_is_linear_in_the_number_of_samples():
 
     short, long_ = flight(300.0), flight(1200.0)
     best_time(flight(10.0), 1)                              # imports, caches
-    assert best_time(long_) < 6.0 * best_time(short)
+    # interleaved, best of 5 each: a busy machine slows both alike; quadratic cost would be 16x
+    pairs = [(best_time(short, 1), best_time(long_, 1)) for _ in range(5)]
+    assert min(b for _, b in pairs) < 8.0 * min(a for a, _ in pairs)
 
 
 # ------------------------------------------------------------------------------------------
@@ -486,5 +488,7 @@ def test_3d_cost_is_linear_in_the_number_of_samples():
         return min(out)
 
     best_time(100, 1)
-    assert best_time(72_000) < 6.0 * best_time(18_000)
+    # interleaved, best of 5 each: a busy machine slows both alike; quadratic cost would be 16x
+    pairs = [(best_time(18_000, 1), best_time(72_000, 1)) for _ in range(5)]
+    assert min(b for _, b in pairs) < 8.0 * min(a for a, _ in pairs)
 

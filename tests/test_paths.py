@@ -85,6 +85,67 @@ def test_known_values():
     assert cas.eval(math.sqrt(1.1 ** 2 + 1.09 ** 2), 0.0)[0] == pytest.approx(0.0, abs=1e-12)
 
 
+def _param_points(name, t):
+    """Points of each curve from its parametrisation, written out here (closed forms
+    independent of the implicit functions): x(t), y(t) and the tangent (x'(t), y'(t))."""
+    if name == "line":
+        a = math.radians(35)
+        return (10 + t * math.cos(a), -5 + t * math.sin(a), np.full_like(t, math.cos(a)),
+                np.full_like(t, math.sin(a)))
+    if name == "circle":
+        return 3 + 80 * np.cos(t), 4 + 80 * np.sin(t), -80 * np.sin(t), 80 * np.cos(t)
+    if name == "ellipse":
+        r = math.radians(30)
+        u, v, du, dv = 120 * np.cos(t), 60 * np.sin(t), -120 * np.sin(t), 60 * np.cos(t)
+        return (-10 + u * math.cos(r) - v * math.sin(r), 20 + u * math.sin(r) + v * math.cos(r),
+                du * math.cos(r) - dv * math.sin(r), du * math.sin(r) + dv * math.cos(r))
+    if name == "sinusoid":       # x = A sin(omega y), parametrised by y = t
+        return (50 * np.sin(0.0251 * t), t, 50 * 0.0251 * np.cos(0.0251 * t), np.ones_like(t))
+    if name == "figure8":        # Lissajous (L sin t, 2 W sin t cos t)
+        return (150 * np.sin(t), 120 * np.sin(t) * np.cos(t), 150 * np.cos(t), 120 * np.cos(2 * t))
+    raise KeyError(name)
+
+
+@pytest.mark.parametrize("name", ["line", "circle", "ellipse", "sinusoid", "figure8"])
+def test_zero_set_and_normal_match_the_parametrisation(name):
+    """Independent oracle: points of the closed-form parametrisation lie on phi = 0 and the
+    analytic gradient there is normal to the parametrised tangent (measured: |phi| <= 4e-14,
+    |cos(grad, tangent)| <= 6e-16; bounds 1e-9 are absolute floors)."""
+    curve = build_path(SPECS[name])
+    t = np.linspace(-3.0, 3.0, 61) if name != "line" else np.linspace(-300.0, 300.0, 61)
+    if name == "sinusoid":
+        t = np.linspace(-400.0, 400.0, 61)
+    x, y, dx, dy = _param_points(name, t)
+    phi, gx, gy = (np.broadcast_to(v, t.shape) for v in curve.eval(x, y)[:3])
+    assert np.max(np.abs(phi)) < 1e-9
+    gn = np.hypot(gx, gy)
+    keep = gn > 1e-6                     # the figure-8's crossing (0, 0) has grad phi = 0
+    cosang = (gx * dx + gy * dy)[keep] / (gn[keep] * np.hypot(dx, dy)[keep])
+    assert np.max(np.abs(cosang)) < 1e-9
+
+
+def test_line_and_circle_phi_are_the_closed_form_distances():
+    """Line: phi is the signed distance d x (p - p0) (2-D cross product with the unit
+    direction d; positive on the side d rotated by +90 deg).  Circle: on the curve grad phi
+    is the unit outward normal, and near it phi ~ r - R with the closed-form defect
+    |phi - (r - R)| = (r - R)^2 / (2R)."""
+    rng = np.random.default_rng(4)
+    line = build_path(SPECS["line"])
+    a = math.radians(35)
+    d = np.array([math.cos(a), math.sin(a)])
+    for x, y in rng.uniform(-300, 300, (30, 2)):
+        rel = np.array([x - 10.0, y + 5.0])
+        assert line.eval(float(x), float(y))[0] == pytest.approx(d[0] * rel[1] - d[1] * rel[0], abs=1e-9)
+    circle = build_path(SPECS["circle"])
+    for th in np.linspace(0.0, 2 * math.pi, 13):
+        for dr in (-5.0, 0.0, 0.5, 7.0):
+            x, y = 3 + (80 + dr) * math.cos(th), 4 + (80 + dr) * math.sin(th)
+            phi, gx, gy = circle.eval(x, y)[:3]
+            assert abs(phi - dr) <= dr ** 2 / 160.0 + 1e-9
+            if dr == 0.0:
+                assert np.allclose([gx, gy], [math.cos(th), math.sin(th)], atol=1e-12)
+
+
 def test_moving_frame_round_trip_and_motion():
     f = MovingFrame(37.53, 73.0, 1.0, -2.0, math.radians(-90))
     n, e = np.array([0.0, 10.0, -5.0]), np.array([1.0, 2.0, 3.0])

@@ -115,6 +115,28 @@ def test_field_never_vanishes_and_chi4_bound(curve, direction):
         assert n_tube > 50
 
 
+@pytest.mark.parametrize("direction", [1, -1])
+@pytest.mark.parametrize("curve", CURVES, ids=IDS)
+def test_field_is_the_papers_wedge_plus_convergence(curve, direction):
+    """Independent oracle for field4: Yao et al.'s chi = s wedge(grad phi_1..3) -
+    sum k_i phi_i grad phi_i in xi = (x, w / beta), with phi_i = L (x_i - f_i(beta xi_4)),
+    grad phi_i = L (e_i - beta f_i' e_4), and the wedge built here from 4x4 determinants
+    (u_j = det[grad phi_1; grad phi_2; grad phi_3; e_j]), not from the expanded formula."""
+    rng = np.random.default_rng(5)
+    L, beta = 0.1, 0.01
+    k = np.array([0.004, 0.003, 0.002])
+    for _ in range(25):
+        w = rng.uniform(-4.0, 8.0)
+        x = curve.f(w) + rng.uniform(-200.0, 200.0, 3)
+        f, d1 = curve.f(w), curve.df(w)
+        grads = np.array([L * (np.eye(4)[i] - beta * d1[i] * np.eye(4)[3]) for i in range(3)])
+        wedge = np.array([np.linalg.det(np.vstack([grads, np.eye(4)[j]])) for j in range(4)])
+        phi = L * (x - f)
+        chi = direction * wedge - np.sum((k * phi)[:, None] * grads, axis=0)
+        assert np.all(np.abs(grads @ wedge) < 1e-12 * L ** 4)         # wedge orthogonal to grads
+        assert np.allclose(field4(curve, x, w, L, beta, k, direction), chi, rtol=1e-9, atol=1e-15)
+
+
 def test_chi4_can_vanish_far_behind_the_virtual_point():
     """Documented: chi_4 is not sign-definite outside the tube (w then runs back)."""
     c = Figure8_3D((0.0, 0.0, -60.0), 120.0, 50.0, 0.0)
@@ -171,6 +193,14 @@ def test_w_initialised_to_nearest_point_and_polyline():
 
 # ------------------------------------------------------------------ flight
 
+def _figure8_closed_form(center, half_length, half_width, amplitude, n=8000):
+    """Dense points of the figure-8 x = (L sin w, W sin 2w), down = d_c - A cos 2w (the
+    curve's definition, written out here independently of Figure8_3D), (n, 3) NED."""
+    w = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
+    return np.stack([center[0] + half_length * np.sin(w), center[1] + half_width * np.sin(2 * w),
+                     center[2] - amplitude * np.cos(2 * w)], axis=1)
+
+
 def _distance_to_curve(points, dense):
     out = np.empty(len(points))
     for i in range(0, len(points), 200):
@@ -182,9 +212,10 @@ def _distance_to_curve(points, dense):
 
 def test_figure8_3d_flown_through_the_self_intersection_on_the_reduced_model():
     """Va 15 m/s, guidance and physics at 60 Hz, no wind, start 100 m off the curve.
-    After convergence the 3-D distance to the curve stays < 3 m for two full laps
-    (four passes through the same-altitude crossing); w increases monotonically;
-    no singular step; chi_4 stays near L^3 (no sign change, no mode switch)."""
+    After convergence the 3-D distance to the curve (its closed form sampled ~0.1 m apart,
+    not the curve object) stays small for two full laps (four passes through the
+    same-altitude crossing); w increases monotonically; no singular step; chi_4 stays
+    within 3 % of L^3 (no sign change, no mode switch).  Bounds: ~2-3x the figures flown."""
     va, dt = 15.0, 1.0 / 60.0
     curve = Figure8_3D((0.0, 0.0, -60.0), 120.0, 50.0, 6.0)
     law = ParametricGvfLaw(curve, outer=OuterLoopConfig(airspeed_cmd_m_s=va))
@@ -208,16 +239,21 @@ def test_figure8_3d_flown_through_the_self_intersection_on_the_reduced_model():
     w_after = ws[after]
     assert w_after[-1] - w_after[0] >= 4 * math.pi              # two full laps
     assert np.all(np.diff(w_after) > 0)                          # monotonic after convergence
-    assert np.all(chi4[after] > 0.9 * law.L ** 3)
-    dist = _distance_to_curve(pos[after][::2], curve.sample(8000))   # samples ~0.1 m apart
-    assert dist.max() < 3.0
+    # measured chi4 / L^3 in [0.991, 1.002] after convergence
+    assert np.all(chi4[after] > 0.97 * law.L ** 3) and np.all(chi4[after] < 1.03 * law.L ** 3)
+    dense = _figure8_closed_form((0.0, 0.0, -60.0), 120.0, 50.0, 6.0)   # samples ~0.1 m apart
+    assert np.allclose(curve.sample(8000)[:1], dense[:1], atol=1e-9)
+    dist = _distance_to_curve(pos[after][::2], dense)
+    assert dist.max() < 2.0                                       # measured 0.91 m
+    assert np.sqrt(np.mean(dist ** 2)) < 1.2                      # measured 0.58 m
     print(f"pgvf figure-8: max {dist.max():.2f} m, rms {np.sqrt(np.mean(dist ** 2)):.2f} m, "
           f"min dw/step {np.diff(ws).min():.2e} (approach), chi4/L^3 after in [{chi4[after].min() / law.L ** 3:.3f}, "
           f"{chi4[after].max() / law.L ** 3:.3f}], min chi4/L^3 overall {chi4.min() / law.L ** 3:.3f}")
     # both crossing passes, twice: w passes a multiple of pi at the crossing point
-    cross = np.array(curve.crossing_ned_m[0])
+    cross = np.array([0.0, 0.0, -60.0 - 6.0])      # w = 0 and pi: (0, 0), down d_c - A
+    assert np.allclose(curve.crossing_ned_m[0], cross)
     passes = [m for m in range(int(w_after[0] // math.pi) + 1, int(w_after[-1] // math.pi) + 1)]
     assert len(passes) >= 4 and {m % 2 for m in passes} == {0, 1}
     for m in passes:
         i = int(np.argmax(w_after >= m * math.pi))
-        assert np.linalg.norm(pos[after][i] - cross) < 3.0
+        assert np.linalg.norm(pos[after][i] - cross) < 1.5       # measured 0.53-0.56 m
