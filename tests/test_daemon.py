@@ -7,6 +7,7 @@ stopped by its test (fixtures join them).
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 import os
 import threading
 import time
@@ -73,6 +74,18 @@ def test_decoder_propagates_and_goes_stale():
     assert st.airspeed_m_s == 12.0
     assert d.state_at(1.49) is not None and d.state_at(1.51) is None     # 0.5 s stale limit
     assert d.vehicle_time_s == 1.0
+
+
+def test_either_stream_alone_going_stale_makes_the_state_stale():
+    for stop in ("attitude", "position"):
+        d = TelemetryDecoder(1, HOME)
+        for k in range(0, 2001, 20):                      # 50 Hz for 2 s; one stream stops at 1 s
+            t = k / 1000.0                                # straight and level (no rates: not frozen)
+            if stop != "attitude" or k <= 1000:
+                assert d.feed(_att(k, r=0.0), t)
+            if stop != "position" or k <= 1000:
+                assert d.feed(_lpos(k, x=10.0 + 10.0 * t, y=20.0 + 5.0 * t), t)
+        assert d.state_at(1.4) is not None and d.state_at(2.0) is None, stop
 
 
 def test_decoder_wind_from_direction_and_global_fallback():
@@ -250,6 +263,21 @@ def test_telemetry_cut_stops_sending_then_resumes(mission, fake):
         d.join()
 
 
+def test_disarming_ends_guidance_for_good(mission, fake):
+    v, url = fake()
+    d = DaemonThread(_companion(mission, url))
+    try:
+        assert _until(lambda: len(v.targets) > 20, 5.0)
+        v.armed = False                   # still GUIDED, but disarmed: seen with the next heartbeat
+        assert _until(lambda: d.comp.passive_reason == Failsafe.MODE_CHANGED, 3.0)
+        n = len(v.targets)
+        v.armed = True                    # re-armed: the daemon does not take control back
+        assert not _until(lambda: len(v.targets) - n > 1, 2.5), "commanded again after re-arming"
+        assert d.comp.status == "mode_changed"
+    finally:
+        d.join()
+
+
 def test_pilot_mode_change_stops_and_never_retakes(mission, fake):
     v, url = fake()
     d = DaemonThread(_companion(mission, url))
@@ -317,6 +345,19 @@ def sitl(mission):
         veh.close()
 
 
+def test_geofence_altitude_band_requests_rtl(mission, sitl):
+    veh, url = sitl(initial_mode="FBWA")
+    comp = _companion(mission, url, geofence_alt_band_m=(60.0, 120.0))   # it flies at 50 m
+    comp.run(duration_s=math.inf, wall_timeout_s=4.0)
+    assert comp.failsafe_counts.get("GEOFENCE") == 1 and comp.passive_reason == Failsafe.GEOFENCE
+    assert veh.mode_name == "RTL" and comp.commands_sent == 0
+    inside = _companion(mission, url, geofence_alt_band_m=(40.0, 120.0))
+    # the band alone, both sides: 10 and 200 m are out, 50 m is in
+    for alt, out in ((10.0, True), (50.0, False), (200.0, True)):
+        problem = inside._geofence_problem(SimpleNamespace(north_m=0.0, east_m=0.0, altitude_m=alt))
+        assert (problem is not None) is out and (not out or "outside the band" in problem), (alt, problem)
+
+
 def test_geofence_requests_rtl(mission, sitl):
     veh, url = sitl(initial_mode="FBWA")
     comp = _companion(mission, url, geofence_radius_m=100.0)    # starts 120 m from home
@@ -357,15 +398,18 @@ def test_fly_builtin_sitl_end_to_end(mission, tmp_path):
     from uavguide.log.mcap_log import read_flight_log
 
     t0 = time.monotonic()
-    summary = fly(mission, log_dir=tmp_path, duration_s=40.0, speedup=8.0, sitl_model="reduced",
-                  console=None, wall_timeout_s=30.0)
-    assert time.monotonic() - t0 < 30.0
+    # 4x: the daemon's 60 Hz is 240 cycles a wall second; at 8x a machine kept busy by two
+    # other processes made it skip half its cycles (1107 targets of 2400)
+    summary = fly(mission, log_dir=tmp_path, duration_s=40.0, speedup=4.0, sitl_model="reduced",
+                  console=None, wall_timeout_s=40.0)
+    assert time.monotonic() - t0 < 40.0
     assert summary["status"] == "completed" and summary["model"] == "mavlink:ardupilot"
     # the second half of 40 s on the 80 m circle: measured 0.21-0.23 m RMS, 0.70 m max
     assert summary["steady_cross_track_rms_m"] < 0.6 and summary["steady_cross_track_max_m"] < 1.8
     link = summary["link"]
-    assert link["commands_sent"] > 1500 and link["commands_refused"] == 0
-    # at 8x a 60 ms hiccup of either process is 0.5 s of vehicle time: a stale blip is tolerated
+    assert link["commands_sent"] > 1500 and link["commands_refused"] == 0     # 60 Hz x 40 s = 2400
+    assert link["uncommanded_fraction"] <= 0.01
+    # at 4x a 125 ms hiccup of either process is 0.5 s of vehicle time: a stale blip is tolerated
     assert set(link["failsafes"]) <= {"TELEMETRY_STALE"} and link["failsafes"].get("TELEMETRY_STALE", 0) <= 2
     for name in ("flight.mcap", "track.png", "errors.png", "attitude.png", "summary.json"):
         assert (tmp_path / name).stat().st_size > 0

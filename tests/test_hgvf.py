@@ -425,3 +425,50 @@ def test_law_climbing_helix_tracks():
     assert abs(theta + 4 * math.pi) < 0.05                     # 2 left turns; measured 0.005 rad
     assert np.linalg.norm(pt.p - hx.end_ned_m) < 0.15          # measured 0.047 m
     assert abs(k * dt - hx.length_m / 12.0) < 0.5              # measured 0.19 s
+
+
+# ------------------------------------------------- wind triangle and mission geometry
+
+def test_heading_rate_turns_the_ground_course_at_the_commanded_course_rate():
+    """In a crosswind the yaw must turn faster than the course where the wind pushes the
+    track round (psi_dot = chi_dot V_g / (V_a cos(chi - psi))).  Checked by the wind triangle
+    itself, not that formula: turn the heading by the commanded rate over a short step, add
+    the wind to the air velocity, and the ground course moves at the commanded course rate."""
+    law = HgvfLaw([Line3D((0.0, 0.0, -50.0), 0.0, 0.0, 400.0)], closed=False, outer=OUTER)   # due north
+    va, wind = 12.0, np.array([3.0, 4.0])            # 5 m/s from the south-west: tail and cross
+    checked = 0
+    for east, yaw in ((-4.0, -0.25), (3.0, -0.45), (-1.0, -0.3), (2.0, -0.4)):   # near the crab, -0.34
+        air = va * np.array([math.cos(yaw), math.sin(yaw)])
+        vn, ve = air + wind
+        st = VehicleState(0.0, 100.0, east, -50.0, float(vn), float(ve), 0.0, 0.0, 0.0, yaw, 0.0, 0.0, 0.0, va,
+                          float(wind[0]), float(wind[1]), 0.0)
+        out = law.step(st)
+        psi_dot, chi_dot = out.command.heading_rate_cmd_rad_s, out.diagnostics.course_rate_cmd_rad_s
+        if abs(chi_dot) < 1e-3 or out.command.roll_saturated:
+            continue
+        dt = 1e-4
+        chi0 = math.atan2(ve, vn)
+        g1 = va * np.array([math.cos(yaw + psi_dot * dt), math.sin(yaw + psi_dot * dt)]) + wind
+        chi1 = math.atan2(g1[1], g1[0])
+        assert math.remainder(chi1 - chi0, 2 * math.pi) / dt == pytest.approx(chi_dot, rel=1e-3)
+        assert abs(psi_dot / chi_dot - 1.0) > 0.05           # the wind matters here: the check has teeth
+        checked += 1
+    assert checked >= 2
+
+
+@pytest.mark.parametrize("name", ["hgvf_s3_holding", "hgvf_s2_figure8", "hgvf_holding_jsbsim", "hgvf_figure8_jsbsim",
+                                  "hgvf_spath_jsbsim", "hgvf_s4_spath"])
+def test_a_missions_primitives_join_end_to_start(name):
+    """The primitives a mission is flown on form one continuous path: each starts where the
+    previous one ends (and a closed path's last returns to its first), measured 0 m today."""
+    from uavguide.mission.loader import load_mission
+    from uavguide.sim.build import primitives_for
+
+    m = load_mission(name)
+    prims, closed, loop_start = primitives_for(m, next(iter(m.initial_states_map().values())))
+    pairs = list(zip(prims[:-1], prims[1:]))
+    if closed:
+        pairs.append((prims[-1], prims[loop_start]))
+    assert pairs
+    for a, b in pairs:
+        assert np.linalg.norm(a.end_ned_m - b.start_ned_m) < 1e-6

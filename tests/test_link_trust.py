@@ -212,6 +212,20 @@ def test_a_velocity_that_airspeed_and_wind_cannot_explain_is_rejected():
     assert d.last_reject_reason == "implausible_velocity"
 
 
+def test_the_velocity_gate_adds_the_wind():
+    """In a 12 m/s wind from the west at 11.5 m/s airspeed, 23.5 m/s east over the ground is
+    what the aircraft does (accepted), and 11.5 m/s east - the airspeed without the wind - is
+    not (12 m/s through the air too slow, beyond the 10 m/s gate)."""
+    for vy, ok in ((23.5, True), (11.5, False)):
+        d = TelemetryDecoder(1, HOME)
+        d.feed(_msg("WIND", 270.0, 12.0, 0.0), 0.0)
+        d.feed(_msg("VFR_HUD", 11.5, 23.5, 90, 50, 60.0, 0.0), 0.0)
+        assert d.feed(_att(0), 0.0)
+        assert d.feed(_lpos(0, vy=vy), 0.0) is ok, (vy, d.last_reject_reason)
+        if not ok:
+            assert d.last_reject_reason == "implausible_velocity"
+
+
 def test_a_frozen_attitude_is_rejected_only_when_the_aircraft_moves():
     d = TelemetryDecoder(1, HOME)
     # straight and level with no rates: identical samples are fine

@@ -52,6 +52,8 @@ def test_command_problems():
     assert p.command_problem(cmd(), lim) is None
     assert "non-finite" in p.command_problem(cmd(roll=float("nan")), lim)
     assert "roll" in p.command_problem(cmd(roll=math.radians(50)), lim)
+    assert "roll" in p.command_problem(cmd(roll=math.radians(-50)), lim)       # both sides
+    assert "pitch" in p.command_problem(cmd(pitch=math.radians(-40)), lim)
     assert "pitch" in p.command_problem(cmd(pitch=math.radians(40)), lim)
     assert "thrust" in p.command_problem(cmd(thrust=1.5), lim)
 
