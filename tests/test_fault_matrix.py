@@ -17,6 +17,8 @@ from uavguide.link.daemon import fly
 from uavguide.link.fault_check import KEY, bad_commands, matrix_rows, named_reasons
 from uavguide.mission.loader import load_mission
 
+pytestmark = pytest.mark.slow          # 18 SITL flights over MAVLink
+
 SPEEDUP = 8.0
 DURATION_S = 40.0
 FAULT_AT_S = 15.0

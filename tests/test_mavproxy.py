@@ -15,7 +15,8 @@ from uavguide.link.sitl import SitlVehicle
 from uavguide.mission.loader import load_mission
 
 MAVPROXY = shutil.which("mavproxy.py", path=str(Path(sys.executable).parent)) or shutil.which("mavproxy.py")
-pytestmark = pytest.mark.skipif(MAVPROXY is None, reason="MAVProxy is not installed (pip install '.[test]')")
+pytestmark = [pytest.mark.slow,
+              pytest.mark.skipif(MAVPROXY is None, reason="MAVProxy is not installed (pip install '.[test]')")]
 
 
 def _until(cond, timeout_s):

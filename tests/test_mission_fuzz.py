@@ -13,10 +13,13 @@ import random
 import time
 from pathlib import Path
 
+import pytest
 import yaml
 
 from uavguide.cli.main import main
 from uavguide.mission.loader import list_shipped_missions, shipped_mission_path
+
+pytestmark = pytest.mark.slow          # 520 hostile files, each through uavguide sim
 
 SEED = 20261215
 N_CASES = 520
