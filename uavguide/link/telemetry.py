@@ -212,6 +212,9 @@ class _PositionTrack:
         return reason
 
 
+VD_PREDICT_MAX_S = 0.3      # the climb rate follows the pitch rate over at most this (s)
+
+
 def propagate_state(position: tuple, attitude: tuple, wind_ned_m_s: tuple, dt_position_s: float,
                     dt_attitude_s: float) -> tuple[float, ...]:
     """Move one position sample ``(n, e, d, v_n, v_e, v_d)`` (m, m/s, NED) by ``dt_position_s``
@@ -228,7 +231,8 @@ def propagate_state(position: tuple, attitude: tuple, wind_ned_m_s: tuple, dt_po
       Sign: down is positive, so v_d falls by |v_air,h| theta_dot dt. This is what a pitch
       command has already started and the climb rate does not show yet; without it a
       prediction over a 200 ms round trip leaves the altitude loop its delay
-      (docs: README, "Link latency").
+      (docs: README, "Link latency").  Over at most ``VD_PREDICT_MAX_S`` (a 0.3 s gap: the
+      round trip plus a sample's age); beyond that the climb rate is held.
     """
     n, e, d, vn, ve, vd = position
     r, p, y, wr, wp, wy = attitude
@@ -252,9 +256,12 @@ def propagate_state(position: tuple, attitude: tuple, wind_ned_m_s: tuple, dt_po
         vn, ve = wind_ned_m_s[0] + an * cw - ae * sw, wind_ned_m_s[1] + ae * cw + an * sw
     else:
         n, e = n + vn * dtp, e + ve * dtp
+    # the angle of attack holds only over a short gap: the pitch rate moves the climb rate for
+    # at most VD_PREDICT_MAX_S, then the climb rate is held (a stale sample cannot run away)
     vd_rate = -math.hypot(an, ae) * p_dot          # d(v_down)/dt, m/s^2
-    d += vd * dtp + 0.5 * vd_rate * dtp * dtp
-    vd += vd_rate * dtp
+    tv = min(max(dtp, 0.0), VD_PREDICT_MAX_S)
+    d += vd * dtp + vd_rate * tv * (dtp - 0.5 * tv)
+    vd += vd_rate * tv
     return n, e, d, vn, ve, vd, r, p, y
 
 
