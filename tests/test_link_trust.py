@@ -516,9 +516,10 @@ def test_a_flood_is_logged_at_a_bounded_rate_and_guidance_goes_on(mission, vehic
                 v.send_raw(flood)
             sent += 200
         flood_s = time.monotonic() - t0
-        # guidance went on *during* the flood: 60 targets a second unloaded; at least a quarter
+        # guidance went on *during* the flood: 60 targets a second on a quiet machine, 10 beside
+        # two busy loops and another test run (scripts/stress_tests.py); a stalled daemon sends none
         during = [t for t in v.targets[n:] if t0 <= t <= t0 + flood_s]
-        assert len(during) >= 15, f"guidance stalled under the flood ({len(during)} targets in {flood_s:.1f} s)"
+        assert len(during) >= 5, f"guidance stalled under the flood ({len(during)} targets in {flood_s:.1f} s)"
         assert _until(lambda: len(v.targets) - n > 40, 3.0), "guidance did not go on after the flood"
     finally:
         d.join()
