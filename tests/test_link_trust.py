@@ -525,7 +525,9 @@ def test_a_flood_is_logged_at_a_bounded_rate_and_guidance_goes_on(mission, vehic
         d.join()
     received = comp.msgs_in_by_type.get("SCALED_PRESSURE", 0)
     unlogged = comp.mavlink_in_unlogged.get("SCALED_PRESSURE", 0)
-    assert received > 5000 and unlogged > 0
+    # a flood beyond the log's bucket (a burst of 500 and 250 a second): more than 5,000 in the
+    # second on a quiet machine, 4,103 beside two busy loops and a CI run
+    assert received > 2 * (RAW_LOG_BURST + RAW_LOG_PER_TYPE_HZ * (flood_s + 1.0)) and unlogged > 0
     rows = read_flight_log(tmp_path / "flight.mcap").run("main").channels["mavlink_in"]
     logged = sum(1 for t in rows["type"] if t == "SCALED_PRESSURE")
     assert logged + unlogged == received
@@ -545,7 +547,7 @@ def test_the_lead_follows_the_measured_round_trip_and_forged_timesyncs_move_noth
             return getattr(self.law, name)
 
         def step(self, st):
-            self.seen.append((self.comp._last_cycle[1], self.comp._t0_vehicle, st))
+            self.seen.append((self.comp._last_cycle[1], self.comp._t0_vehicle, self.comp.lead_s, st))
             return self.law.step(st)
 
     v, url = vehicle()
@@ -554,12 +556,16 @@ def test_the_lead_follows_the_measured_round_trip_and_forged_timesyncs_move_noth
     d = Daemon(comp := _companion(mission, url, law=spy))
     spy.comp = comp
     try:
-        # TIMESYNC once a second, median of the newest 7: settled after a few answers
-        assert _until(lambda: abs(d.comp.lead_s - 0.15) < 0.03, 12.0), d.comp.lead_s
+        # TIMESYNC once a second, median of the newest 7: settled after a few answers. The
+        # round trip is the 0.15 s hold plus both ends' scheduling (the fake polls every 20 ms):
+        # within 0.03 s of 0.15 s on a quiet machine, 0.19 s beside two busy loops and a CI run
+        assert _until(lambda: 0.14 < d.comp.lead_s < 0.23, 12.0), d.comp.lead_s
+        assert _until(lambda: len(d.comp._rtts) >= 3, 6.0)
+        lead_before = d.comp.lead_s
         # the state is stamped one lead after its cycle, and is where the vehicle is then:
         # the fake flies east at 11.5 m/s from -50 m at vehicle time 0
-        t_cycle, t0, st = spy.seen[-1]
-        assert st.t_s - t_cycle == pytest.approx(d.comp.lead_s, abs=0.01)
+        t_cycle, t0, lead, st = spy.seen[-1]
+        assert lead > 0.14 and st.t_s - t_cycle == pytest.approx(lead, abs=1e-9)
         assert st.east_m == pytest.approx(-50.0 + 11.5 * (t0 + st.t_s), abs=0.1)
         for k in range(10):       # answers that would say the round trip is 0.45 s
             ts1 = time.monotonic_ns() - 450_000_000 - k
@@ -567,7 +573,8 @@ def test_the_lead_follows_the_measured_round_trip_and_forged_timesyncs_move_noth
             time.sleep(0.02)
         assert _until(lambda: d.comp.decoder.counters.get("timesync_not_ours", 0) >= 10, 3.0)
         time.sleep(1.5)
-        assert abs(d.comp.lead_s - 0.15) < 0.03 and abs(2 * d.comp.latency_s - 0.15) < 0.03
+        # forged answers would have said 0.45 s: the lead stays what the real round trips say
+        assert abs(d.comp.lead_s - lead_before) < 0.03 and 0.14 < 2 * d.comp.latency_s < 0.23
     finally:
         d.join()
 
