@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import os
+import subprocess
 import threading
 import time
 from types import SimpleNamespace
@@ -56,3 +57,13 @@ class DaemonRunner:
         self.thread.join(25.0)
         assert not self.thread.is_alive()
         assert self.error is None, self.error
+
+
+def stop_process(proc: subprocess.Popen, timeout_s: float) -> None:
+    """Terminate a process a test started; kill it if it does not end within ``timeout_s``."""
+    proc.terminate()
+    try:
+        proc.wait(timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(timeout_s)

@@ -14,6 +14,7 @@ import subprocess
 import sys
 
 import pytest
+from linkkit import stop_process
 
 from uavguide.link.daemon import free_udp_port
 from uavguide.mission.loader import list_shipped_missions
@@ -83,9 +84,4 @@ def test_sitl_process_and_fly_connect(tmp_path):
         s = json.loads((out / "summary.json").read_text())
         assert s["status"] == "completed" and s["link"]["commands_sent"] > 0.8 * 60 * 15
     finally:
-        vehicle.terminate()
-        try:
-            vehicle.wait(10)
-        except subprocess.TimeoutExpired:
-            vehicle.kill()
-            vehicle.wait(10)
+        stop_process(vehicle, 10)

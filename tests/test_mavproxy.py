@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 import pytest
+from linkkit import stop_process
 
 from uavguide.link.daemon import Companion, free_udp_port
 from uavguide.link.sitl import SitlVehicle
@@ -52,12 +53,7 @@ def test_mavproxy_sees_the_vehicle_changes_mode_and_forwards_for_the_daemon(tmp_
         assert s["commands_sent"] > 200
         assert veh.stats().get("targets_accepted", 0) > 200
     finally:
-        gcs.terminate()
-        try:
-            gcs.wait(5)
-        except subprocess.TimeoutExpired:
-            gcs.kill()
-            gcs.wait(5)
+        stop_process(gcs, 5)
         stop.set()
         th.join(5.0)
         veh.close()
