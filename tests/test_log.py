@@ -7,6 +7,7 @@ import json
 import math
 
 import numpy as np
+import pymap3d
 import pytest
 from mcap.reader import make_reader
 
@@ -197,10 +198,24 @@ def test_location_fix_near_home():
     assert first["latitude"] - HOME["lat_deg"] == pytest.approx(100.0 / 111_250.0, rel=0.01)
     assert first["longitude"] == pytest.approx(HOME["lon_deg"], abs=1e-9)
     assert first["altitude"] == pytest.approx(HOME["alt_msl_m"], abs=0.01)
+    # every fix is its own state row, placed on the WGS-84 ellipsoid: pymap3d's inverse takes
+    # each fix back to the row's north/east/down (up to 13 km from home in this random flight;
+    # measured 6e-9 m, bound 1e-6 m)
+    by_run: dict[str, list] = {}
     for _, fix, m in fixes:
         assert m.log_time == fix["timestamp"]["sec"] * 1_000_000_000 + fix["timestamp"]["nsec"]
-        assert abs(fix["latitude"] - HOME["lat_deg"]) < 1.0
-        assert abs(fix["longitude"] - HOME["lon_deg"]) < 1.0
+        by_run.setdefault(fix["frame_id"], []).append(fix)
+    assert sorted(by_run) == sorted(r.name for r in flight.runs)
+    for run in flight.runs:
+        st = run.channels["state"]
+        got = sorted(by_run[run.name], key=lambda f: (f["timestamp"]["sec"], f["timestamp"]["nsec"]))
+        assert [f["timestamp"]["sec"] + f["timestamp"]["nsec"] * 1e-9 for f in got] == \
+            pytest.approx(st["t_s"].tolist(), abs=1e-9)
+        n, e, d = pymap3d.geodetic2ned(np.array([f["latitude"] for f in got]),
+                                       np.array([f["longitude"] for f in got]),
+                                       np.array([f["altitude"] for f in got]),
+                                       HOME["lat_deg"], HOME["lon_deg"], HOME["alt_msl_m"])
+        assert np.max(np.abs(np.stack([n - st["north_m"], e - st["east_m"], d - st["down_m"]]))) < 1e-6
 
 
 def test_meta_topic_present_and_reader_ignores_foreign_topics():

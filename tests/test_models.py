@@ -20,18 +20,37 @@ def reduced(**kw):
                              heading_rad=0.0, airspeed_m_s=11.5)
 
 
+def _second_order_step(t, wn, zeta):
+    """Unit step response of x'' + 2 zeta wn x' + wn^2 x = wn^2 (underdamped, zeta < 1)."""
+    wd = wn * math.sqrt(1.0 - zeta ** 2)
+    return 1.0 - math.exp(-zeta * wn * t) * (math.cos(wd * t) + zeta * wn / wd * math.sin(wd * t))
+
+
 def test_roll_step_response():
+    """The roll loop p_dot = kp (phi_c - phi) - kd p is the second-order system of
+    wn = sqrt(kp), zeta = kd / (2 wn): its 90 % rise time and overshoot are closed forms
+    (the 30 deg step stays below the roll-rate limit, so the loop is linear throughout)."""
     m = reduced()
-    peak, t90, t = 0.0, None, 0.0
+    wn = math.sqrt(m.p.roll_kp)
+    zeta = m.p.roll_kd / (2.0 * wn)
+    lo, hi = 0.0, 2.0                                  # bisect the closed form for its 90 % time
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _second_order_step(mid, wn, zeta) < 0.9 else (lo, mid)
+    t90_exact = hi                                     # 0.5694 s for wn 6, zeta 0.9
+    overshoot = math.exp(-math.pi * zeta / math.sqrt(1.0 - zeta ** 2))   # 0.152 %
+    peak, t90, t, max_rate = 0.0, None, 0.0, 0.0
     for _ in range(600):
         m.step(cmd(30.0), 1 / 240)
         t += 1 / 240
         peak = max(peak, m.x[4])
+        max_rate = max(max_rate, abs(m.x[5]))
         if t90 is None and m.x[4] >= 0.9 * math.radians(30):
             t90 = t
-    assert 0.3 < t90 < 0.8
-    assert peak < math.radians(30) * 1.05
-    assert m.state().roll_rad == pytest.approx(math.radians(30), rel=1e-3)
+    assert max_rate < m.p.roll_rate_limit_rad_s                      # linear: the closed form applies
+    assert t90 == pytest.approx(t90_exact, abs=1 / 240 + 1e-9)       # measured 0.5708 s (one step)
+    assert peak == pytest.approx(math.radians(30) * (1 + overshoot), rel=2e-4)   # measured 30.0457 deg
+    assert m.state().roll_rad == pytest.approx(math.radians(30), rel=1e-4)
 
 
 def test_coordinated_turn_radius():
