@@ -47,7 +47,11 @@ def test_each_fault_is_named_never_commanded_on_and_ends_honestly(mission, tmp_p
         assert any(row.expected_reason in r for r in reasons), reasons
     bad = bad_commands(tmp_path / "flight.mcap", tmp_path / "truth.npy")
     assert bad == 0, f"{bad} targets sent on a state more than 10 m / 0.3 rad from the truth"
-    assert s["link"]["commands_sent"] > 100
+    # one target per 60 Hz cycle at most; at least 40 % of the cycles it should command: all but
+    # the longest fault window (10 s), or until 5 s before the fault for a flight the fault ends
+    # (measured beside a full test run: 1782-2343 of 2400 cycles; 744 link dies, 660 reboot)
+    commanding_s = FAULT_AT_S - 5.0 if row.expected_status in ("link_lost", "mode_changed") else DURATION_S - 10.0
+    assert 0.4 * 60.0 * commanding_s <= s["link"]["commands_sent"] <= 60.0 * DURATION_S + 1
     if row.expected_status == "link_lost":
         assert s["link"]["link_lost_at_s"] and FAULT_AT_S - 5.0 < s["link"]["link_lost_at_s"][-1] < DURATION_S
 

@@ -380,7 +380,7 @@ def test_loss_drops_that_share_both_ways(calm):
         counts = v.stats()["faults"]
     att = [s for s in stamps(c.of("ATTITUDE")) if s >= t0 * 1000 + 500]
     clean = (max(att) - min(att)) // 50 + 1               # what a clean link delivers in that span
-    assert clean > 450
+    assert clean >= 590                     # 30 s listened at 20 Hz, 0.5 s skipped (measured 708: 35 s in all)
     assert binomial_ok(len(set(att)), clean, 0.7), (len(set(att)), clean)
     assert binomial_ok(got_in, 300, 0.7), got_in
     assert counts["loss:30%"] > 0.2 * (clean + 300)
@@ -434,7 +434,7 @@ def test_reorder_makes_time_go_backwards_without_losing_anything(calm):
         counts = v.stats()["faults"]
     s = [ms for ms in stamps(c.of("ATTITUDE")) if ms >= t0 * 1000 + 200]
     back = sum(1 for a, b in zip(s, s[1:]) if b < a)
-    assert back > 20
+    assert back >= 40                       # measured 84 of 395 (a held ATTITUDE inverts when an ATTITUDE follows)
     assert len(set(s)) == len(s) and (max(s) - min(s)) // 50 + 1 - len(s) <= 1      # complete, no copies
     assert counts["reorder:30%"] >= back
 
@@ -482,7 +482,7 @@ def test_gps_glitch_jumps_the_position_not_the_velocity(calm):
     by_ms = {r.msg.time_boot_ms: r.msg for r in lpn}
     both = [(by_ms[r.msg.time_boot_ms], r.msg) for r in c.of("GLOBAL_POSITION_INT") if r.msg.time_boot_ms in by_ms]
     inside = [(lp, gp) for lp, gp in both if 8000 <= lp.time_boot_ms < 12000]
-    assert len(inside) > 30
+    assert len(inside) >= 38                # 4 s at 10 Hz: measured 40
     for lp, gp in inside:
         lat, lon, alt = v._geodetic(lp.x, lp.y, lp.z)
         assert abs(gp.lat - lat) <= 2 and abs(gp.lon - lon) <= 2 and abs(gp.relative_alt + lp.z * 1000) <= 2
@@ -508,11 +508,11 @@ def test_gps_drift_grows_at_the_rate(calm):
         e += (a.vy + b.vy) / 2 * dt
         drift.append(((b.time_boot_ms - 8000) / 1000.0, b.x - lpn[i0].x - n, b.y - lpn[i0].y - e))
         assert abs(b.vy - a.vy) < 1.0 and abs(b.vx - a.vx) < 1.0        # velocity untouched
-    assert len(drift) > 60
+    assert len(drift) >= 76                 # 4 s at 20 Hz: measured 80
     ts = [d[0] for d in drift]
     slope_e = statistics.linear_regression(ts, [d[2] for d in drift]).slope
     slope_n = statistics.linear_regression(ts, [d[1] for d in drift]).slope
-    assert abs(slope_e - 30.0) < 1.5 and abs(slope_n) < 1.5, (slope_n, slope_e)
+    assert abs(slope_e - 30.0) < 0.1 and abs(slope_n) < 0.1, (slope_n, slope_e)     # measured 29.99995, 1.4e-4
     assert abs(drift[-1][2] - 30.0 * drift[-1][0]) < 4.0
 
 
@@ -526,7 +526,7 @@ def test_frozen_attitude_repeats_while_time_advances(calm):
     inside = [m for m in att if 8000 <= m.time_boot_ms < 11000]
     before = [m for m in att if 5000 <= m.time_boot_ms < 8000]
     after = [m for m in att if m.time_boot_ms >= 11000]
-    assert len(inside) > 50 and before and after
+    assert len(inside) >= 58 and before and after          # 3 s at 20 Hz: measured 60
     assert len({(m.roll, m.pitch, m.yaw, m.rollspeed, m.yawspeed) for m in inside}) == 1
     t = [m.time_boot_ms for m in inside]
     assert t == sorted(t) and t[-1] - t[0] > 2800
