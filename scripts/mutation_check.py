@@ -106,7 +106,7 @@ METRICS = "uavguide/metrics.py"
 DAEMON, TELEM, PROTO, CONN = "uavguide/link/daemon.py", "uavguide/link/telemetry.py", "uavguide/link/protocol.py", \
     "uavguide/link/connection.py"
 MCAP = "uavguide/log/mcap_log.py"
-SCHEMA, CHECKS, BUILD = "uavguide/mission/schema.py", "uavguide/mission/checks.py", "uavguide/sim/build.py"
+SCHEMA, CHECKS, BUILD = "uavguide/mission/schema.py", "uavguide/mission/checks.py", "uavguide/laws/hgvf.py"
 
 MUTATIONS: tuple[Mutation, ...] = (
     # ------------------------------------------------------------------------- guidance
@@ -310,6 +310,27 @@ MUTATIONS: tuple[Mutation, ...] = (
        (T + "test_hgvf.py::test_a_missions_primitives_join_end_to_start",
         T + "test_scenarios3d.py::test_holding_pattern_radius_and_bank_from_closed_forms"),
        "primitives_for: every helix of a mission is built 20 m north of its centre"),
+    _m("l1-gain-half", "guidance", "uavguide/guidance/l1.py",
+       "return 4.0 * damping * damping * ground_speed_m_s", "return 2.0 * damping * damping * ground_speed_m_s",
+       (T + "test_l1.py::test_the_l1_distance_and_the_lateral_acceleration_are_parks",
+        T + "test_l1.py::test_on_a_line_the_closed_loop_has_the_period_and_damping_asked_for"),
+       "L1: K_L1 = 2 zeta^2 instead of 4 zeta^2 (the loop's period and damping no longer the parameters)"),
+    _m("l1-loiter-sense-dropped", "guidance", "uavguide/guidance/l1.py",
+       "a_circ = lo.sense * (a_pd + a_ctr)", "a_circ = (a_pd + a_ctr)",
+       T + "test_l1.py::test_on_the_loiter_circle_the_command_is_the_centripetal_acceleration",
+       "L1 loiter: every circle flown clockwise whatever its direction"),
+    _m("laws-default-k_n-at-one-radius", "mission", "uavguide/laws/gvf.py",
+       "d0 = APPROACH_TURN_RADII * af.airspeed_m_s ** 2", "d0 = 1.0 * af.airspeed_m_s ** 2",
+       T + "test_laws.py::test_gvf_k_n_left_out_points_the_field_45_degrees_in_at_four_turn_radii",
+       "default k_n: the field meets the path at 45 degrees one turn radius away, not four"),
+    _m("laws-outer-tail-drops-trim-alpha", "guidance", CMDS,
+       "flight_path_rad + cfg.pitch_offset_rad, flight_path_rad,", "flight_path_rad, flight_path_rad,",
+       T + "test_laws.py::test_the_outer_loop_tail_is_the_coordinated_turn",
+       "attitude_command: the trim angle of attack is not added to the pitch target"),
+    _m("laws-meta-unresolved", "log", "uavguide/laws/__init__.py",
+       "    return mission.guidance.log_meta()", "    return type(mission.guidance)(law=mission.guidance.law).log_meta()",
+       T + "test_laws.py::test_the_law_name_alone_flies_with_working_defaults",
+       "log metadata: the law's gains as defaults, not as flown"),
     _m("mission-roll-limit-not-converted", "mission", SCHEMA,
        "return math.radians(self.roll_limit_deg)", "return self.roll_limit_deg",
        T + "test_mission.py::test_radians_properties",

@@ -304,7 +304,9 @@ def test_pilot_mode_change_stops_and_never_retakes(mission, fake):
 
 
 def test_broken_law_is_not_sent(mission, fake):
-    class NanLaw:
+    from uavguide.guidance.base import GuidanceLaw
+
+    class NanLaw(GuidanceLaw):
         def step(self, st):
             cmd = AttitudeCommand(st.t_s, float("nan"), 0.0, 0.0, None, 11.5, 0.0)
             return GuidanceOutput(cmd, GuidanceDiagnostics(0.0, 0.0, 0.0, 0.0, 0.0))

@@ -462,7 +462,7 @@ def test_a_missions_primitives_join_end_to_start(name):
     """The primitives a mission is flown on form one continuous path: each starts where the
     previous one ends (and a closed path's last returns to its first), measured 0 m today."""
     from uavguide.mission.loader import load_mission
-    from uavguide.sim.build import primitives_for
+    from uavguide.laws.hgvf import primitives_for
 
     m = load_mission(name)
     prims, closed, loop_start = primitives_for(m, next(iter(m.initial_states_map().values())))

@@ -180,8 +180,13 @@ def test_a_position_drifting_away_from_its_velocity_is_rejected():
         ok = d.feed(_lpos(ms, y=11.5 * t + 30.0 * (t - 3.0)), t)
         if not ok and first is None:
             first = t
-    assert first is not None and first - 3.0 < 1.0          # caught within a second (25 m gate)
-    assert d.counters["implausible_position_drift"] > 100
+    # the dead-reckoned track follows accepted positions with time constant tau, so its residual
+    # grows as r(t) = 30 tau (1 - exp(-t / tau)) and passes the gate at -tau ln(1 - gate / (30 tau)):
+    # 0.274 s, caught at the next 50 Hz sample (measured 3.28 s)
+    t_gate = -T.DR_TIME_CONSTANT_S * math.log(1.0 - T.DR_GATE_M / (30.0 * T.DR_TIME_CONSTANT_S))
+    assert first is not None and 0.0 <= first - 3.0 - t_gate <= 0.02 + 1e-9, first
+    # and every later sample stays rejected (measured 136 of 150, all from the first)
+    assert d.counters["implausible_position_drift"] == round((5.98 - first) * 50) + 1
     assert d.state_at(5.98) is None and d.last_implausible[1] == "implausible_position_drift"
     assert d.counters.get("position_reanchored", 0) == 0     # a drift is never adopted
 
@@ -537,7 +542,7 @@ def test_a_flood_is_logged_at_a_bounded_rate_and_guidance_goes_on(mission, vehic
 def test_the_lead_follows_the_measured_round_trip_and_forged_timesyncs_move_nothing(mission, vehicle):
     """The state is predicted one round trip ahead (what TIMESYNC measures); an answer to a
     request the daemon never sent - forged, or replayed - is refused and counted."""
-    from uavguide.sim.build import build_law
+    from uavguide.laws import build_law
 
     class Spy:       # the law, recording what it was given and the cycle it was given in
         def __init__(self, law):

@@ -18,7 +18,7 @@ from uavguide.guidance.base import law_geometry_ned
 from uavguide.mission.loader import load_mission
 from uavguide.paths.primitives3d import Line3D
 from uavguide.paths.spec import path_from_spec
-from uavguide.sim.build import build_law
+from uavguide.laws import build_law
 
 AIRSPEED_M_S = 11.5
 SPANS_S = (60, 300, 1200)

@@ -213,7 +213,26 @@ def test_negative_airspeed():
 
 
 def test_missing_required_field():
-    assert _only(_replace("k_n: 0.02, ", "")) == "m.yaml: guidance.k_n: field required"
+    assert _only(_replace("sim: {duration_s: 10}", "sim: {physics_rate_hz: 240}")) == \
+        "m.yaml: sim.duration_s: field required"
+
+
+def test_a_gain_of_another_law_is_named_with_the_law():
+    line = _only(_replace("guidance: {k_n: 0.02, k_delta: 1.0}", "guidance: {law: hgvf, k_n: 0.02}")
+                 .replace("path: {type: circle, radius_m: 80}",
+                          "path: {type: waypoints, waypoints_m: [[0, 0, 50], [400, 0, 50]]}"))
+    assert line.startswith("m.yaml: guidance.k_n: unknown field (allowed: "), line
+    assert "k_conv" in line and "k_circ" in line
+
+
+def test_an_unknown_law_lists_the_laws():
+    line = _only(_replace("guidance: {k_n: 0.02, k_delta: 1.0}", "guidance: {law: pid}"))
+    assert line == "m.yaml: guidance.law: unknown guidance law 'pid' (expected one of gvf, hgvf, l1, pgvf)", line
+
+
+def test_a_law_on_a_path_it_cannot_fly_names_both():
+    line = _only(_replace("guidance: {k_n: 0.02, k_delta: 1.0}", "guidance: {law: pgvf}"))
+    assert line == "m.yaml: path.type: law 'pgvf' flies path types parametric, not 'circle'", line
 
 
 def test_missing_path_parameter_has_no_tag_in_location():

@@ -17,7 +17,8 @@ import pytest
 
 from uavguide.link.telemetry import propagate_state
 from uavguide.mission.loader import load_mission
-from uavguide.sim.build import build_law, build_model
+from uavguide.laws import build_law
+from uavguide.sim.build import build_model
 
 AHEAD_STEPS = 12           # 0.2 s at 60 Hz: the round trip of a 100 ms link
 

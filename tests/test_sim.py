@@ -94,7 +94,7 @@ def test_altitude_and_airspeed_are_captured_and_held():
 @pytest.mark.parametrize("content, needle", [
     (GOOD.replace("type: circle", "type: spline"), "path.type"),
     (GOOD + "airframe: {airspeed_m_s: -3}\n", "airframe.airspeed_m_s"),
-    (GOOD.replace("k_n: 0.02, ", ""), "guidance.k_n"),
+    (GOOD.replace("k_n: 0.02, ", "k_n: -0.02, "), "guidance.k_n"),
     ("[unclosed\n", "YAML"),
 ])
 def test_cli_bad_mission_exits_2_and_flies_nothing(tmp_path, capsys, content, needle):

@@ -65,7 +65,7 @@ def time_mission_law_steps(mission, samples: int, seed: int = 0) -> np.ndarray:
     managers and virtual coordinates see realistic, not accumulated, state), at random
     states within 100 m of points of the path."""
     from uavguide.guidance.base import law_geometry_ned
-    from uavguide.sim.build import build_law
+    from uavguide.laws import build_law
 
     rng = np.random.default_rng(seed)
     law = build_law(mission, 0.04)
@@ -85,6 +85,60 @@ def time_mission_law_steps(mission, samples: int, seed: int = 0) -> np.ndarray:
     return out
 
 
+#: a path of each kind, for the registry's step times: every law flies those it supports
+REGISTRY_PATHS = {
+    "line": {"type": "line", "angle_deg": 45, "altitude_m": 50},
+    "circle": {"type": "circle", "radius_m": 80, "altitude_m": 50},
+    "sinusoid": {"type": "sinusoid", "amplitude_m": 50, "omega_rad_m": 0.0251, "altitude_m": 50},
+    "waypoints": {"type": "waypoints", "waypoints_m": [[0, 0, 50], [300, 0, 60], [300, 300, 60], [0, 300, 50]],
+                  "closed": True, "guidance_path": False},
+    "parametric": {"type": "parametric", "curve": {"type": "figure8_3d", "center_ned_m": [0, 0, -70],
+                                                   "half_length_m": 150, "half_width_m": 60}},
+}
+
+
+def time_registry_law_steps(law_name: str, path_spec: dict, samples: int, seed: int = 0) -> np.ndarray:
+    """Per-step wall time (us) of a registry law built with its defaults (``guidance: {law:
+    NAME}``) on ``path_spec``, at random states within 200 m of the origin, 4 m/s of wind."""
+    from uavguide.laws import build_law
+    from uavguide.mission.loader import mission_from_data
+
+    mission = mission_from_data({"name": "bench", "model": "reduced", "path": path_spec,
+                                 "initial_state": {"north_m": -150, "east_m": -20, "altitude_m": 50,
+                                                   "heading_deg": 0},
+                                 "guidance": {"law": law_name}, "sim": {"duration_s": 60}}, "bench")
+    rng = np.random.default_rng(seed)
+    out = np.empty(samples)
+    perf = time.perf_counter_ns
+    law = build_law(mission, 0.04)
+    for i in range(samples):
+        if i % 500 == 0:
+            law = build_law(mission, 0.04)
+        n, e = (float(v) for v in rng.uniform(-200, 200, 2))
+        h = float(rng.uniform(-math.pi, math.pi))
+        st = VehicleState(i / 60.0, n, e, -50.0, 11.5 * math.cos(h), 11.5 * math.sin(h) + 4.0, 0.0, 0.0, 0.05, h,
+                          0.0, 0.0, 0.0, 11.5, 0.0, 4.0, 0.0)
+        t0 = perf()
+        law.step(st)
+        out[i] = (perf() - t0) / 1000.0
+    return out
+
+
+def bench_registry(samples: int = 5000) -> None:
+    """Print p50/p99 step time of every law of the registry on each path kind it flies."""
+    from uavguide.laws import LAWS
+
+    print(f"\nevery law of the registry, with its default gains, {samples} random states "
+          f"(targets p99 <= {STEP_TARGET_P99_US:.0f} us 2-D, {STEP3D_TARGET_P99_US:.0f} us 3-D)")
+    print(f"{'law':<8} {'path':<12} {'p50 us':>8} {'p99 us':>8} {'max us':>9}")
+    for name, cfg in LAWS.items():
+        for kind, spec in REGISTRY_PATHS.items():
+            if spec["type"] in cfg.path_types:
+                us = time_registry_law_steps(name, spec, samples)
+                print(f"{name:<8} {kind:<12} {np.percentile(us, 50):8.2f} {np.percentile(us, 99):8.2f} "
+                      f"{us.max():9.1f}")
+
+
 def bench_steps(samples: int = 20000, sim_seconds: float = 300.0) -> int:
     print(f"GVF step time over {samples} random states (target p99 <= {STEP_TARGET_P99_US:.0f} us)")
     print(f"{'path':<14} {'p50 us':>8} {'p99 us':>8} {'max us':>9}")
@@ -101,6 +155,8 @@ def bench_steps(samples: int = 20000, sim_seconds: float = 300.0) -> int:
     for mission_name in ("hgvf_holding_jsbsim", "hgvf_helix_jsbsim", "pgvf_figure8_jsbsim", "pgvf_ellipse3d_jsbsim"):
         us = time_mission_law_steps(load_mission(mission_name), samples)
         print(f"{mission_name:<34} {np.percentile(us, 50):8.2f} {np.percentile(us, 99):8.2f} {us.max():9.1f}")
+
+    bench_registry(max(1000, samples // 4))
 
     print(f"\nsimulation real-time factor, {sim_seconds:.0f} s simulated, best of {RTF_REPEATS} "
           f"(targets: reduced >= {RTF_TARGET:.0f}x, JSBSim with autopilot and GVF >= "

@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass
 
 from uavguide.geometry.angles import clamp
+from uavguide.types import AttitudeCommand, VehicleState
 
 G_M_S2 = 9.80665  # standard gravity
 
@@ -114,3 +115,25 @@ def thrust_for_airspeed(cfg: OuterLoopConfig, airspeed_m_s: float) -> float | No
         return None
     ff = cfg.thrust_trim
     return clamp(ff + cfg.airspeed_gain * (cfg.airspeed_cmd_m_s - airspeed_m_s), 0.0, 1.0)
+
+
+def attitude_command(cfg: OuterLoopConfig, state: VehicleState, heading_rate_rad_s: float,
+                     flight_path_rad: float, flight_path_saturated: bool, *,
+                     turn_airspeed_m_s: float | None = None, roll_saturated: bool = False) -> AttitudeCommand:
+    """The command every law ends with: a heading rate (rad/s, positive clockwise seen from
+    above: turning right) and a flight-path angle (rad, positive climbing) in, the
+    autopilot's attitude target out.
+
+    * roll: the coordinated-turn bank for the heading rate at ``turn_airspeed_m_s`` (None: the
+      measured airspeed), limited to the roll limit (``roll_from_heading_rate``);
+      ``roll_saturated`` is also set when the law limited the rate itself before;
+    * pitch: the flight-path angle plus the trim angle of attack ``cfg.pitch_offset_rad``;
+    * thrust: ``thrust_for_airspeed`` (None when the autopilot holds the airspeed).
+    The heading rate is logged as the law gave it (the kinematic unicycle flies it directly).
+    """
+    va = state.airspeed_m_s if turn_airspeed_m_s is None else turn_airspeed_m_s
+    roll, sat = roll_from_heading_rate(heading_rate_rad_s, va, cfg.roll_limit_rad)
+    # positional, in field order (t_s, roll, pitch, gamma, thrust, airspeed, u, sat, sat): this runs every step
+    return AttitudeCommand(state.t_s, roll, flight_path_rad + cfg.pitch_offset_rad, flight_path_rad,
+                           thrust_for_airspeed(cfg, state.airspeed_m_s), cfg.airspeed_cmd_m_s, heading_rate_rad_s,
+                           sat or roll_saturated, flight_path_saturated)

@@ -145,17 +145,13 @@ def plot_track(flight: FlightLog, out_png) -> Path:
             ax.plot(pl[:, 1], pl[:, 0], color="k", lw=1.8,
                     label=f"path at t = {t_end:.1f} s" if i == 0 else None)
 
-        guidance = flight.meta.get("guidance")
-        if isinstance(guidance, dict) and guidance.get("law") == "gvf":
-            from uavguide.guidance.gvf import field_direction_ne
+        from uavguide.laws import law_from_meta
 
-            gn, ge = np.meshgrid(np.linspace(nmin, nmax, QUIVER_N),
-                                 np.linspace(emin, emax, QUIVER_N), indexing="ij")
-            kwargs = {}
-            if "psi_scale" in guidance:
-                kwargs["psi_scale"] = float(guidance["psi_scale"])
-            dn, de = field_direction_ne(path2d, float(guidance.get("k_n", 0.0)), gn, ge, t_end,
-                                        psi=str(guidance.get("psi", "identity")), **kwargs)
+        logged = law_from_meta(flight.meta.get("guidance"))
+        gn, ge = np.meshgrid(np.linspace(nmin, nmax, QUIVER_N), np.linspace(emin, emax, QUIVER_N), indexing="ij")
+        field = logged.field_ne(path2d, gn, ge, t_end) if logged is not None else None
+        if field is not None:
+            dn, de = field
             ax.quiver(ge, gn, de, dn, color="tab:gray", alpha=0.55, pivot="mid",
                       angles="xy", scale_units="xy",
                       scale=QUIVER_N / (0.6 * max(nmax - nmin, emax - emin)),

@@ -2,22 +2,44 @@
 
 from __future__ import annotations
 
-from typing import Protocol
+from collections.abc import Mapping
+from types import MappingProxyType
 
 from uavguide.types import GuidanceOutput, VehicleState
 
 
-class GuidanceLaw(Protocol):
+class GuidanceLaw:
     """A guidance law: maps the vehicle state at ``state.t_s`` to a command.
 
     Implementations hold parameters (and, if they must, explicit internal state
-    advanced only by ``step``); they never read a clock or do I/O.
+    advanced only by ``step``); they never read a clock or do I/O.  Every law derives
+    from this class and overrides ``step``; the optional parts below have defaults, so a
+    caller never asks whether a law has them:
+
+    * ``extra_channels`` / ``extra_values()``: log channels of the law's own (name ->
+      field names; the values of the last step, in that order).  Default: none.
+    * ``finished``: an open path has been flown to its end (the flight ends
+      ``completed``).  Default: never.
+    * ``segment_polylines(spacing_m, max_points)``: the path in 3-D, one (N, 3) NED
+      array per segment, for metrics and plots.  Default: None (the 2-D laws, whose
+      curve the metrics rebuild from the path spec).
     """
 
-    name: str
+    name: str = "?"
+    extra_channels: Mapping[str, tuple[str, ...]] = MappingProxyType({})
 
     def step(self, state: VehicleState) -> GuidanceOutput:
-        ...
+        raise NotImplementedError
+
+    def extra_values(self) -> dict[str, tuple[float, ...]]:
+        return {}
+
+    @property
+    def finished(self) -> bool:
+        return False
+
+    def segment_polylines(self, spacing_m: float, max_points: int) -> list | None:
+        return None
 
 
 def law_geometry_ned(law, max_points_per_segment: int = 2000, spacing_m: float = 1.0) -> list | None:
@@ -30,36 +52,15 @@ def law_geometry_ned(law, max_points_per_segment: int = 2000, spacing_m: float =
     repeated at the end), at most ``spacing_m`` apart unless a segment would then exceed
     ``max_points_per_segment`` points (the spacing grows to fit), rounded to 1e-6 m.  The
     cross-track metric interpolates them with local cubics (``uavguide.metrics``)."""
-    import math
-
     import numpy as np
 
-    def arc_m(seg):
-        return float(np.sum(np.linalg.norm(np.diff(np.asarray(seg, float), axis=0), axis=1)))
-
-    curve = getattr(law, "curve", None)
-    if hasattr(law, "segment_polylines"):
-        segs = law.segment_polylines(spacing_m)
-        longest = max((arc_m(s) for s in segs), default=0.0)
-        if max((len(s) for s in segs), default=0) > max_points_per_segment:
-            segs = law.segment_polylines(max(spacing_m, longest / (max_points_per_segment - 2)))
-    elif curve is not None and hasattr(curve, "sample") and hasattr(curve, "period_w"):
-        closed = curve.period_w is not None
-        probe = np.asarray(curve.sample(4096), float)
-        if closed:
-            probe = np.vstack([probe, probe[:1]])
-        chord = float(np.max(np.linalg.norm(np.diff(probe, axis=0), axis=1)))
-        n = int(min(max_points_per_segment - 1, max(8, math.ceil(chord * (len(probe) - 1) / spacing_m * 1.01))))
-        seg = np.asarray(curve.sample(n if closed else n + 1), float)
-        segs = [np.vstack([seg, seg[:1]]) if closed else seg]
-    elif hasattr(law, "polyline_ned"):
-        segs = [law.polyline_ned(spacing_m)]
-    else:
+    segs = law.segment_polylines(spacing_m, max_points_per_segment)
+    if segs is None:
         return None
     out = []
     for seg in segs:
         seg = np.asarray(seg, float)
-        if len(seg) > max_points_per_segment:             # only a law without segment_polylines
+        if len(seg) > max_points_per_segment:             # a law that did not keep to max_points
             seg = seg[np.unique(np.linspace(0, len(seg) - 1, max_points_per_segment).round().astype(int))]
         out.append(np.round(seg, 6).tolist())
     return out

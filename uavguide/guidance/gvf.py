@@ -82,10 +82,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uavguide.commands import G_M_S2, OuterLoopConfig, altitude_loop, roll_from_heading_rate, \
-    thrust_for_airspeed
+from uavguide.commands import G_M_S2, OuterLoopConfig, altitude_loop, attitude_command
+from uavguide.guidance.base import GuidanceLaw
 from uavguide.paths.spec import Path2D
-from uavguide.types import AttitudeCommand, GuidanceDiagnostics, GuidanceOutput, VehicleState
+from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
 
 SINGULAR_V = 1e-6            # |v| below this: grad phi is (numerically) zero
 MIN_REL_SPEED_M_S = 1e-3     # |r_dot| below this: relative course undefined
@@ -118,7 +118,7 @@ def _psi(gains: GvfGains, phi: float) -> tuple[float, float]:
     return s * math.atan(q), 1.0 / (1.0 + q * q)
 
 
-class GvfLaw:
+class GvfLaw(GuidanceLaw):
     """The seed's 2-D GVF with wind and a moving frame, plus the shared outer loops."""
 
     name = "gvf"
@@ -243,14 +243,9 @@ class GvfLaw:
             self._last_course = desired
             if u is None:                                    # eq. 18 ill-posed: excess wind
                 u = self._excess_wind_turn_rate(state)
-        out = self.outer
-        roll, roll_sat = roll_from_heading_rate(u, state.airspeed_m_s, out.roll_limit_rad)
         gamma, gamma_sat = self._altitude.step(state.t_s, self.path.altitude_m, -state.down_m,
                                                -state.v_down_m_s, state.airspeed_m_s)
-        # positional, in field order (t_s, roll, pitch, gamma, thrust, airspeed, u, sat, sat)
-        cmd = AttitudeCommand(state.t_s, roll, gamma + out.pitch_offset_rad, gamma,
-                              thrust_for_airspeed(out, state.airspeed_m_s), out.airspeed_cmd_m_s, u,
-                              roll_sat, gamma_sat)
+        cmd = attitude_command(self.outer, state, u, gamma, gamma_sat)
         # (tracking error, desired course, course rate u*, heading rate u, course error, singular)
         diag = GuidanceDiagnostics(e, math.remainder(desired, 2 * math.pi), u_star, u, delta, singular)
         return GuidanceOutput(cmd, diag)

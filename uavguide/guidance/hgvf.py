@@ -34,10 +34,11 @@ import math
 
 import numpy as np
 
-from uavguide.commands import G_M_S2, OuterLoopConfig, roll_from_heading_rate, thrust_for_airspeed
+from uavguide.commands import G_M_S2, OuterLoopConfig, attitude_command
 from uavguide.geometry.angles import clamp, wrap_pi
+from uavguide.guidance.base import GuidanceLaw
 from uavguide.paths.primitives3d import Helix3D
-from uavguide.types import AttitudeCommand, GuidanceDiagnostics, GuidanceOutput, VehicleState
+from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
 
 SINGULAR_F = 1e-9          # |F| (un-normalised) below this: field undefined
 MIN_SPEED_M_S = 1e-3       # ground speed below this: course undefined, use the heading
@@ -180,7 +181,7 @@ class PathManager:
         return True
 
 
-class HgvfLaw:
+class HgvfLaw(GuidanceLaw):
     """The HGVF path-following law over a sequence of primitives (see the module docstring).
 
     ``airspeed_m_s``: the airspeed used in the turn conversions (None: the measured
@@ -272,14 +273,9 @@ class HgvfLaw:
             raw_rate = heading_rate
             heading_rate = clamp(heading_rate, -rate_lim, rate_lim)
             rate_clamped = heading_rate != raw_rate
-        roll, roll_sat = roll_from_heading_rate(heading_rate, va, out.roll_limit_rad)
-        roll_sat = roll_sat or rate_clamped      # the clamp above is the roll limit: report it
-
-        cmd = AttitudeCommand(
-            t_s=state.t_s, roll_rad=roll, pitch_rad=gamma_c + out.pitch_offset_rad,
-            flight_path_rad=gamma_c, thrust=thrust_for_airspeed(out, state.airspeed_m_s),
-            airspeed_cmd_m_s=out.airspeed_cmd_m_s, heading_rate_cmd_rad_s=heading_rate,
-            roll_saturated=roll_sat, pitch_saturated=gamma_c != gamma_raw)
+        # the clamp above is the roll limit: report it as roll saturation
+        cmd = attitude_command(out, state, heading_rate, gamma_c, gamma_c != gamma_raw, turn_airspeed_m_s=va,
+                               roll_saturated=rate_clamped)
         # course error reported as actual minus desired (the sign GvfLaw uses for delta)
         diag = GuidanceDiagnostics(
             tracking_error=err, desired_course_rad=wrap_pi(chi_c), course_rate_cmd_rad_s=course_rate,
@@ -291,9 +287,15 @@ class HgvfLaw:
         """The ``extra_channels`` values of the last step."""
         return {"hgvf": self._last_extra}
 
-    def segment_polylines(self, spacing_m: float = 1.0) -> list[np.ndarray]:
-        """Each primitive sampled, (N_i, 3) NED metres."""
-        return [p.sample(spacing_m) for p in self.primitives]
+    def segment_polylines(self, spacing_m: float = 1.0, max_points: int | None = None) -> list[np.ndarray]:
+        """Each primitive sampled uniformly in arc length, (N_i, 3) NED metres, at most
+        ``spacing_m`` apart; when a segment would then have more than ``max_points`` points,
+        the spacing grows to fit the longest."""
+        segs = [p.sample(spacing_m) for p in self.primitives]
+        if max_points is not None and max((len(s) for s in segs), default=0) > max_points:
+            longest = max(float(np.sum(np.linalg.norm(np.diff(s, axis=0), axis=1))) for s in segs)
+            segs = [p.sample(max(spacing_m, longest / (max_points - 2))) for p in self.primitives]
+        return segs
 
     def polyline_ned(self, spacing_m: float = 1.0) -> np.ndarray:
         """All primitives sampled in order, (N, 3) NED metres (shared joints not repeated)."""

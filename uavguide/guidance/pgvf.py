@@ -112,10 +112,11 @@ from typing import Sequence
 
 import numpy as np
 
-from uavguide.commands import OuterLoopConfig, roll_from_heading_rate, thrust_for_airspeed
+from uavguide.commands import OuterLoopConfig, attitude_command
 from uavguide.geometry.angles import clamp
+from uavguide.guidance.base import GuidanceLaw
 from uavguide.paths.parametric3d import ParametricCurve3D
-from uavguide.types import AttitudeCommand, GuidanceDiagnostics, GuidanceOutput, VehicleState
+from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
 
 PAPER_L = 0.1
 PAPER_BETA = 0.01
@@ -146,7 +147,7 @@ def field4(curve: ParametricCurve3D, x_ned_m, w: float, L: float, beta: float, k
     return np.array(out)
 
 
-class ParametricGvfLaw:
+class ParametricGvfLaw(GuidanceLaw):
     """Yao et al.'s singularity-free GVF on a parametric 3-D curve, with the shared outer loops."""
 
     name = "pgvf"
@@ -239,11 +240,7 @@ class ParametricGvfLaw:
         climb = -vg * chi[2] / h            # chi_3 is the down component (NED)
         gamma_raw = math.atan2(climb, max(vg, 1e-3))
         gamma = clamp(gamma_raw, -out.flight_path_limit_rad, out.flight_path_limit_rad)
-        roll, roll_sat = roll_from_heading_rate(u, state.airspeed_m_s, out.roll_limit_rad)
-        cmd = AttitudeCommand(
-            t_s=state.t_s, roll_rad=roll, pitch_rad=gamma + out.pitch_offset_rad, flight_path_rad=gamma,
-            thrust=thrust_for_airspeed(out, state.airspeed_m_s), airspeed_cmd_m_s=out.airspeed_cmd_m_s,
-            heading_rate_cmd_rad_s=u, roll_saturated=roll_sat, pitch_saturated=gamma != gamma_raw)
+        cmd = attitude_command(out, state, u, gamma, gamma != gamma_raw)
         diag = GuidanceDiagnostics(
             tracking_error=math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]),
             desired_course_rad=math.remainder(desired, 2.0 * math.pi), course_rate_cmd_rad_s=u_star,
@@ -255,6 +252,20 @@ class ParametricGvfLaw:
         """The ``extra_channels`` values of the last step: (w, target N, E, D)."""
         n, e, d = self._target
         return {"pgvf": (math.nan if self.w is None else self.w, n, e, d)}
+
+    def segment_polylines(self, spacing_m: float = 1.0, max_points: int = 2000) -> list[np.ndarray]:
+        """The curve as one segment, sampled uniformly in its parameter (exact points of the
+        curve), at most about ``spacing_m`` apart and at most ``max_points`` points; a closed
+        curve's first point is repeated at the end."""
+        curve = self.curve
+        closed = curve.period_w is not None
+        probe = np.asarray(curve.sample(4096), float)
+        if closed:
+            probe = np.vstack([probe, probe[:1]])
+        chord = float(np.max(np.linalg.norm(np.diff(probe, axis=0), axis=1)))
+        n = int(min(max_points - 1, max(8, math.ceil(chord * (len(probe) - 1) / spacing_m * 1.01))))
+        seg = np.asarray(curve.sample(n if closed else n + 1), float)
+        return [np.vstack([seg, seg[:1]]) if closed else seg]
 
     def polyline_ned(self, spacing_m: float = 1.0) -> np.ndarray:
         """(N, 3) points along one period of the curve (or its w_range), ~``spacing_m`` apart

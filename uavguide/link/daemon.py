@@ -113,7 +113,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from uavguide.guidance.base import law_geometry_ned
+from uavguide.guidance.base import GuidanceLaw, law_geometry_ned
+from uavguide.laws import guidance_meta
 from uavguide.link import protocol as P
 from uavguide.errors import LogError, UavguideError
 from uavguide.link.connection import (LinkError, install_source_filter, open_connection, refused_unsigned_source,
@@ -221,8 +222,8 @@ def lead_setting(lead: str | float) -> str | float:
 class Companion:
     """The guidance daemon for one mission on one vehicle (see the module docstring).
 
-    ``law``: a law object with ``step(state) -> GuidanceOutput`` (default
-    ``build_law(mission, pitch_offset_rad)``).  ``limits``: :class:`protocol.CommandLimits`
+    ``law``: a :class:`uavguide.guidance.base.GuidanceLaw` (default
+    ``uavguide.laws.build_law(mission, pitch_offset_rad)``).  ``limits``: :class:`protocol.CommandLimits`
     (default: the airframe's roll limit, pitch within +-25 deg).  ``console``: where
     status lines go (default print; None for silence).
     """
@@ -232,12 +233,12 @@ class Companion:
                  signing_key: bytes | None = None, pitch_offset_rad: float = DEFAULT_PITCH_OFFSET_RAD,
                  geofence_radius_m: float | None = None,
                  geofence_alt_band_m: tuple[float, float] | None = None,
-                 limits: P.CommandLimits | None = None, law=None, connect_timeout_s: float = 30.0,
+                 limits: P.CommandLimits | None = None, law: GuidanceLaw | None = None, connect_timeout_s: float = 30.0,
                  source_system: int = 1, console: Callable[[str], None] | None = print,
                  log_mavlink_in: bool = True, write_outputs: bool = True,
                  target_system: int | None = None, target_component: int = P.MAV_COMP_ID_AUTOPILOT1,
                  lead: str | float = "auto"):
-        from uavguide.sim.build import build_law
+        from uavguide.laws import build_law
 
         self.mission = mission
         self.url = connect
@@ -886,8 +887,7 @@ class Companion:
             "limits": {"roll_limit_rad": self.limits.roll_limit_rad,
                        "pitch_min_rad": self.limits.pitch_min_rad, "pitch_max_rad": self.limits.pitch_max_rad,
                        "flight_path_limit_rad": m.airframe.flight_path_limit_rad},
-            "guidance": {"law": m.guidance.law, "k_n": m.guidance.k_n, "k_delta": m.guidance.k_delta,
-                         "psi": m.guidance.psi, "psi_scale": m.guidance.psi_scale},
+            "guidance": guidance_meta(m),          # the law's model: every gain, defaults filled in
             "link": {"url": self.url, "profile": self.profile.value, "take_control": self.take_control,
                      "signed": self.signing_key is not None, "pitch_offset_rad": self.pitch_offset_rad,
                      "geofence_radius_m": self.geofence_radius_m,

@@ -92,7 +92,8 @@ from uavguide.link import protocol as P
 from uavguide.link.connection import load_signing_key, open_connection
 from uavguide.link.faults import FaultShim, FaultSpecError, parse_faults
 from uavguide.paths.spec import path_from_spec
-from uavguide.sim.build import build_model, outer_loop_config
+from uavguide.laws import outer_loop_config
+from uavguide.sim.build import build_model
 from uavguide.types import AttitudeCommand, VehicleState
 
 # ---- message ids the vehicle sends or handles --------------------------------------------

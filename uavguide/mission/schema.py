@@ -35,10 +35,11 @@ import re
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, StringConstraints, ValidationInfo, field_validator,
+from pydantic import (AfterValidator, Field, StringConstraints, ValidationInfo, field_validator,
                       model_validator)
 
 from uavguide.errors import PathError
+from uavguide.laws import LAWS, GuidanceConfig
 
 __all__ = [
     "Airframe", "CassiniPath", "CirclePath", "EllipsePath", "ExpressionPath", "FieldProblems",
@@ -48,34 +49,12 @@ __all__ = [
 
 # --------------------------------------------------------------------------- types
 
-#: Bounds that keep any mission inside memory and time (see the module docstring).
-MAX_MAGNITUDE = 1e6
-MAX_SPEED_M_S = 100.0
-MAX_DURATION_S = 86400.0
-MAX_RATE_HZ = 5000.0
-MAX_PHYSICS_STEPS = 25_000_000
-MAX_WAYPOINTS = 1000
-MAX_SEGMENTS = 1000
-MAX_INITIAL_STATES = 100
-MAX_NAME_CHARS = 100
-MAX_DESCRIPTION_CHARS = 10_000
-MAX_PATH_CHARS = 4096
-
-#: A finite number of magnitude at most MAX_MAGNITUDE; ints are accepted, bools and strings are not.
-Num = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-MAX_MAGNITUDE, le=MAX_MAGNITUDE)]
-Positive = Annotated[Num, Field(gt=0)]
-NonNegative = Annotated[Num, Field(ge=0)]
-#: A speed component (wind, frame velocity, gust), |v| <= MAX_SPEED_M_S.
-Speed = Annotated[Num, Field(ge=-MAX_SPEED_M_S, le=MAX_SPEED_M_S)]
-#: An airspeed, in (0, MAX_SPEED_M_S].
-Airspeed = Annotated[Num, Field(gt=0, le=MAX_SPEED_M_S)]
-#: A time in seconds, in [0, MAX_DURATION_S].
-Seconds = Annotated[Num, Field(ge=0, le=MAX_DURATION_S)]
-#: A rate, in (0, MAX_RATE_HZ].
-Rate = Annotated[Num, Field(gt=0, le=MAX_RATE_HZ)]
-#: A 2-vector [north, east] (or [x, y] in the path frame).
-Pair = tuple[Num, Num]
-
+from uavguide.mission.fields import (MAX_DESCRIPTION_CHARS, MAX_DURATION_S, MAX_INITIAL_STATES,  # noqa: F401
+                                     MAX_MAGNITUDE, MAX_NAME_CHARS, MAX_PATH_CHARS, MAX_PHYSICS_STEPS,
+                                     MAX_RATE_HZ, MAX_SEGMENTS, MAX_SPEED_M_S, MAX_WAYPOINTS, Airspeed,
+                                     FieldProblems, NonNegative, Num, Pair, Positive, Rate, Seconds, Speed)
+from uavguide.mission.fields import StrictModel as _Model
+from uavguide.mission.fields import num_text as _num
 
 def _plus_minus_one(v: int) -> int:
     if v not in (1, -1):
@@ -130,22 +109,6 @@ def _jsbsim_model(v: str) -> str:
 
 #: Run name used by :meth:`Mission.initial_states_map` for a single ``initial_state``.
 MAIN_RUN = "main"
-
-
-class FieldProblems(ValueError):
-    """Raised by cross-field validators: ``problems`` is a list of (sub_loc, message).
-
-    ``sub_loc`` is relative to the model whose validator raised it, e.g.
-    ``("sim", "physics_rate_hz")`` from a validator of :class:`Mission`.
-    """
-
-    def __init__(self, problems: list[tuple[tuple[str | int, ...], str]]):
-        self.problems = list(problems)
-        super().__init__("; ".join(".".join(map(str, loc)) + ": " + msg for loc, msg in self.problems))
-
-
-class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 # ------------------------------------------------------------------------ blocks
@@ -544,8 +507,10 @@ PATH_MODELS: dict[str, type[_Model]] = {
 }
 PATH_TYPE_NAMES: tuple[str, ...] = tuple(PATH_MODELS)
 PATHS_3D = ("primitives", "waypoints", "parametric")
-LAW_PATHS = {"gvf": tuple(t for t in PATH_TYPE_NAMES if t not in PATHS_3D),
-             "hgvf": ("primitives", "waypoints"), "pgvf": ("parametric",)}
+#: law name -> the path types it flies (from the law registry)
+LAW_PATHS = {name: cfg.path_types for name, cfg in LAWS.items()}
+for _law, _paths in LAW_PATHS.items():          # a law naming a path type there is not is a bug
+    assert set(_paths) <= set(PATH_TYPE_NAMES), (_law, _paths)
 
 PathModel = Annotated[
     Union[LinePath, CirclePath, EllipsePath, SinusoidPath, CassiniPath, Figure8Path, ExpressionPath,
@@ -555,48 +520,15 @@ PathModel = Annotated[
 
 #: Locations of discriminated unions -> discriminator field.  Pydantic puts the
 #: tag into error locations (``path.circle.radius_m``); the loader drops it.
-DISCRIMINATED_LOCS: dict[tuple[str, ...], str] = {("path",): "type"}
+DISCRIMINATED_LOCS: dict[tuple[str, ...], str] = {("path",): "type", ("guidance",): "law"}
 
 
 # ---------------------------------------------------------------- the rest
 
 
-class Guidance(_Model):
-    """The law and its gains.  gvf: k_n, k_delta (required), psi.  hgvf (Zhao et al.):
-    k_conv, k_circ (paper 0.1, 1), course_gain (1/s).  pgvf (Yao et al.): L, beta,
-    k (three gains), k_psi (None: the law's defaults)."""
-
-    law: Literal["gvf", "hgvf", "pgvf"] = "gvf"
-    k_n: Positive | None = None
-    k_delta: Positive | None = None
-    k_conv: Positive = 0.1
-    k_circ: Positive = 1.0
-    course_gain: Positive = 1.0
-    L: Positive | None = None
-    beta: Positive | None = None
-    k: tuple[Positive, Positive, Positive] | None = None
-    k_psi: Positive | None = None
-    psi: Literal["identity", "atan"] = "identity"
-    psi_scale: Positive = 1.0
-    rate_hz: Annotated[Num, Field(gt=0, le=1000)] = 60.0
-    #: altitude loop (``uavguide.commands.AltitudeLoop``, TECS-like): climb rate demanded per m
-    #: of altitude error, climb-rate error feedback, and its integral gain
-    altitude_gain_1_s: Positive = 0.5
-    climb_rate_gain: Annotated[Num, Field(ge=0, le=20)] = 1.5
-    climb_rate_integral_1_s: Annotated[Num, Field(ge=0, le=10)] = 0.25
-    airspeed_gain: NonNegative = 0.05
-
-    @property
-    def dt_s(self) -> float:
-        return 1.0 / self.rate_hz
-
-    @model_validator(mode="after")
-    def _gvf_gains(self) -> "Guidance":
-        if self.law == "gvf":
-            missing = [((name,), "field required") for name in ("k_n", "k_delta") if getattr(self, name) is None]
-            if missing:
-                raise FieldProblems(missing)
-        return self
+#: the law and its gains: one model per law of the registry (``uavguide.laws``), tagged by
+#: ``law`` (``gvf`` when left out)
+Guidance = GuidanceConfig
 
 
 class Sim(_Model):
@@ -706,10 +638,14 @@ class Mission(_Model):
 
     @model_validator(mode="after")
     def _law_fits_path(self) -> "Mission":
-        ok = LAW_PATHS[self.guidance.law]
+        ok = self.guidance.path_types
         if self.path.type not in ok:
             raise FieldProblems([(("path", "type"), f"law {self.guidance.law!r} flies path types "
                                                     f"{', '.join(ok)}, not {self.path.type!r}")])
+        # every gain the mission left out, filled in for its path and airframe (the law says how)
+        resolved = self.guidance.resolve(self)
+        if resolved is not self.guidance:
+            object.__setattr__(self, "guidance", resolved)
         return self
 
     @model_validator(mode="after")
@@ -785,5 +721,3 @@ def initial_state_problems(has_single: bool, has_map: bool) -> list[tuple[tuple[
     return []
 
 
-def _num(v: float) -> str:
-    return f"{v:g}"

@@ -24,7 +24,8 @@ from uavguide.log.record import COMMAND_FIELDS, DIAGNOSTIC_FIELDS, STATE_FIELDS,
 from uavguide.errors import MissionError
 from uavguide.guidance.base import law_geometry_ned
 from uavguide.mission.checks import mission_warnings
-from uavguide.sim.build import build_law, build_model
+from uavguide.laws import build_law, guidance_meta
+from uavguide.sim.build import build_model
 from uavguide.sim.model import FlightStatus
 from uavguide.types import AttitudeCommand, VehicleState
 
@@ -103,7 +104,7 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
     commands: list[tuple] = []
     diags: list[tuple] = []
     # extra channels: the aircraft's (surfaces, air data) and the law's (active primitive, w)
-    sources = [src for src in (aircraft, law) if getattr(src, "extra_channels", None)]
+    sources = [src for src in (aircraft, law) if src.extra_channels]
     extras = {name: [] for src in sources for name in src.extra_channels}
     extra_rows = list(extras.values())
     add_step = None
@@ -150,7 +151,7 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
                     truth.t_s, 0.0, 0.0, 0.0, None, truth.airspeed_m_s, 0.0)
             last_cmd = cmd
             record(truth, cmd, out, (t1 - t0) / 1000.0)
-            if getattr(law, "finished", False):        # an open 3-D path flown to its end
+            if law.finished:                           # an open 3-D path flown to its end
                 status = FlightStatus.PATH_COMPLETE
                 break
             if k == n_steps:
@@ -227,9 +228,7 @@ def fly_mission(mission, opts: SimOptions = SimOptions(), progress_factory=None,
                  "alt_msl_m": mission.home.alt_msl_m},
         "limits": {"roll_limit_rad": mission.airframe.roll_limit_rad,
                    "flight_path_limit_rad": mission.airframe.flight_path_limit_rad},
-        "guidance": {"law": mission.guidance.law, "k_n": mission.guidance.k_n,
-                     "k_delta": mission.guidance.k_delta, "psi": mission.guidance.psi,
-                     "psi_scale": mission.guidance.psi_scale},
+        "guidance": guidance_meta(mission),        # the law's model: every gain, defaults filled in
         "mission_spec": mission.to_dict(),
         # load-time warnings (summary.json adds those the flight earns)
         "warnings": [w._asdict() for w in mission_warnings(mission)],

@@ -1,0 +1,77 @@
+"""The 3-D hybrid GVF of Zhao et al. (``uavguide.guidance.hgvf``; docs/hgvf.md): its mission
+gains, and the primitives a mission's path becomes.
+
+Defaults are the paper's k_conv 0.1, k_circ 1 and a 1/s course gain.  Altitudes in the mission
+are above home; the primitives work in NED (down = -altitude).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Literal
+
+from uavguide.laws.base import LawConfig, register
+from uavguide.mission.fields import Positive
+
+
+@register
+class HgvfConfig(LawConfig):
+    """hgvf (Zhao et al.): k_conv, k_circ (paper 0.1, 1), course_gain (1/s)."""
+
+    path_types = ("primitives", "waypoints")
+    summary = "3-D hybrid GVF on lines, arcs, helices and Dubins-airplane paths (Zhao et al.)"
+
+    law: Literal["hgvf"] = "hgvf"
+    k_conv: Positive = 0.1
+    k_circ: Positive = 1.0
+    course_gain: Positive = 1.0
+
+    def build(self, mission: Any, outer: Any, initial: Any = None):
+        from uavguide.guidance.hgvf import HgvfLaw
+
+        primitives, closed, loop_start = primitives_for(mission, initial)
+        return HgvfLaw(primitives, closed=closed, outer=outer, k_conv=self.k_conv, k_circ=self.k_circ,
+                       course_gain=self.course_gain, loop_start=loop_start)
+
+
+def primitives_for(mission: Any, initial: Any = None):
+    """(primitives, closed, loop_start) of a 3-D ``primitives`` or ``waypoints`` path;
+    a guidance path from the initial pose is flown once, then a closed path loops from
+    ``loop_start``."""
+    from uavguide.paths.primitives3d import Helix3D, Line3D
+
+    path = mission.path
+    if path.type == "primitives":
+        prims = []
+        for seg in path.segments:
+            if seg.kind == "line":
+                n, e, alt = seg.start_m
+                prims.append(Line3D((n, e, -alt), math.radians(seg.course_deg), math.radians(seg.flight_path_deg),
+                                    seg.length_m))
+            else:
+                prims.append(Helix3D(tuple(seg.center_m), seg.radius_m, seg.direction,
+                                     math.radians(seg.start_angle_deg), -seg.start_altitude_m,
+                                     math.radians(seg.flight_path_deg), math.radians(seg.turn_deg)))
+        return prims, path.closed, 0
+    from uavguide.paths import dubins_airplane as dub
+
+    af = mission.airframe
+    radius = path.turn_radius_m or dub.min_turn_radius_m(af.airspeed_m_s, af.roll_limit_rad)
+    wps = [(n, e, -alt) for n, e, alt in path.waypoints_m]
+    headings = None if path.headings_deg is None else [math.radians(h) for h in path.headings_deg]
+    prims = list(dub.plan_waypoints(wps, radius_m=radius, max_climb_rad=af.flight_path_limit_rad * path.climb_margin,
+                                    headings_rad=headings, closed=path.closed))
+    loop_start = 0
+    if path.guidance_path and initial is not None:
+        first = prims[0]
+        lead = dub.plan((initial.north_m, initial.east_m, -initial.altitude_m), initial.heading_rad,
+                        tuple(first.start_ned_m), _start_course(first), radius_m=radius,
+                        max_climb_rad=af.flight_path_limit_rad * path.climb_margin)
+        loop_start = len(lead.primitives)
+        prims = list(lead.primitives) + prims
+    return prims, path.closed, loop_start
+
+
+def _start_course(prim) -> float:
+    t = prim.tangent_at(0.0)
+    return math.atan2(t[1], t[0])
