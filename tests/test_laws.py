@@ -23,6 +23,7 @@ from uavguide.types import VehicleState
 PATHS = {
     "gvf": {"type": "circle", "radius_m": 80, "altitude_m": 50},
     "l1": {"type": "circle", "radius_m": 80, "altitude_m": 50},
+    "npfg": {"type": "circle", "radius_m": 80, "altitude_m": 50},
     "hgvf": {"type": "waypoints", "waypoints_m": [[0, 0, 50], [300, 0, 60], [300, 300, 60]]},
     "pgvf": {"type": "parametric", "curve": {"type": "trefoil3d", "center_ned_m": [0, 0, -80], "scale_m": 100,
                                              "altitude_amplitude_m": 20}},

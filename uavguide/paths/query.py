@@ -1,0 +1,1143 @@
+"""One path-query interface for every path kind: nearest point, arc length, tangent,
+signed curvature, and the point a given arc length ahead.
+
+Pure geometry: numpy and math only, no I/O, no clock, nothing from mission/sim/link/laws.
+
+Conventions and units
+---------------------
+* World frame NED, metres (north, east, down); altitude = -down.
+* ``s_m``: arc length (m) along the travel direction.  Closed paths wrap s to [0, length).
+  3-D paths: s is the 3-D arc length.  2-D paths: the arc length of the horizontal curve.
+* ``tangent_ned``: unit tangent in the travel direction (2-D paths: vertical component 0).
+* ``curvature_1_m``: signed horizontal curvature d(course)/ds (1/m), course chi =
+  atan2(t_east, t_north) measured clockwise from North, s the path's own arc length:
+  > 0 turning right (clockwise seen from above), < 0 turning left, 0 on lines.
+  For a helix of radius R and flight-path angle gamma this is direction * cos(gamma) / R
+  (the horizontal projection's curvature is 1/R = |kappa| / cos(gamma); the 3-D curvature
+  is cos(gamma)^2 / R = R / (R^2 + p^2), p = R tan(gamma) the climb per radian).
+* ``distance_m``: horizontal distance for 2-D paths (the down coordinate of the query is
+  ignored), 3-D distance for 3-D paths; 0 for ``at()``.
+
+2-D implicit curves (``query_for_path2d``)
+------------------------------------------
+Travel direction: the GVF tangent tau = direction * E grad(phi), E = [[0, 1], [-1, 0]]
+(path frame x North, y East when unrotated).  With phi < 0 inside a closed curve,
+direction = +1 flies counter-clockwise seen from above (left turns, curvature < 0),
+direction = -1 clockwise (curvature > 0).  Curvature of the implicit curve along tau:
+kappa = -direction (g_y^2 h_xx - 2 g_x g_y h_xy + g_x^2 h_yy) / |g|^3.
+A moving frame: a query at t_s maps the point into the path frame at t_s, answers there and
+maps back (tangent rotated by ``rotation_rad``; a rotation keeps the curvature sign).
+down = -altitude_m.  The frame's velocity does not enter the geometry.
+
+* Line: closed form, unbounded (``length_m`` None); s = 0 at the line's point
+  (point_x_m, point_y_m); ``at`` extrapolates along the line.
+* Circle: closed form; s = 0 at the point of greatest path-frame x (centre + (R, 0)).
+* Sinusoid x = A sin(omega y): parameterised by y (u = -direction * y increases along
+  travel), arc length tabulated over one period (cubic-Hermite integral of the speed,
+  4096 nodes) and extended periodically; unbounded (``length_m`` None, no box needed);
+  s = 0 at the path-frame origin.  ``at`` extends the curve.
+* Ellipse, Cassini, figure-8, expression (and any other ImplicitCurve2D): traced once by
+  predictor-corrector continuation (step = box span / 1500, correction by Newton on the
+  normal line, so every vertex is on phi = 0), seeded by marching squares (contourpy) to
+  find every component in the box; the box is ``box`` if given, else the curve's
+  ``extent_hint()`` grown by 5 %; a curve with neither raises PathError.  At a point where
+  grad phi vanishes (the figure-8 crossing) the trace steps straight through, so a figure-8
+  is ONE closed traversal: its travel direction agrees with tau on the component's first
+  stretch (from s = 0) and is opposite to tau on the other lobe (tau itself reverses at the
+  singular point; a continuous flight cannot follow it).  s = 0 at the point of greatest
+  path-frame x of each closed component; open components (cut by the box) start where the
+  trace enters the box.  Several components are laid end to end in s (ordered by their
+  greatest x); ``ahead`` stays on (wraps within) the component of its start point.
+  Queries: Hermite interpolation (positions and unit tangents at the vertices) minimised
+  in s by safeguarded Newton, then the point is pulled onto phi = 0 along grad phi and the
+  tangent and curvature are taken from the analytic gradient and Hessian there.
+
+3-D primitives (``query_for_primitives``): Line3D and Helix3D in sequence, arc length
+cumulative from the first primitive's start.  ``closed`` wraps s (the sequence is assumed
+to end where it starts).  Exact point/tangent per primitive; nearest by safeguarded Newton
+in s on each primitive (helices: sampled every pi/16 of turn first).
+
+Parametric 3-D curves (``query_for_parametric``): arc-length table w <-> s (4096 nodes over
+``w_range``, cubic-Hermite integral of |f'|), nearest by node search + safeguarded Newton in
+w on the exact curve.  s = 0 at w_range[0]; open curves (period_w None) span w_range.
+
+``at(s)``: closed paths wrap; open bounded paths CLAMP s to [0, length_m] (the end point,
+its tangent); unbounded ones (line, sinusoid) extrapolate.  ``ahead(p, d)`` = at(p.s_m + d).
+
+``nearest(..., s_hint_m=s)``: local search.  The answer is the local minimum of distance
+reached by descending over the table nodes from the path point at the hint, confined to
+the window [s - W, s + W], W = min(HINT_WINDOW_M, HINT_WINDOW_FRACTION * length) (circle:
+the exact nearest clamped to the window; sinusoid: the window is +-W in its parameter u,
+i.e. at least +-W in s since ds/du >= 1), then refined by safeguarded Newton.  A vehicle on
+a figure-8 thus stays on its branch through the crossing, and near the centre of a circle
+(or of curvature of an ellipse) the answer moves at most W per call.  Without a hint: the
+global nearest (numpy over the table, several candidates refined).  The parametric and
+sinusoid queries memoise the last (s, parameter) pair they returned, so that the usual
+call (hint = the previous answer's s) skips the s -> parameter inversion; answers do not
+depend on it beyond rounding.
+
+Accuracy measured (tests/test_path_query.py, against brute force over 1e5 dense samples of
+independent parameterisations): nearest distance within 1.3e-7 m (2-D traced curves),
+5e-7 m (3-D), 1e-7 m (sinusoid), i.e. at the brute force's own resolution; s consistent
+with the dense arc length to 3e-7 m (2-D) and 1e-6 m (3-D; 5e-5 m on an open Lissajous
+curve whose parameterisation is stationary at its start); unit tangents to 1e-8; curvature
+to the finite differences' own accuracy (rel 2e-4, Cassini 1.1e-3); lengths to 1e-9 rel.
+
+Measured per-call cost: median of 2000 ``nearest(..., s_hint_m=previous s)`` calls,
+``time.perf_counter_ns``, a point 3 m beside (and 2 m below) the path moving 1/3 m per
+call (20 m/s at 60 Hz), best of three runs on the shared 2-core development machine (load
+~1.4; single runs were up to 2x slower): line 3.6 us, circle 5.8 us, sinusoid 23 us,
+ellipse 29 us, Cassini 31 us, figure-8 21 us, expression (superellipse + sine term) 20 us,
+ellipse on a moving rotated frame 36 us, helix 11 us, closed Dubins-airplane path through
+4 waypoints 8 us, ellipse3d 20 us, figure8_3d 21 us, trefoil3d 30 us, lissajous3d 30 us
+(p99 of the best run 5-74 us).  Without a hint (global): line/circle 4-6 us, sinusoid
+0.16 ms, 3-D 0.2-0.36 ms, 2-D traced curves 0.5-0.7 ms.  Building a traced 2-D query takes
+0.05-0.2 s (once).
+"""
+
+from __future__ import annotations
+
+import math
+from bisect import bisect_right
+from typing import NamedTuple
+
+import numpy as np
+
+from uavguide.errors import PathError
+
+TWO_PI = 2.0 * math.pi
+HINT_WINDOW_M = 40.0          # half-width of the search window around s_hint_m (m) ...
+HINT_WINDOW_FRACTION = 0.25   # ... at most this fraction of a bounded path's length
+TRACE_STEPS = 1500            # continuation steps across the box span (2-D traced curves)
+SEED_CELLS = 200              # marching-squares cells across the box span (seeds only)
+ARC_NODES = 4096              # arc-length table nodes (parametric curves, sinusoid period)
+NEWTON_STEPS = 14             # safeguarded Newton iterations of a 1-D minimisation
+
+
+class PathPoint(NamedTuple):
+    north_m: float
+    east_m: float
+    down_m: float
+    s_m: float
+    tangent_ned: tuple[float, float, float]
+    curvature_1_m: float
+    distance_m: float
+
+
+class PathQuery:
+    """Base class; see the module docstring for conventions."""
+
+    closed: bool = False
+    length_m: float | None = None
+
+    def nearest(self, north_m: float, east_m: float, down_m: float = 0.0, *, t_s: float = 0.0,
+                s_hint_m: float | None = None) -> PathPoint:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def at(self, s_m: float, *, t_s: float = 0.0) -> PathPoint:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def ahead(self, p: PathPoint, distance_m: float, *, t_s: float = 0.0) -> PathPoint:
+        return self.at(p.s_m + distance_m, t_s=t_s)
+
+    def _window_m(self) -> float:
+        if self.length_m is None:
+            return HINT_WINDOW_M
+        return min(HINT_WINDOW_M, HINT_WINDOW_FRACTION * self.length_m)
+
+    def _wrap_or_clamp(self, s: float) -> float:
+        L = self.length_m
+        if L is None:
+            return s
+        if self.closed:
+            s = s % L
+            return 0.0 if s >= L else s
+        return min(max(s, 0.0), L)
+
+
+# ------------------------------------------------------------------------------------------
+# small helpers (math only: they run in the 60 Hz path)
+# ------------------------------------------------------------------------------------------
+def _kappa(d1, d2) -> float:
+    """d(course)/ds for a curve with derivatives d1, d2 (any parameter): (x'y'' - y'x'') /
+    (x'^2 + y'^2) / |d1|, x North, y East."""
+    h2 = d1[0] * d1[0] + d1[1] * d1[1]
+    if h2 <= 1e-300:
+        return 0.0
+    sp = math.sqrt(h2 + (d1[2] * d1[2] if len(d1) > 2 else 0.0))
+    return (d1[0] * d2[1] - d1[1] * d2[0]) / h2 / sp
+
+
+def _minimise(ev, p, lo: float, hi: float, u: float, tol: float):
+    """Minimise |f(u) - p|^2 over [lo, hi] from u by Newton on the derivative, safeguarded by
+    bisection (the bracket shrinks by the sign of the derivative; assumes one minimum in it).
+    ``ev(u) -> (f, f', f'')`` as tuples of equal length.  Returns (u, f, f', f'')."""
+    u = min(max(u, lo), hi)
+    three = len(p) == 3
+    tried_end = False
+    for _ in range(NEWTON_STEPS):
+        f, d1, d2 = ev(u)
+        r0, r1 = f[0] - p[0], f[1] - p[1]
+        g = r0 * d1[0] + r1 * d1[1]
+        h = d1[0] * d1[0] + d1[1] * d1[1] + r0 * d2[0] + r1 * d2[1]
+        if three:
+            r2 = f[2] - p[2]
+            g += r2 * d1[2]
+            h += d1[2] * d1[2] + r2 * d2[2]
+        if g > 0.0:
+            hi = u
+        elif g < 0.0:
+            lo = u
+        else:
+            return u, f, d1, d2
+        un = u - g / h if h > 0.0 else 0.5 * (lo + hi)
+        if not lo <= un <= hi:
+            if h > 0.0 and not tried_end:   # a minimum at the end of the bracket: try the end
+                tried_end = True
+                un = hi if un > hi else lo
+                if un == u:
+                    break
+            else:
+                un = 0.5 * (lo + hi)
+        if abs(un - u) <= tol:      # converged: the values at u are those at un to O(tol)
+            return u, f, d1, d2
+        u = un
+    f, d1, d2 = ev(u)
+    return u, f, d1, d2
+
+
+def _parabola(x0, y0, x1, y1, x2, y2):
+    """Abscissa of the vertex of the parabola through three points (x1 if degenerate),
+    kept within [x0, x2]: the start of the Newton iteration after a node search."""
+    a, b = (x1 - x0) * (y1 - y2), (x1 - x2) * (y1 - y0)
+    den = a - b
+    if den == 0.0:
+        return x1
+    x = x1 - 0.5 * ((x1 - x0) * a - (x1 - x2) * b) / den
+    return min(max(x, min(x0, x2)), max(x0, x2))
+
+
+def _descend(dist2, j, jmin, jmax, maxk):
+    """Discrete descent of dist2 over the integer nodes from j, within [jmin, jmax] (None:
+    no bound), at most maxk steps.  Returns (j, dist2(j-1), dist2(j), dist2(j+1)), inf for
+    nodes beyond the bounds."""
+    inf = math.inf
+    d0 = dist2(j)
+    dp = dist2(j + 1) if jmax is None or j < jmax else inf
+    dm = dist2(j - 1) if jmin is None or j > jmin else inf
+    if dp < d0:
+        step = 1
+    elif dm < d0:
+        step = -1
+    else:
+        return j, dm, d0, dp
+    for _ in range(maxk):
+        j += step
+        if step > 0:
+            dm, d0 = d0, dp
+            dp = dist2(j + 1) if jmax is None or j < jmax else inf
+            if dp >= d0:
+                break
+        else:
+            dp, d0 = d0, dm
+            dm = dist2(j - 1) if jmin is None or j > jmin else inf
+            if dm >= d0:
+                break
+    return j, dm, d0, dp
+
+
+def _unit3(d1, d2):
+    """d1 / |d1|; where f' vanishes (a stationary point of the parameterisation), the
+    direction of f'' (the limit of the tangent there)."""
+    sp = math.sqrt(d1[0] ** 2 + d1[1] ** 2 + d1[2] ** 2)
+    if sp > 0.0:
+        return (d1[0] / sp, d1[1] / sp, d1[2] / sp)
+    sp = math.sqrt(d2[0] ** 2 + d2[1] ** 2 + d2[2] ** 2) or 1.0
+    return (d2[0] / sp, d2[1] / sp, d2[2] / sp)
+
+
+def _d2(a, p) -> float:
+    return sum((a[i] - p[i]) ** 2 for i in range(len(p)))
+
+
+def _hermite_int(t: float):
+    """Integrals over [0, t] of the cubic Hermite basis h00, h10, h01, h11."""
+    t2 = t * t
+    t3 = t2 * t
+    t4 = t3 * t
+    return t4 / 2 - t3 + t, t4 / 4 - 2 * t3 / 3 + t2 / 2, -t4 / 2 + t3, t4 / 4 - t3 / 3
+
+
+class _ArcTable:
+    """s(u) on uniform nodes u0 + i h (i = 0..n) from the speed v = |f'(u)| and its derivative:
+    s is the integral of the cubic Hermite interpolant of v (error O(h^5) per interval)."""
+
+    def __init__(self, u0: float, h: float, v, dv):
+        self.u0, self.h = float(u0), float(h)
+        self.v = [float(a) for a in v]
+        self.dv = [float(a) for a in dv]
+        self.n = len(self.v) - 1
+        s = [0.0]
+        for i in range(self.n):
+            s.append(s[-1] + h * (0.5 * (self.v[i] + self.v[i + 1]) + h * (self.dv[i] - self.dv[i + 1]) / 12))
+        self.s = s
+        self.total = s[-1]
+
+    def _seg(self, i: int, t: float) -> float:
+        a, b, c, d = _hermite_int(t)
+        h = self.h
+        return self.s[i] + h * (self.v[i] * a + h * self.dv[i] * b + self.v[i + 1] * c + h * self.dv[i + 1] * d)
+
+    def s_of(self, u: float) -> float:
+        x = (u - self.u0) / self.h
+        i = min(max(math.floor(x), 0), self.n - 1)
+        return self._seg(i, x - i)
+
+    def u_of(self, s: float) -> float:
+        i = min(max(bisect_right(self.s, s) - 1, 0), self.n - 1)
+        ds = self.s[i + 1] - self.s[i]
+        t = (s - self.s[i]) / ds if ds > 0 else 0.0
+        h = self.h
+        for _ in range(4):
+            t2, t3 = t * t, t * t * t
+            sp = ((2 * t3 - 3 * t2 + 1) * self.v[i] + (t3 - 2 * t2 + t) * h * self.dv[i]
+                  + (-2 * t3 + 3 * t2) * self.v[i + 1] + (t3 - t2) * h * self.dv[i + 1]) * h
+            if sp <= 0:
+                break
+            dt = (self._seg(i, t) - s) / sp
+            t -= dt
+            if abs(dt) < 1e-13:
+                break
+        return self.u0 + (i + t) * h
+
+
+# ------------------------------------------------------------------------------------------
+# 2-D implicit curves
+# ------------------------------------------------------------------------------------------
+class _Planar(PathQuery):
+    """A horizontal path-frame curve riding a MovingFrame at a fixed altitude."""
+
+    def __init__(self, path2d):
+        self.path = path2d
+        self.curve = path2d.curve
+        self.frame = path2d.frame
+        self.direction = int(path2d.direction)
+        self._down = -float(path2d.altitude_m)
+        self._c = math.cos(self.frame.rotation_rad)
+        self._s = math.sin(self.frame.rotation_rad)
+
+    # subclasses: _near_xy(x, y, hint) and _at_xy(s) -> (x, y, s, tx, ty, kappa)
+    def nearest(self, north_m, east_m, down_m=0.0, *, t_s=0.0, s_hint_m=None):
+        x, y = self.frame.to_path(float(north_m), float(east_m), t_s)
+        qx, qy, s, tx, ty, k = self._near_xy(x, y, s_hint_m)
+        return self._out(qx, qy, s, tx, ty, k, t_s, math.hypot(qx - x, qy - y))
+
+    def at(self, s_m, *, t_s=0.0):
+        qx, qy, s, tx, ty, k = self._at_xy(float(s_m))
+        return self._out(qx, qy, s, tx, ty, k, t_s, 0.0)
+
+    def _out(self, qx, qy, s, tx, ty, k, t_s, dist):
+        n, e = self.frame.to_world(qx, qy, t_s)
+        c, sn = self._c, self._s
+        return PathPoint(n, e, self._down, s, (c * tx - sn * ty, sn * tx + c * ty, 0.0), k, dist)
+
+
+class _LineQuery(_Planar):
+    def __init__(self, path2d):
+        super().__init__(path2d)
+        a = self.curve.angle_rad
+        self._x0, self._y0 = self.curve.point_x_m, self.curve.point_y_m
+        self._tx, self._ty = self.direction * math.cos(a), self.direction * math.sin(a)
+        self.closed, self.length_m = False, None
+
+    def _near_xy(self, x, y, hint):
+        return self._at_xy((x - self._x0) * self._tx + (y - self._y0) * self._ty)
+
+    def _at_xy(self, s):
+        return self._x0 + s * self._tx, self._y0 + s * self._ty, s, self._tx, self._ty, 0.0
+
+
+class _CircleQuery(_Planar):
+    def __init__(self, path2d):
+        super().__init__(path2d)
+        cv = self.curve
+        self._cx, self._cy, self._r = cv.center_x_m, cv.center_y_m, cv.radius_m
+        self.closed, self.length_m = True, TWO_PI * self._r
+
+    def _near_xy(self, x, y, hint):
+        dx, dy = x - self._cx, y - self._cy
+        if dx == 0.0 and dy == 0.0:
+            s = 0.0 if hint is None else float(hint)
+        else:
+            s = self._r * ((-self.direction * math.atan2(dy, dx)) % TWO_PI)
+        if hint is not None:
+            L = self.length_m
+            diff = (s - hint + 0.5 * L) % L - 0.5 * L
+            w = self._window_m()
+            if abs(diff) > w:
+                s = hint + math.copysign(w, diff)
+        return self._at_xy(s)
+
+    def _at_xy(self, s):
+        s = self._wrap_or_clamp(s)
+        th = -self.direction * s / self._r
+        c, sn = math.cos(th), math.sin(th)
+        d = self.direction
+        return self._cx + self._r * c, self._cy + self._r * sn, s, d * sn, -d * c, -d / self._r
+
+
+class _SinusoidQuery(_Planar):
+    """x = A sin(omega y) parameterised by u = -direction * y (increasing along travel)."""
+
+    def __init__(self, path2d):
+        super().__init__(path2d)
+        self._A, self._w = float(self.curve.amplitude_m), float(self.curve.omega_rad_m)
+        self.closed, self.length_m = False, None
+        flat = self._A == 0.0 or self._w == 0.0
+        self._P = 1.0 if flat else TWO_PI / abs(self._w)
+        h = self._P / ARC_NODES
+        u = np.arange(ARC_NODES + 1) * h
+        _, d1, d2 = self._ev_np(u)
+        v = np.hypot(d1[0], d1[1])
+        dv = (d1[0] * d2[0] + d1[1] * d2[1]) / v
+        self._tab = _ArcTable(0.0, h, v, dv)
+        self._SP = self._tab.total
+        self._hu = h * 16                  # descent step (u), 256 steps per period
+        self._last = (math.nan, 0.0)
+
+    def _ev_np(self, u):
+        d, A, w = self.direction, self._A, self._w
+        y = -d * u
+        sn, cs = np.sin(w * y), np.cos(w * y)
+        return (A * sn, y), (-d * A * w * cs, -d + 0 * u), (-A * w * w * sn, 0 * u)
+
+    def _ev(self, u):
+        d, A, w = self.direction, self._A, self._w
+        y = -d * u
+        sn, cs = math.sin(w * y), math.cos(w * y)
+        return (A * sn, y), (-d * A * w * cs, -d), (-A * w * w * sn, 0.0)
+
+    def _s_of(self, u):
+        n = math.floor(u / self._P)
+        return n * self._SP + self._tab.s_of(u - n * self._P)
+
+    def _u_of(self, s):
+        n = math.floor(s / self._SP)
+        return n * self._P + self._tab.u_of(s - n * self._SP)
+
+    def _result(self, u, f, d1, d2):
+        sp = math.hypot(d1[0], d1[1])
+        s = self._s_of(u)
+        self._last = (s, u)       # memo: the next call's hint is usually this s
+        return f[0], f[1], s, d1[0] / sp, d1[1] / sp, _kappa(d1, d2)
+
+    def _near_xy(self, x, y, hint):
+        p = (x, y)
+        h = self._hu
+        tol = 1e-12 * (1.0 + abs(y))
+        if hint is None:
+            up = -self.direction * y
+            d0 = abs(x - self._A * math.sin(self._w * y)) + h
+            n = min(int(2 * d0 / h) + 3, 400001)
+            us = np.linspace(up - d0, up + d0, n)
+            (fx, fy), _, _ = self._ev_np(us)
+            D = (fx - x) ** 2 + (fy - y) ** 2
+            loc = np.flatnonzero(np.r_[True, D[1:-1] <= D[:-2], True] & np.r_[True, D[1:-1] <= D[2:], True])
+            loc = loc[np.argsort(D[loc])[:4]]
+            best = None
+            for i in loc:
+                lo, hi = us[max(i - 1, 0)], us[min(i + 1, n - 1)]
+                r = _minimise(self._ev, p, float(lo), float(hi), float(us[i]), tol)
+                dd = _d2(r[1], p)
+                if best is None or dd < best[0]:
+                    best = (dd, r)
+            return self._result(*best[1])
+        hint = float(hint)
+        last = self._last
+        u0 = last[1] if hint == last[0] else self._u_of(hint)
+        w = self._window_m()          # in u: since ds/du >= 1 the s window is at least +-w
+        A, om, d = self._A, self._w, self.direction
+
+        def dist2(k):
+            yy = -d * (u0 + k * h)
+            return (A * math.sin(om * yy) - x) ** 2 + (yy - y) ** 2
+
+        maxk = int(w / h)
+        j, dm, d0, dp = _descend(dist2, 0, -maxk, maxk, maxk)
+        uj = u0 + j * h
+        u_init = _parabola(uj - h, dm, uj, d0, uj + h, dp) if dm < math.inf and dp < math.inf else uj
+        r = _minimise(self._ev, p, max(uj - h, u0 - w), min(uj + h, u0 + w), u_init, tol)
+        return self._result(*r)
+
+    def _at_xy(self, s):
+        u = self._u_of(s)
+        f, d1, d2 = self._ev(u)
+        sp = math.hypot(d1[0], d1[1])
+        return f[0], f[1], s, d1[0] / sp, d1[1] / sp, _kappa(d1, d2)
+
+
+class _Component:
+    """One traced component: vertices on phi = 0 with unit tangents, arc lengths, curvature."""
+
+    def __init__(self, X, Y, TX, TY, K, S, closed, offset):
+        self.X, self.Y, self.TX, self.TY, self.K, self.S = X, Y, TX, TY, K, S
+        self.closed = closed
+        self.offset = offset
+        self.length = S[-1]
+        self.n = len(S) - 1              # segments
+        # cubic Hermite per segment in t = (s - S_i) / h_i: P(t) = a + b t + c t^2 + d t^3
+        self.coef = []
+        for i in range(self.n):
+            h = S[i + 1] - S[i]
+            row = []
+            for P0, P1, T0, T1 in ((X[i], X[i + 1], TX[i], TX[i + 1]), (Y[i], Y[i + 1], TY[i], TY[i + 1])):
+                row += [P0, h * T0, -3 * P0 - 2 * h * T0 + 3 * P1 - h * T1, 2 * P0 + h * T0 - 2 * P1 + h * T1]
+            self.coef.append(tuple(row))
+
+
+def _grad_tangent(curve, x, y, direction):
+    _, gx, gy, hxx, hxy, hyy = curve.eval(x, y)
+    g2 = gx * gx + gy * gy
+    g = math.sqrt(g2)
+    if g <= 0.0:
+        return None
+    tx, ty = direction * gy / g, -direction * gx / g
+    k = -direction * (gy * gy * hxx - 2 * gx * gy * hxy + gx * gx * hyy) / (g2 * g)
+    return tx, ty, k, g
+
+
+class _TracedQuery(_Planar):
+    """Ellipse, Cassini, figure-8, expression: continuation trace + Hermite + Newton snap."""
+
+    def __init__(self, path2d, box):
+        super().__init__(path2d)
+        self._box = box
+        self._comps = _trace(self.curve, self.direction, box)
+        self.closed = all(c.closed for c in self._comps)
+        self.length_m = self._comps[-1].offset + self._comps[-1].length
+        self._offsets = [c.offset for c in self._comps]
+        span = max(box[1] - box[0], box[3] - box[2])
+        self._span = span
+        self._ds = span / TRACE_STEPS
+        self._sing2 = (1e-6 * float(np.median([_gt[3] for _gt in self._sample_grads()]))) ** 2
+        self._snap2 = (1e-9 * span) ** 2
+        # numpy segment arrays for the global search
+        A, B, Sa, Ci = [], [], [], []
+        for ci, c in enumerate(self._comps):
+            P = np.column_stack([c.X, c.Y])
+            A.append(P[:-1])
+            B.append(P[1:])
+            Sa.append(np.asarray(c.S[:-1]))
+            Ci.append(np.full(c.n, ci))
+        self._A, self._B = np.concatenate(A), np.concatenate(B)
+        self._Sa, self._Ci = np.concatenate(Sa), np.concatenate(Ci)
+        self._AB = self._B - self._A
+        self._AB2 = np.maximum(np.sum(self._AB ** 2, axis=1), 1e-300)
+
+    def _sample_grads(self):
+        c = self._comps[0]
+        idx = range(0, len(c.X), max(1, len(c.X) // 50))
+        out = [_grad_tangent(self.curve, c.X[i], c.Y[i], 1) for i in idx]
+        return [g for g in out if g is not None] or [(0, 0, 0, 1.0)]
+
+    def _comp_of(self, s):
+        return self._comps[max(bisect_right(self._offsets, s) - 1, 0)]
+
+    def _herm(self, c, s):
+        """Hermite position, first and second derivative in s at component-local s."""
+        if c.closed:
+            s = s % c.length
+        elif s < 0.0:
+            s = 0.0
+        elif s > c.length:
+            s = c.length
+        S = c.S
+        i = bisect_right(S, s) - 1
+        if i >= c.n:
+            i = c.n - 1
+        elif i < 0:
+            i = 0
+        h = S[i + 1] - S[i]
+        t = (s - S[i]) / h
+        ax, bx, cx, dx, ay, by, cy, dy = c.coef[i]
+        return ((ax + t * (bx + t * (cx + t * dx)), ay + t * (by + t * (cy + t * dy))),
+                ((bx + t * (2 * cx + 3 * t * dx)) / h, (by + t * (2 * cy + 3 * t * dy)) / h),
+                ((2 * cx + 6 * t * dx) / (h * h), (2 * cy + 6 * t * dy) / (h * h)))
+
+    def _finish(self, c, s, f, d1, d2):
+        """Pull the Hermite point onto phi = 0 along grad phi; tangent and curvature from the
+        analytic derivatives there (oriented like the trace), or from the Hermite near a
+        singular point."""
+        curve = self.curve
+        x, y = f
+        d = self.direction
+        for _ in range(4):
+            phi, gx, gy, hxx, hxy, hyy = curve.eval(x, y)
+            g2 = gx * gx + gy * gy
+            if g2 <= self._sing2:
+                break
+            dx, dy = phi * gx / g2, phi * gy / g2
+            x, y = x - dx, y - dy
+            if dx * dx + dy * dy < self._snap2:   # the derivatives at the previous point serve
+                break
+        sp = math.hypot(d1[0], d1[1])
+        hx, hy = d1[0] / sp, d1[1] / sp
+        if g2 <= self._sing2 * 1e8:
+            tx, ty, k = hx, hy, _kappa(d1, d2)
+        else:
+            g = math.sqrt(g2)
+            tx, ty = d * gy / g, -d * gx / g
+            k = -d * (gy * gy * hxx - 2 * gx * gy * hxy + gx * gx * hyy) / (g2 * g)
+            if tx * hx + ty * hy < 0:
+                tx, ty, k = -tx, -ty, -k
+        if c.closed:
+            s = s % c.length
+        else:
+            s = min(max(s, 0.0), c.length)
+        return x, y, c.offset + s, tx, ty, k
+
+    def _near_xy(self, x, y, hint):
+        p = (x, y)
+        tol = 1e-12 * self._span
+        if hint is None:
+            P = np.array([x, y])
+            t = np.clip(np.sum((P - self._A) * self._AB, axis=1) / self._AB2, 0.0, 1.0)
+            Q = self._A + t[:, None] * self._AB
+            D = np.sum((Q - P) ** 2, axis=1)
+            order = np.argsort(D)[:12]
+            best = None
+            tried = []
+            for i in order:
+                c = self._comps[int(self._Ci[i])]
+                j = int(i) - int(np.searchsorted(self._Ci, self._Ci[i]))
+                if any(ci is c and abs(j - jj) < 3 for ci, jj in tried):
+                    continue
+                tried.append((c, j))
+                if len(tried) > 4:
+                    break
+                lo, hi = c.S[max(j - 1, 0)], c.S[min(j + 2, c.n)]
+                if c.closed:
+                    lo, hi = c.S[j] - 1.5 * self._ds, c.S[j + 1] + 1.5 * self._ds
+                s0 = c.S[j] + float(t[i]) * (c.S[j + 1] - c.S[j])
+                r = _minimise(lambda s, c=c: self._herm(c, s), p, lo, hi, s0, tol)
+                dd = _d2(r[1], p)
+                if best is None or dd < best[0]:
+                    best = (dd, c, r)
+            _, c, r = best
+            return self._finish(c, *r)
+        c = self._comp_of(float(hint)) if len(self._comps) > 1 else self._comps[0]
+        s0 = float(hint) - c.offset
+        S, X, Y, n, L = c.S, c.X, c.Y, c.n, c.length
+        if c.closed:
+            s0 = s0 % L
+        else:
+            s0 = min(max(s0, 0.0), L)
+        i = bisect_right(S, s0) - 1
+        if i >= n:
+            i = n - 1
+        if s0 - S[i] > S[i + 1] - s0:
+            i += 1
+        # descent over the vertices from the hint (unwrapped index j), at most the window
+        w = self._window_m()
+        maxk = int(w / self._ds) + 1
+        cl = c.closed
+
+        def dist2(k):
+            if cl:
+                k %= n
+            return (X[k] - x) ** 2 + (Y[k] - y) ** 2
+
+        def s_at(k):
+            if cl:
+                q, r = divmod(k, n)
+                return q * L + S[r]
+            return S[k]
+
+        j = i
+        d0 = dist2(j)
+        dp = dist2(j + 1) if (cl or j < n) else math.inf
+        dm = dist2(j - 1) if (cl or j > 0) else math.inf
+        step = 1 if dp < d0 else (-1 if dm < d0 else 0)
+        for _ in range(maxk if step else 0):
+            jn = j + step
+            dn = dp if step > 0 else dm
+            if step > 0:
+                dm, d0 = d0, dn
+                dp = dist2(jn + 1) if (cl or jn < n) else math.inf
+            else:
+                dp, d0 = d0, dn
+                dm = dist2(jn - 1) if (cl or jn > 0) else math.inf
+            j = jn
+            nxt = dp if step > 0 else dm
+            if nxt >= d0:
+                break
+        sj = s_at(j)
+        slo = s_at(j - 1) if (cl or j > 0) else sj
+        shi = s_at(j + 1) if (cl or j < n) else sj
+        lo, hi = max(slo, s0 - w), min(shi, s0 + w)     # s_at(i) = S[i] ~ s0: same unwrapping
+        if lo > hi:
+            lo = hi = sj
+        s_init = _parabola(slo, dm, sj, d0, shi, dp) if slo < sj < shi else sj
+        r = _minimise(lambda s: self._herm(c, s), p, lo, hi, s_init, tol)
+        return self._finish(c, *r)
+    def _at_xy(self, s):
+        c = self._comps[0] if len(self._comps) == 1 else self._comp_of(self._wrap_or_clamp(s))
+        if len(self._comps) == 1:
+            sl = s
+        else:
+            sl = self._wrap_or_clamp(s) - c.offset
+        f, d1, d2 = self._herm(c, sl)
+        return self._finish(c, sl, f, d1, d2)
+
+    def ahead(self, p, distance_m, *, t_s=0.0):
+        c = self._comp_of(p.s_m)
+        qx, qy, s, tx, ty, k = self._at_local(c, p.s_m - c.offset + distance_m)
+        return self._out(qx, qy, s, tx, ty, k, t_s, 0.0)
+
+    def _at_local(self, c, sl):
+        f, d1, d2 = self._herm(c, sl)
+        return self._finish(c, sl, f, d1, d2)
+
+
+def _project_np(curve, x, y, steps=8):
+    x, y = np.array(x, float), np.array(y, float)
+    for _ in range(steps):
+        phi, gx, gy = (np.broadcast_to(np.asarray(v, float), x.shape) for v in curve.eval(x, y)[:3])
+        g2 = gx * gx + gy * gy
+        ok = g2 > 1e-300
+        st = np.where(ok, phi / np.where(ok, g2, 1.0), 0.0)
+        x, y = x - st * gx, y - st * gy
+    return x, y
+
+
+def _march(curve, q0, t0, ds, box, close_to):
+    """Continuation from q0 along t0: points on phi = 0 about ds apart.  Returns (points,
+    closed).  Stops on closing back on ``close_to``, on leaving the box, or when stuck."""
+    xmin, xmax, ymin, ymax = box
+    m = 2 * ds
+    span = max(xmax - xmin, ymax - ymin)
+    tol = 1e-13 * span
+    pts = [q0]
+    qx, qy = q0
+    tx, ty = t0
+    max_steps = int(40 * TRACE_STEPS)
+    for k in range(max_steps):
+        acc = None
+        for mult in (1.0, 2.0, 3.0, 4.5, 6.0):
+            st = ds * mult
+            px, py = qx + st * tx, qy + st * ty
+            nx, ny = -ty, tx
+            lam = 0.0
+            ok = False
+            for _ in range(16):
+                phi, gx, gy = curve.eval(px + lam * nx, py + lam * ny)[:3]
+                gn = gx * nx + gy * ny
+                g = math.hypot(gx, gy)
+                if phi == 0.0 or (g > 0 and abs(phi) / g < tol):
+                    ok = True
+                    break
+                if gn == 0.0 or not math.isfinite(gn):
+                    break
+                dl = -phi / gn
+                dl = max(min(dl, st), -st)
+                lam += dl
+                if abs(dl) < tol:
+                    ok = True
+                    break
+            if not ok or abs(lam) > st:
+                continue
+            nxp, nyp = px + lam * nx, py + lam * ny
+            gt = _grad_tangent(curve, nxp, nyp, 1)
+            cx, cy = nxp - qx, nyp - qy
+            cl = math.hypot(cx, cy)
+            if gt is None:
+                ntx, nty = cx / cl, cy / cl
+            else:
+                ntx, nty = gt[0], gt[1]
+                if ntx * tx + nty * ty < 0:
+                    ntx, nty = -ntx, -nty
+            acc = (nxp, nyp, ntx, nty)
+            if ntx * tx + nty * ty >= math.cos(0.35) and (cx * tx + cy * ty) > 0.5 * cl:
+                break
+        if acc is None:
+            return pts, False
+        nxp, nyp, ntx, nty = acc
+        if close_to is not None and k >= 3:
+            ax, ay = close_to[0] - qx, close_to[1] - qy
+            sx, sy = nxp - qx, nyp - qy
+            L2 = sx * sx + sy * sy
+            u = (ax * sx + ay * sy) / L2 if L2 > 0 else -1.0
+            if 0.0 <= u <= 1.0 and (ax - u * sx) ** 2 + (ay - u * sy) ** 2 <= (0.25 * ds) ** 2 \
+                    and tx * t0[0] + ty * t0[1] > 0.5:
+                return pts, True
+        pts.append((nxp, nyp))
+        qx, qy, tx, ty = nxp, nyp, ntx, nty
+        if not (xmin - m <= qx <= xmax + m and ymin - m <= qy <= ymax + m):
+            return pts, False
+    return pts, False
+
+
+def _trace(curve, direction, box) -> list[_Component]:
+    import contourpy
+
+    xmin, xmax, ymin, ymax = box
+    span = max(xmax - xmin, ymax - ymin)
+    if not span > 0:
+        raise PathError(f"box {box} is empty: give (xmin_m, xmax_m, ymin_m, ymax_m) with xmin < xmax")
+    h = span / SEED_CELLS
+    xs = np.arange(xmin, xmax + 0.5 * h, h)
+    ys = np.arange(ymin, ymax + 0.5 * h, h)
+    Xg, Yg = np.meshgrid(xs, ys, indexing="xy")
+    Z = np.broadcast_to(np.asarray(curve.eval(Xg, Yg)[0], float), Xg.shape)
+    gen = contourpy.contour_generator(xs, ys, np.array(Z), line_type=contourpy.LineType.Separate)
+    lines = [np.asarray(ln, float) for ln in gen.lines(0.0) if len(ln) >= 2]
+    if not lines:
+        raise PathError(f"the {curve.kind or 'implicit'} curve phi = 0 has no point in the box {box} "
+                        "(path frame, metres): give a box that holds the part to fly")
+    lines = [np.column_stack(_project_np(curve, ln[:, 0], ln[:, 1])) for ln in lines]
+    lines.sort(key=lambda ln: -float(np.max(ln[:, 0])))
+    ds = span / TRACE_STEPS
+    comps: list[_Component] = []
+    traced = np.zeros((0, 2))
+    offset = 0.0
+    for ln in lines:
+        if len(traced):
+            sub = ln[:: max(1, len(ln) // 20)]
+            dmin = np.sqrt(np.min(np.sum((sub[:, None, :] - traced[None, :, :]) ** 2, axis=2), axis=1))
+            if np.median(dmin) < 3 * h:
+                continue
+        i = int(np.argmax(ln[:, 0]))
+        sx, sy = float(ln[i, 0]), float(ln[i, 1])
+        # refine the greatest-x point: phi = 0, phi_y = 0 (2x2 Newton), kept if it stays close
+        rx, ry = sx, sy
+        for _ in range(12):
+            phi, gx, gy, _, hxy, hyy = curve.eval(rx, ry)
+            det = gx * hyy - gy * hxy
+            if det == 0.0:
+                break
+            dx = (phi * hyy - gy * gy) / det
+            dy = (gx * gy - phi * hxy) / det
+            rx, ry = rx - dx, ry - dy
+            if abs(dx) + abs(dy) < 1e-14 * span:
+                break
+        if math.isfinite(rx) and math.hypot(rx - sx, ry - sy) < 2 * h:
+            sx, sy = rx, ry
+        gt = _grad_tangent(curve, sx, sy, direction)
+        if gt is None:
+            continue
+        t0 = (gt[0], gt[1])
+        fwd, closed = _march(curve, (sx, sy), t0, ds, box, (sx, sy))
+        if closed:
+            pts = fwd + [fwd[0]]
+        else:
+            bwd, _ = _march(curve, (sx, sy), (-t0[0], -t0[1]), ds, box, None)
+            pts = bwd[::-1][:-1] + fwd
+        if len(pts) < 3:
+            continue
+        comps.append(_table(curve, direction, pts, closed, offset))
+        offset += comps[-1].length
+        traced = np.vstack([traced, np.asarray(pts)])
+    if not comps:
+        raise PathError(f"could not trace the {curve.kind or 'implicit'} curve in the box {box}")
+    return comps
+
+
+def _table(curve, direction, pts, closed, offset) -> _Component:
+    P = np.asarray(pts, float)
+    n = len(P)
+    X, Y = P[:, 0], P[:, 1]
+    # chord directions: central differences (wrapped when closed)
+    if closed:
+        nxt, prv = np.arange(n) + 1, np.arange(n) - 1
+        nxt[n - 1], prv[0] = 1, n - 2
+    else:
+        nxt = np.minimum(np.arange(n) + 1, n - 1)
+        prv = np.maximum(np.arange(n) - 1, 0)
+    cd = P[nxt] - P[prv]
+    cd /= np.maximum(np.linalg.norm(cd, axis=1), 1e-300)[:, None]
+    _, gx, gy, hxx, hxy, hyy = (np.broadcast_to(np.asarray(v, float), X.shape) for v in curve.eval(X, Y))
+    g2 = gx * gx + gy * gy
+    g = np.sqrt(g2)
+    sing = g <= 1e-6 * np.median(g)
+    gs = np.where(sing, 1.0, g)
+    tx, ty = direction * gy / gs, -direction * gx / gs
+    k = -direction * (gy * gy * hxx - 2 * gx * gy * hxy + gx * gx * hyy) / (gs ** 3)
+    o = np.sign(tx * cd[:, 0] + ty * cd[:, 1])
+    o[o == 0] = 1
+    tx, ty, k = tx * o, ty * o, k * o
+    tx = np.where(sing, cd[:, 0], tx)
+    ty = np.where(sing, cd[:, 1], ty)
+    if sing.any():
+        idx = np.arange(n)
+        k = np.interp(idx, idx[~sing], k[~sing]) if (~sing).any() else np.zeros(n)
+    c = np.linalg.norm(np.diff(P, axis=0), axis=1)
+    km = 0.5 * (k[:-1] + k[1:])
+    S = np.r_[0.0, np.cumsum(c * (1.0 + (c * km) ** 2 / 24.0))]
+    return _Component(X.tolist(), Y.tolist(), tx.tolist(), ty.tolist(), k.tolist(), S.tolist(),
+                      closed, offset)
+
+
+def query_for_path2d(path2d, box=None) -> PathQuery:
+    """A query for a ``uavguide.paths.spec.Path2D``.  ``box`` = (xmin_m, xmax_m, ymin_m, ymax_m)
+    in the path frame: the part of the curve to trace (required for an unbounded curve other
+    than a line or a sinusoid; for a bounded one it overrides the extent hint)."""
+    from uavguide.paths.implicit2d import Circle, Line, Sinusoid
+
+    curve = path2d.curve
+    if path2d.direction not in (1, -1):
+        raise PathError(f"direction must be 1 or -1, got {path2d.direction}")
+    if isinstance(curve, Line):
+        return _LineQuery(path2d)
+    if isinstance(curve, Circle):
+        return _CircleQuery(path2d)
+    if isinstance(curve, Sinusoid):
+        return _SinusoidQuery(path2d)
+    if box is None:
+        hint = curve.extent_hint()
+        if hint is None:
+            raise PathError(f"the {curve.kind or type(curve).__name__} curve is unbounded (no extent hint): "
+                            "pass box=(xmin_m, xmax_m, ymin_m, ymax_m), the path-frame window to "
+                            "trace, to query_for_path2d")
+        xmin, xmax, ymin, ymax = (float(v) for v in hint)
+        mx, my = 0.05 * (xmax - xmin) + 1e-9, 0.05 * (ymax - ymin) + 1e-9
+        m = max(mx, my)
+        box = (xmin - m, xmax + m, ymin - m, ymax + m)
+    else:
+        try:
+            box = tuple(float(v) for v in box)
+            xmin, xmax, ymin, ymax = box
+        except (TypeError, ValueError):
+            raise PathError(f"box must be (xmin_m, xmax_m, ymin_m, ymax_m), got {box!r}") from None
+        if not (xmin < xmax and ymin < ymax and all(math.isfinite(v) for v in box)):
+            raise PathError(f"box must be finite with xmin < xmax and ymin < ymax, got {box!r}")
+    return _TracedQuery(path2d, box)
+
+
+# ------------------------------------------------------------------------------------------
+# 3-D primitives (Line3D, Helix3D) in sequence
+# ------------------------------------------------------------------------------------------
+class _Piece:
+    def __init__(self, prim, s0):
+        self.s0 = s0
+        self.L = float(prim.length_m)
+        if hasattr(prim, "radius_m"):
+            self.kind = "helix"
+            self.cn, self.ce = prim.center_ne_m
+            self.R, self.dir = prim.radius_m, prim.direction
+            self.a0, self.d0 = prim.start_angle_rad, prim.start_down_m
+            cg = math.cos(prim.flight_path_rad)
+            self.kth = cg / self.R                      # d theta / ds
+            self.pitch = self.R * math.tan(prim.flight_path_rad)
+            self.turn = prim.turn_rad
+        else:
+            self.kind = "line"
+            self.c0 = tuple(float(v) for v in prim.point_at(0.0))
+            self.t = tuple(float(v) for v in prim.direction_ned)
+
+    def ev(self, s):
+        if self.kind == "line":
+            c, t = self.c0, self.t
+            return (c[0] + s * t[0], c[1] + s * t[1], c[2] + s * t[2]), t, (0.0, 0.0, 0.0)
+        th = s * self.kth
+        a = self.a0 + self.dir * th
+        ca, sa = math.cos(a), math.sin(a)
+        R, k, d = self.R, self.kth, self.dir
+        return ((self.cn + R * ca, self.ce + R * sa, self.d0 - self.pitch * th),
+                (-d * R * sa * k, d * R * ca * k, -self.pitch * k),
+                (-R * ca * k * k, -R * sa * k * k, 0.0))
+
+    def nearest(self, p, lo, hi, s_init):
+        """Nearest point for s in [lo, hi] (local s); s_init None: global on the interval."""
+        if self.kind == "line":
+            c, t = self.c0, self.t
+            s = (p[0] - c[0]) * t[0] + (p[1] - c[1]) * t[1] + (p[2] - c[2]) * t[2]
+            s = min(max(s, lo), hi)
+            f, d1, d2 = self.ev(s)
+            return s, f, d1, d2
+        tol = 1e-12 * (1.0 + self.L)
+        if s_init is not None:
+            return _minimise(self.ev, p, lo, hi, s_init, tol)
+        step = (math.pi / 16) / self.kth
+        n = max(2, math.ceil((hi - lo) / step) + 1)
+        ss = [lo + (hi - lo) * i / (n - 1) for i in range(n)]
+        D = [_d2(self.ev(s)[0], p) for s in ss]
+        cand = [i for i in range(n) if (i == 0 or D[i] <= D[i - 1]) and (i == n - 1 or D[i] <= D[i + 1])]
+        cand.sort(key=lambda i: D[i])
+        best = None
+        for i in cand[:4]:
+            r = _minimise(self.ev, p, ss[max(i - 1, 0)], ss[min(i + 1, n - 1)], ss[i], tol)
+            dd = _d2(r[1], p)
+            if best is None or dd < best[0]:
+                best = (dd, r)
+        return best[1]
+
+
+class _PrimitivesQuery(PathQuery):
+    def __init__(self, primitives, closed):
+        prims = list(primitives)
+        if not prims:
+            raise PathError("query_for_primitives needs at least one primitive")
+        self._pieces = []
+        s0 = 0.0
+        for i, pr in enumerate(prims):
+            if not (hasattr(pr, "length_m") and hasattr(pr, "point_at")):
+                raise PathError(f"primitive {i} is not a Line3D or Helix3D: {pr!r}")
+            self._pieces.append(_Piece(pr, s0))
+            s0 += float(pr.length_m)
+        if not s0 > 0:
+            raise PathError("the primitives have zero total length")
+        self._starts = [pc.s0 for pc in self._pieces]
+        self.length_m = s0
+        self.closed = bool(closed)
+
+    def _pt(self, pc, s_local, r, dist):
+        s, f, d1, d2 = r
+        sp = math.sqrt(d1[0] ** 2 + d1[1] ** 2 + d1[2] ** 2)
+        return PathPoint(f[0], f[1], f[2], self._wrap_or_clamp(pc.s0 + s),
+                         (d1[0] / sp, d1[1] / sp, d1[2] / sp), _kappa(d1, d2), dist)
+
+    def nearest(self, north_m, east_m, down_m=0.0, *, t_s=0.0, s_hint_m=None):
+        p = (float(north_m), float(east_m), float(down_m))
+        best = None
+        if s_hint_m is None:
+            for pc in self._pieces:
+                r = pc.nearest(p, 0.0, pc.L, None)
+                dd = _d2(r[1], p)
+                if best is None or dd < best[0]:
+                    best = (dd, pc, r)
+        else:
+            h = self._wrap_or_clamp(float(s_hint_m))
+            w = self._window_m()
+            L = self.length_m
+            shifts = (-L, 0.0, L) if self.closed else (0.0,)
+            pieces = self._pieces
+            for sh in shifts:
+                k0 = max(bisect_right(self._starts, h - w - sh) - 1, 0)
+                k1 = bisect_right(self._starts, h + w - sh)
+                for pc in pieces[k0:k1]:
+                    lo = max(h - w - pc.s0 - sh, 0.0)
+                    hi = min(h + w - pc.s0 - sh, pc.L)
+                    if lo > hi:
+                        continue
+                    r = pc.nearest(p, lo, hi, min(max(h - pc.s0 - sh, lo), hi))
+                    dd = _d2(r[1], p)
+                    if best is None or dd < best[0]:
+                        best = (dd, pc, r)
+        dd, pc, r = best
+        return self._pt(pc, r[0], r, math.sqrt(dd))
+
+    def at(self, s_m, *, t_s=0.0):
+        s = self._wrap_or_clamp(float(s_m))
+        i = min(max(bisect_right(self._starts, s) - 1, 0), len(self._pieces) - 1)
+        pc = self._pieces[i]
+        sl = min(max(s - pc.s0, 0.0), pc.L)
+        f, d1, d2 = pc.ev(sl)
+        return self._pt(pc, sl, (sl, f, d1, d2), 0.0)
+
+
+def query_for_primitives(primitives, closed: bool) -> PathQuery:
+    """A query for a sequence of Line3D/Helix3D (a mission's ``primitives`` path or
+    ``dubins_airplane.plan_waypoints`` output); ``closed``: s wraps at the total length."""
+    return _PrimitivesQuery(primitives, closed)
+
+
+# ------------------------------------------------------------------------------------------
+# parametric 3-D curves
+# ------------------------------------------------------------------------------------------
+class _ParametricQuery(PathQuery):
+    def __init__(self, curve):
+        self.curve = curve
+        lo, hi = curve.w_range
+        self.closed = curve.period_w is not None
+        self._w0, self._w1 = float(lo), float(hi)
+        h = (hi - lo) / ARC_NODES
+        self._h = h
+        ws = lo + h * np.arange(ARC_NODES + 1)
+        f, d1, d2 = (np.asarray(a, float) for a in curve._eval_arrays(ws))
+        v = np.sqrt(np.sum(d1 ** 2, axis=0))
+        if not np.all(np.isfinite(v)):
+            raise PathError(f"parametric curve {curve.kind}: f'(w) is not finite on w_range")
+        dv = np.sum(d1 * d2, axis=0) / np.where(v > 0, v, 1.0)
+        self._tab = _ArcTable(lo, h, v, dv)
+        self.length_m = self._tab.total
+        self._P = f.T.copy()
+        self._px, self._py, self._pz = (f[i].tolist() for i in range(3))
+        self._ev = curve.eval
+        self._last = (math.nan, 0.0)
+
+    def _result(self, w, f, d1, d2, dist):
+        w_rel = w - self._w0
+        if self.closed:
+            w_rel %= (self._w1 - self._w0)
+        s = self._wrap_or_clamp(self._tab.s_of(self._w0 + w_rel))
+        self._last = (s, self._w0 + w_rel)     # memo: the next call's hint is usually this s
+        t = _unit3(d1, d2)
+        return PathPoint(f[0], f[1], f[2], s, t, _kappa(d1, d2), dist)
+
+    def _bracket(self, i):
+        n = ARC_NODES
+        h = self._h
+        if self.closed:
+            return self._w0 + (i - 1) * h, self._w0 + (i + 1) * h
+        return self._w0 + max(i - 1, 0) * h, self._w0 + min(i + 1, n) * h
+
+    def nearest(self, north_m, east_m, down_m=0.0, *, t_s=0.0, s_hint_m=None):
+        p = (float(north_m), float(east_m), float(down_m))
+        tol = 1e-13 * (1.0 + abs(self._w1 - self._w0))
+        n = ARC_NODES
+        if s_hint_m is None:
+            D = np.sum((self._P - np.asarray(p)) ** 2, axis=1)
+            if self.closed:
+                Dc = D[:-1]
+                loc = np.flatnonzero((Dc <= np.roll(Dc, 1)) & (Dc <= np.roll(Dc, -1)))
+            else:
+                loc = np.flatnonzero(np.r_[True, D[1:-1] <= D[:-2], True] & np.r_[True, D[1:-1] <= D[2:], True])
+            loc = loc[np.argsort(D[loc])[:4]]
+            best = None
+            for i in loc:
+                lo, hi = self._bracket(int(i))
+                r = _minimise(self._ev, p, lo, hi, self._w0 + int(i) * self._h, tol)
+                dd = _d2(r[1], p)
+                if best is None or dd < best[0]:
+                    best = (dd, r)
+            dd, r = best
+            return self._result(*r, math.sqrt(dd))
+        s_h = self._wrap_or_clamp(float(s_hint_m))
+        last = self._last
+        w_h = last[1] if s_h == last[0] else self._tab.u_of(s_h)
+        h = self._h
+        i = round((w_h - self._w0) / h)
+        px, py, pz = self._px, self._py, self._pz
+        x, y, z = p
+        maxk = int(self._window_m() / (self.length_m / n)) + 1
+        closed = self.closed
+
+        def dist2(k):
+            if closed:
+                k %= n
+            return (px[k] - x) ** 2 + (py[k] - y) ** 2 + (pz[k] - z) ** 2
+
+        if closed:
+            j, dm, d0, dp = _descend(dist2, i, None, None, maxk)
+        else:
+            j, dm, d0, dp = _descend(dist2, i, 0, n, maxk)
+        lo, hi = self._bracket(j)
+        wj = self._w0 + j * h
+        w_init = _parabola(wj - h, dm, wj, d0, wj + h, dp) if dm < math.inf and dp < math.inf else wj
+        r = _minimise(self._ev, p, lo, hi, w_init, tol)
+        return self._result(*r, math.sqrt(_d2(r[1], p)))
+
+    def at(self, s_m, *, t_s=0.0):
+        s = self._wrap_or_clamp(float(s_m))
+        w = self._tab.u_of(s)
+        f, d1, d2 = self._ev(w)
+        return PathPoint(f[0], f[1], f[2], s, _unit3(d1, d2), _kappa(d1, d2), 0.0)
+
+
+def query_for_parametric(curve) -> PathQuery:
+    """A query for a ``uavguide.paths.parametric3d.ParametricCurve3D`` (travel: increasing w)."""
+    return _ParametricQuery(curve)
+
+
+__all__ = ["HINT_WINDOW_FRACTION", "HINT_WINDOW_M", "PathPoint", "PathQuery", "query_for_parametric",
+           "query_for_path2d", "query_for_primitives"]
