@@ -33,6 +33,19 @@ def test_missions_lists_every_shipped_mission():
     assert names == list_shipped_missions()
 
 
+def test_laws_lists_every_law_of_the_registry_with_its_paths():
+    from uavguide.laws import LAWS
+
+    p = _run(["laws"], 60)
+    assert p.returncode == 0, p.stderr
+    heads = [line.split(":")[0] for line in p.stdout.splitlines() if line and not line.startswith(" ")
+             and not line.startswith("every law")]
+    assert heads == list(LAWS)
+    for name, cfg in LAWS.items():
+        block = p.stdout.split(f"{name}: ", 1)[1]
+        assert f"flies: {', '.join(cfg.path_types)}" in block.splitlines()[1]
+
+
 def test_bench_step_prints_finite_step_times():
     p = _run(["bench-step", "--samples", "300", "--sim-seconds", "10"], 300)
     assert p.returncode == 0, p.stderr

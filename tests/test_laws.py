@@ -19,15 +19,14 @@ from uavguide.paths.spec import path_from_spec
 from uavguide.sim.runner import SimOptions, fly_mission
 from uavguide.types import VehicleState
 
-#: a path of each kind the shipped laws fly, with a start near it
-PATHS = {
-    "gvf": {"type": "circle", "radius_m": 80, "altitude_m": 50},
-    "l1": {"type": "circle", "radius_m": 80, "altitude_m": 50},
-    "npfg": {"type": "circle", "radius_m": 80, "altitude_m": 50},
-    "hgvf": {"type": "waypoints", "waypoints_m": [[0, 0, 50], [300, 0, 60], [300, 300, 60]]},
-    "pgvf": {"type": "parametric", "curve": {"type": "trefoil3d", "center_ned_m": [0, 0, -80], "scale_m": 100,
-                                             "altitude_amplitude_m": 20}},
+#: a path of each kind, with a start near it: every law flies the first of these it supports
+KINDS = {
+    "circle": {"type": "circle", "radius_m": 80, "altitude_m": 50},
+    "waypoints": {"type": "waypoints", "waypoints_m": [[0, 0, 50], [300, 0, 60], [300, 300, 60]]},
+    "parametric": {"type": "parametric", "curve": {"type": "trefoil3d", "center_ned_m": [0, 0, -80], "scale_m": 100,
+                                                   "altitude_amplitude_m": 20}},
 }
+PATHS = {name: next(spec for kind, spec in KINDS.items() if kind in cfg.path_types) for name, cfg in LAWS.items()}
 R_MIN_M = 11.5 ** 2 / (G_M_S2 * math.tan(math.radians(45.0)))       # 13.49 m
 
 
@@ -40,7 +39,7 @@ def _mission(law: str, path: dict, **extra) -> Mission:
 
 
 def test_every_law_of_the_registry_names_its_paths_and_has_a_path_here():
-    assert set(LAW_NAMES) == set(PATHS)
+    assert LAW_NAMES == tuple(sorted(LAWS)) and "gvf" in LAWS
     for name, cfg in LAWS.items():
         assert cfg.model_fields["law"].default == name
         assert cfg.path_types and set(cfg.path_types) <= set(PATH_TYPE_NAMES), name

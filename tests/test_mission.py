@@ -227,7 +227,9 @@ def test_a_gain_of_another_law_is_named_with_the_law():
 
 def test_an_unknown_law_lists_the_laws():
     line = _only(_replace("guidance: {k_n: 0.02, k_delta: 1.0}", "guidance: {law: pid}"))
-    assert line == "m.yaml: guidance.law: unknown guidance law 'pid' (expected one of gvf, hgvf, l1, npfg, pgvf)", line
+    from uavguide.laws import LAW_NAMES
+
+    assert line == f"m.yaml: guidance.law: unknown guidance law 'pid' (expected one of {', '.join(LAW_NAMES)})", line
 
 
 def test_a_law_on_a_path_it_cannot_fly_names_both():

@@ -214,6 +214,26 @@ def cmd_missions(args) -> int:
     return EXIT_OK
 
 
+def cmd_laws(args) -> int:
+    """Every law of the registry: the paths it flies and its gains with their defaults."""
+    from uavguide.laws import LAWS
+    from uavguide.laws.base import LawConfig
+
+    shared = set(LawConfig.model_fields)
+    for name, cfg in LAWS.items():
+        print(f"{name}: {cfg.summary}")
+        print(f"  flies: {', '.join(cfg.path_types)}")
+        gains = []
+        for key, field in cfg.model_fields.items():
+            if key in shared:
+                continue
+            default = field.default
+            gains.append(f"{key} = {'(filled in for the mission)' if default is None else default}")
+        print(f"  gains: {'; '.join(gains) if gains else '(none of its own)'}")
+    print("every law also takes: " + ", ".join(k for k in LawConfig.model_fields if k != "law"))
+    return EXIT_OK
+
+
 def cmd_fly(args) -> int:
     from uavguide.link.connection import load_signing_key
     from uavguide.link.daemon import STATUS_EXIT, NoVehicleError, fly, lead_setting
@@ -357,6 +377,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     m = sub.add_parser("missions", help="list the shipped missions")
     m.set_defaults(func=cmd_missions)
+
+    lw = sub.add_parser("laws", help="list the guidance laws, the paths each flies and its gains")
+    lw.set_defaults(func=cmd_laws)
 
     b = sub.add_parser("bench-step", help="benchmark the guidance step per path type and the sim real-time factor")
     b.add_argument("--samples", type=int, default=20000, help="guidance steps timed per path type")

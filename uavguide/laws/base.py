@@ -39,6 +39,8 @@ class LawConfig(StrictModel):
     #: the paths this law flies, and one line saying what it is (for ``uavguide laws`` and errors)
     path_types: ClassVar[tuple[str, ...]] = ()
     summary: ClassVar[str] = ""
+    #: a ``waypoints`` path is flown as the Dubins-airplane planner's path (False: straight legs)
+    flies_dubins_waypoints: ClassVar[bool] = True
 
     rate_hz: Annotated[Num, Field(gt=0, le=1000)] = 60.0
     #: altitude loop (``uavguide.commands.AltitudeLoop``, TECS-like): climb rate demanded per m

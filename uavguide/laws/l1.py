@@ -27,6 +27,7 @@ class L1Config(LawConfig):
 
     path_types = ("line", "circle", "waypoints")
     summary = "ArduPlane's L1 guidance: waypoint legs and loiter circles (Park, Deyst and How 2004)"
+    flies_dubins_waypoints = False
 
     law: Literal["l1"] = "l1"
     period_s: Positive = 17.0

@@ -169,8 +169,8 @@ def _start_course(prim) -> float:
 
 def _leg_warnings(mission) -> list[MissionWarning]:
     path = mission.path
-    if path.type != "waypoints":
-        return []
+    if path.type != "waypoints" or not mission.guidance.flies_dubins_waypoints:
+        return []           # straight legs (l1, gvf_waypoints): the planner's lengthening is not flown
     af = mission.airframe
     radius = path.turn_radius_m or dub.min_turn_radius_m(af.airspeed_m_s, af.roll_limit_rad)
     climb = dub.planning_climb_rad(af.flight_path_limit_rad, path.climb_margin)
