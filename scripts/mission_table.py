@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Fly every shipped mission and print a Markdown table of the summary figures.
 
-Usage: python scripts/mission_table.py [--models jsbsim,reduced] [--duration S]
+Usage: python scripts/mission_table.py [--models jsbsim,reduced] [--duration S] [--only NAME ...]
 The README's mission table is this script's output.
 """
 
@@ -29,13 +29,14 @@ def main() -> None:
                          "(unicycle missions fly on that only; missions faster than the JSBSim "
                          "airframe can fly, such as the HGVF paper's 50 m/s, on their own model only)")
     ap.add_argument("--duration", type=float, help="override every mission's duration (s)")
+    ap.add_argument("--only", nargs="+", metavar="NAME", help="these shipped missions only (rows to add or redo)")
     args = ap.parse_args()
     models = [m for m in args.models.split(",") if m]
     print("| mission | law | model | status | steady cross-track RMS (m) | steady max (m) "
           "| steady lateral / vertical RMS (m) | altitude RMS (m) | roll sat. (all / steady) "
           "| mean wind N, E (m/s) | felt wind N, E (m/s) | real-time factor |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for name in list_shipped_missions():
+    for name in args.only or list_shipped_missions():
         m = load_mission(name)
         own_only = m.model in KINEMATIC or m.airframe.airspeed_m_s > JSBSIM_MAX_AIRSPEED_M_S
         for model in ([m.model] if own_only else models):

@@ -32,6 +32,10 @@ def _line(law: str, angle_deg: float = 0.0) -> dict | None:
     kinds = LAWS[law].path_types
     if "line" in kinds:
         return {"type": "line", "angle_deg": angle_deg, "altitude_m": ALT}
+    if "waypoints" in kinds and "primitives" not in kinds:     # straight legs only (gvf_waypoints)
+        c, s = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
+        return {"type": "waypoints", "closed": False,
+                "waypoints_m": [[-3000.0 * c, -3000.0 * s, ALT], [3000.0 * c, 3000.0 * s, ALT]]}
     if "primitives" in kinds:
         return {"type": "primitives", "closed": False, "segments": [
             {"kind": "line", "start_m": [-3000.0 * math.cos(math.radians(angle_deg)),

@@ -33,6 +33,7 @@ FIGURES = {
     "ellipse_wind": ("completed", 0.259),
     "expression_wind": ("completed", 0.289),
     "figure8_wind": ("completed", 4.439),
+    "frenet_serret_lissajous": ("completed", 0.260),
     "hgvf_figure8_jsbsim": ("completed", 0.146),
     "hgvf_helix_jsbsim": ("path_complete", 0.378),
     "hgvf_holding_jsbsim": ("completed", 0.101),
