@@ -129,3 +129,21 @@ def test_the_outer_loop_tail_is_the_coordinated_turn():
     hard = attitude_command(cfg, st, 3.0, 0.3, True, turn_airspeed_m_s=12.0)
     assert hard.roll_rad == pytest.approx(math.radians(45.0)) and hard.roll_saturated and hard.pitch_saturated
     assert attitude_command(cfg, st, 0.0, 0.0, False, roll_saturated=True).roll_saturated
+
+
+def test_a_moving_frame_is_refused_by_every_law_that_cannot_fly_it():
+    """Only laws that say so (flies_moving_frames: the GVF) take a path on a moving frame; every
+    other law flying 2-D paths refuses it at load, naming the field."""
+    from uavguide.errors import MissionError
+
+    moving = {"type": "circle", "radius_m": 80, "altitude_m": 50, "frame": {"velocity_m_s": [1, 0]}}
+    for name, cfg in LAWS.items():
+        if "circle" not in cfg.path_types:
+            continue
+        if cfg.flies_moving_frames:
+            assert _mission(name, moving).path.frame.velocity_m_s == (1.0, 0.0)
+        else:
+            with pytest.raises(MissionError, match=f"path.frame.velocity_m_s: law '{name}' flies paths on a fixed "
+                                                   "frame"):
+                _mission(name, moving)
+    assert [n for n, c in LAWS.items() if c.flies_moving_frames] == ["gvf"]

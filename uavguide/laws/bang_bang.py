@@ -31,7 +31,7 @@ from typing import Annotated, Any, Literal
 from pydantic import Field
 
 from uavguide.laws.base import PATHS_2D, LawConfig, register
-from uavguide.mission.fields import FieldProblems, Num, Positive
+from uavguide.mission.fields import Num, Positive
 
 DEFAULT_TURN_ACCEL_MARGIN = 0.1
 
@@ -54,10 +54,6 @@ class BangBangConfig(LawConfig):
     design_ground_speed_m_s: Positive | None = None
 
     def resolve(self, mission: Any) -> BangBangConfig:
-        frame = getattr(mission.path, "frame", None)
-        if frame is not None and tuple(frame.velocity_m_s) != (0.0, 0.0):
-            raise FieldProblems([(("path", "frame", "velocity_m_s"),
-                                  "law 'bang_bang' flies paths on a fixed frame (it has no frame-velocity term)")])
         if None not in (self.landing_coefficient_1_m2, self.turn_rate_max_rad_s, self.turn_accel_max_rad_s2,
                         self.design_ground_speed_m_s):
             return self

@@ -41,6 +41,9 @@ class LawConfig(StrictModel):
     summary: ClassVar[str] = ""
     #: a ``waypoints`` path is flown as the Dubins-airplane planner's path (False: straight legs)
     flies_dubins_waypoints: ClassVar[bool] = True
+    #: the law follows a 2-D path on a moving frame (False: a frame with a velocity is refused
+    #: at load, naming path.frame.velocity_m_s)
+    flies_moving_frames: ClassVar[bool] = False
 
     rate_hz: Annotated[Num, Field(gt=0, le=1000)] = 60.0
     #: altitude loop (``uavguide.commands.AltitudeLoop``, TECS-like): climb rate demanded per m

@@ -26,7 +26,7 @@ import math
 from typing import Any, Literal
 
 from uavguide.laws.base import PATHS_2D, LawConfig, register
-from uavguide.mission.fields import FieldProblems, Positive
+from uavguide.mission.fields import Positive
 
 G_M_S2 = 9.80665
 LOOK_AHEAD_TURN_RADII = 2.0
@@ -47,10 +47,6 @@ class CarrotConfig(LawConfig):
     ground_speed_scheduled: bool = True
 
     def resolve(self, mission: Any) -> "CarrotConfig":
-        frame = getattr(mission.path, "frame", None)
-        if frame is not None and tuple(frame.velocity_m_s) != (0.0, 0.0):
-            raise FieldProblems([(("path", "frame", "velocity_m_s"),
-                                  "law 'carrot' flies paths on a fixed frame (it has no frame-velocity term)")])
         from uavguide.guidance.carrot import carrot_gain_1_s
 
         af = mission.airframe

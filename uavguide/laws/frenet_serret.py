@@ -40,10 +40,6 @@ class FrenetSerretConfig(LawConfig):
 
     def resolve(self, mission: Any) -> "FrenetSerretConfig":
         problems = []
-        frame = getattr(mission.path, "frame", None)
-        if frame is not None and tuple(frame.velocity_m_s) != (0.0, 0.0):
-            problems.append((("path", "frame", "velocity_m_s"),
-                             "law 'frenet_serret' flies paths on a fixed frame (it has no frame-velocity term)"))
         va = mission.airframe.airspeed_m_s
         if self.lambda3_1_s / self.lambda2 > va / self.length_scale_m:
             problems.append((("guidance", "lambda3_1_s"),

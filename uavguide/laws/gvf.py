@@ -39,6 +39,7 @@ class GvfConfig(LawConfig):
     s = psi_scale)."""
 
     path_types = PATHS_2D
+    flies_moving_frames = True
     summary = "2-D guiding vector field on implicit curves, with wind and moving frames (Kapitanyuk et al.)"
 
     law: Literal["gvf"] = "gvf"

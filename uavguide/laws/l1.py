@@ -15,7 +15,7 @@ import math
 from typing import Any, Literal
 
 from uavguide.laws.base import LawConfig, register
-from uavguide.mission.fields import FieldProblems, NonNegative, Positive
+from uavguide.mission.fields import NonNegative, Positive
 
 G_M_S2 = 9.80665
 
@@ -36,10 +36,6 @@ class L1Config(LawConfig):
     waypoint_radius_m: NonNegative | None = None
 
     def resolve(self, mission: Any) -> "L1Config":
-        frame = getattr(mission.path, "frame", None)
-        if frame is not None and tuple(frame.velocity_m_s) != (0.0, 0.0):
-            raise FieldProblems([(("path", "frame", "velocity_m_s"), "law 'l1' flies paths on a fixed frame "
-                                                                     "(ArduPlane's legs and loiters do not move)")])
         if self.waypoint_radius_m is not None:
             return self
         af = mission.airframe

@@ -19,7 +19,7 @@ from typing import Annotated, Any, Literal
 from pydantic import Field
 
 from uavguide.laws.base import LawConfig, register
-from uavguide.mission.fields import FieldProblems, Num, Positive
+from uavguide.mission.fields import Num, Positive
 
 
 @register
@@ -34,14 +34,6 @@ class NonlinearDubinsConfig(LawConfig):
     period_s: Positive = 15.0
     damping: Positive = 0.8
     capture_angle_deg: Annotated[Num, Field(gt=0, le=90)] | None = 60.0
-
-    def resolve(self, mission: Any) -> "NonlinearDubinsConfig":
-        frame = getattr(mission.path, "frame", None)
-        if frame is not None and tuple(frame.velocity_m_s) != (0.0, 0.0):
-            raise FieldProblems([(("path", "frame", "velocity_m_s"),
-                                  ("law 'nonlinear_dubins' flies paths on a fixed frame (Dubins lines and arcs "
-                                   "do not move)"))])
-        return self
 
     def build(self, mission: Any, outer: Any, initial: Any = None):
         from uavguide.guidance.nonlinear_dubins import NonlinearDubinsLaw

@@ -13,7 +13,7 @@ import math
 from typing import Any, Literal
 
 from uavguide.laws.base import PATHS_2D, LawConfig, register
-from uavguide.mission.fields import FieldProblems, Positive
+from uavguide.mission.fields import Positive
 
 MAX_TRACE_HALF_M = 5000.0
 
@@ -28,13 +28,6 @@ class NpfgConfig(LawConfig):
     law: Literal["npfg"] = "npfg"
     period_s: Positive = 10.0
     damping: Positive = 0.7
-
-    def resolve(self, mission: Any) -> "NpfgConfig":
-        frame = getattr(mission.path, "frame", None)
-        if frame is not None and tuple(frame.velocity_m_s) != (0.0, 0.0):
-            raise FieldProblems([(("path", "frame", "velocity_m_s"),
-                                  "law 'npfg' flies paths on a fixed frame (it has no frame-velocity term)")])
-        return self
 
     def build(self, mission: Any, outer: Any, initial: Any = None):
         from uavguide.guidance.npfg import NpfgLaw

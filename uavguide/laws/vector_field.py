@@ -17,7 +17,7 @@ from typing import Annotated, Any, Literal
 from pydantic import Field
 
 from uavguide.laws.base import LawConfig, register
-from uavguide.mission.fields import FieldProblems, Num, Positive
+from uavguide.mission.fields import Num, Positive
 
 
 @register
@@ -34,13 +34,6 @@ class VectorFieldConfig(LawConfig):
     k_orbit: Positive = 4.0
     course_gain_1_s: Annotated[Num, Field(gt=0, le=100)] = 1.0
     feed_forward: bool = True
-
-    def resolve(self, mission: Any) -> "VectorFieldConfig":
-        frame = getattr(mission.path, "frame", None)
-        if frame is not None and tuple(frame.velocity_m_s) != (0.0, 0.0):
-            raise FieldProblems([(("path", "frame", "velocity_m_s"),
-                                  "law 'vector_field' flies paths on a fixed frame (it has no frame-velocity term)")])
-        return self
 
     def build(self, mission: Any, outer: Any, initial: Any = None):
         from uavguide.guidance.vector_field import Orbit, StraightLine, VectorFieldLaw

@@ -642,6 +642,11 @@ class Mission(_Model):
         if self.path.type not in ok:
             raise FieldProblems([(("path", "type"), f"law {self.guidance.law!r} flies path types "
                                                     f"{', '.join(ok)}, not {self.path.type!r}")])
+        frame = getattr(self.path, "frame", None)           # 2-D paths have one, 3-D paths none
+        if frame is not None and tuple(frame.velocity_m_s) != (0.0, 0.0) and not self.guidance.flies_moving_frames:
+            raise FieldProblems([(("path", "frame", "velocity_m_s"),
+                                  f"law {self.guidance.law!r} flies paths on a fixed frame (it has no "
+                                  "frame-velocity term; law 'gvf' flies moving frames)")])
         # every gain the mission left out, filled in for its path and airframe (the law says how)
         resolved = self.guidance.resolve(self)
         if resolved is not self.guidance:
