@@ -137,3 +137,28 @@ def attitude_command(cfg: OuterLoopConfig, state: VehicleState, heading_rate_rad
     return AttitudeCommand(state.t_s, roll, flight_path_rad + cfg.pitch_offset_rad, flight_path_rad,
                            thrust_for_airspeed(cfg, state.airspeed_m_s), cfg.airspeed_cmd_m_s, heading_rate_rad_s,
                            sat or roll_saturated, flight_path_saturated)
+
+
+#: below these the course-to-heading conversion does not divide (m/s)
+COURSE_MIN_SPEED_M_S = 1e-3
+COURSE_MIN_DENOMINATOR_M_S = 1e-3
+
+
+def heading_rate_for_course_rate(course_rate_rad_s: float, ground_speed_m_s: float, airspeed_m_s: float,
+                                 course_rad: float, heading_rad: float, roll_limit_rad: float) -> tuple[float, bool]:
+    """(heading rate rad/s, limited) that turns the ground track at ``course_rate_rad_s`` in a
+    steady wind: chi_dot = psi_dot V_a cos(chi - psi) / V_g, so psi_dot = chi_dot V_g / (V_a
+    cos(chi - psi)); the course rate itself where V_g or V_a cos(chi - psi) is below 1e-3 m/s.
+    Then limited to the roll-limited turn rate g tan(roll limit) / V_a (``limited`` True when
+    that cut it: report it as roll saturation)."""
+    va = max(float(airspeed_m_s), 0.0)
+    denom = va * math.cos(course_rad - heading_rad)
+    if ground_speed_m_s >= COURSE_MIN_SPEED_M_S and denom >= COURSE_MIN_DENOMINATOR_M_S:
+        rate = course_rate_rad_s * ground_speed_m_s / denom
+    else:
+        rate = course_rate_rad_s
+    if va > COURSE_MIN_SPEED_M_S:
+        lim = G_M_S2 * math.tan(roll_limit_rad) / va
+        limited = clamp(rate, -lim, lim)
+        return limited, limited != rate
+    return rate, False

@@ -52,7 +52,7 @@ from types import MappingProxyType
 from typing import NamedTuple
 
 from uavguide.commands import OuterLoopConfig, altitude_loop, attitude_command
-from uavguide.guidance.base import GuidanceLaw
+from uavguide.guidance.base import GuidanceLaw, query_polylines
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
 
 #: the constant of the landing curve's maximum curvature, |kappa|_max = (C_x / BETA)^(1/2)
@@ -200,15 +200,4 @@ class BangBangLaw(GuidanceLaw):
         return GuidanceOutput(cmd, diag)
 
     def segment_polylines(self, spacing_m: float = 1.0, max_points: int = 2000):
-        """A 3-D path as one polyline of points of the path; None for a 2-D path."""
-        if not self.path_is_3d or self.query.length_m is None:
-            return None
-        import numpy as np
-
-        length = float(self.query.length_m)
-        n = int(min(max_points, max(2, math.ceil(length / spacing_m) + 1)))
-        pts = [self.query.at(s) for s in np.linspace(0.0, length, n)]
-        seg = np.array([(p.north_m, p.east_m, p.down_m) for p in pts])
-        if self.query.closed:
-            seg[-1] = seg[0]
-        return [seg]
+        return query_polylines(self.query, self.path_is_3d, spacing_m, max_points)

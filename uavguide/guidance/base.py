@@ -64,3 +64,23 @@ def law_geometry_ned(law, max_points_per_segment: int = 2000, spacing_m: float =
             seg = seg[np.unique(np.linspace(0, len(seg) - 1, max_points_per_segment).round().astype(int))]
         out.append(np.round(seg, 6).tolist())
     return out
+
+
+def query_polylines(query, path_is_3d: bool, spacing_m: float = 1.0, max_points: int = 2000) -> list | None:
+    """``segment_polylines`` of a law that flies a path query (``uavguide.paths.query``): a 3-D
+    path as one (N, 3) NED polyline of points of the path, ``query.at`` every ``spacing_m`` of arc
+    length or fewer to keep within ``max_points`` (a closed path ends on its first point); None for
+    a 2-D path, which the metrics rebuild from its spec."""
+    if not path_is_3d or query.length_m is None:
+        return None
+    import math
+
+    import numpy as np
+
+    length = float(query.length_m)
+    n = int(min(max_points, max(2, math.ceil(length / spacing_m) + 1)))
+    pts = [query.at(s) for s in np.linspace(0.0, length, n)]
+    seg = np.array([(p.north_m, p.east_m, p.down_m) for p in pts])
+    if query.closed:
+        seg[-1] = seg[0]
+    return [seg]

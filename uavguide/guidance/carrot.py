@@ -45,9 +45,9 @@ from __future__ import annotations
 
 import math
 
-from uavguide.commands import G_M_S2, OuterLoopConfig, altitude_loop, attitude_command
+from uavguide.commands import OuterLoopConfig, altitude_loop, attitude_command, heading_rate_for_course_rate
 from uavguide.geometry.angles import clamp, wrap_pi
-from uavguide.guidance.base import GuidanceLaw
+from uavguide.guidance.base import GuidanceLaw, query_polylines
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
 
 MIN_SPEED_M_S = 1e-3          # ground speed below this: the course is the heading
@@ -114,17 +114,8 @@ class CarrotLaw(GuidanceLaw):
         if self.ground_speed_scheduled and va > MIN_SPEED_M_S:
             kappa *= clamp(vg / va, SCHEDULE_MIN, SCHEDULE_MAX)
         course_rate = kappa * course_err
-        denom = va * math.cos(chi - state.yaw_rad)
-        if vg >= MIN_SPEED_M_S and denom >= MIN_DENOMINATOR_M_S:
-            heading_rate = course_rate * vg / denom
-        else:
-            heading_rate = course_rate
-        rate_clamped = False
-        if va > MIN_SPEED_M_S:
-            rate_lim = G_M_S2 * math.tan(out.roll_limit_rad) / va
-            raw = heading_rate
-            heading_rate = clamp(heading_rate, -rate_lim, rate_lim)
-            rate_clamped = heading_rate != raw
+        heading_rate, rate_clamped = heading_rate_for_course_rate(course_rate, vg, va, chi, state.yaw_rad,
+                                                                  out.roll_limit_rad)
         # altitude: the path's at the nearest point, its climb rate (down along the tangent) fed forward
         tx, ty, tz = q.tangent_ned
         th = math.hypot(tx, ty)
@@ -141,16 +132,4 @@ class CarrotLaw(GuidanceLaw):
         return GuidanceOutput(cmd, diag)
 
     def segment_polylines(self, spacing_m: float = 1.0, max_points: int = 2000):
-        """A 3-D path as one polyline of points of the path (``query.at`` every ``spacing_m`` of
-        arc length, or fewer to keep within ``max_points``); None for a 2-D path."""
-        if not self.path_is_3d or self.query.length_m is None:
-            return None
-        import numpy as np
-
-        length = float(self.query.length_m)
-        n = int(min(max_points, max(2, math.ceil(length / spacing_m) + 1)))
-        pts = [self.query.at(s) for s in np.linspace(0.0, length, n)]
-        seg = np.array([(p.north_m, p.east_m, p.down_m) for p in pts])
-        if self.query.closed:
-            seg[-1] = seg[0]
-        return [seg]
+        return query_polylines(self.query, self.path_is_3d, spacing_m, max_points)

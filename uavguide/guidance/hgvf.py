@@ -34,7 +34,7 @@ import math
 
 import numpy as np
 
-from uavguide.commands import G_M_S2, OuterLoopConfig, attitude_command
+from uavguide.commands import OuterLoopConfig, attitude_command, heading_rate_for_course_rate
 from uavguide.geometry.angles import clamp, wrap_pi
 from uavguide.guidance.base import GuidanceLaw
 from uavguide.paths.primitives3d import Helix3D
@@ -262,17 +262,8 @@ class HgvfLaw(GuidanceLaw):
 
         va = self.airspeed_m_s if self.airspeed_m_s is not None else state.airspeed_m_s
         va = max(float(va), 0.0)
-        denom = va * math.cos(chi - state.yaw_rad)
-        if vg >= MIN_SPEED_M_S and denom >= MIN_DENOMINATOR_M_S:
-            heading_rate = course_rate * vg / denom
-        else:
-            heading_rate = course_rate
-        rate_clamped = False
-        if va > MIN_SPEED_M_S:
-            rate_lim = G_M_S2 * math.tan(out.roll_limit_rad) / va
-            raw_rate = heading_rate
-            heading_rate = clamp(heading_rate, -rate_lim, rate_lim)
-            rate_clamped = heading_rate != raw_rate
+        heading_rate, rate_clamped = heading_rate_for_course_rate(course_rate, vg, va, chi, state.yaw_rad,
+                                                                  out.roll_limit_rad)
         # the clamp above is the roll limit: report it as roll saturation
         cmd = attitude_command(out, state, heading_rate, gamma_c, gamma_c != gamma_raw, turn_airspeed_m_s=va,
                                roll_saturated=rate_clamped)

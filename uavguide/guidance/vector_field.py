@@ -47,8 +47,8 @@ from __future__ import annotations
 
 import math
 
-from uavguide.commands import G_M_S2, OuterLoopConfig, altitude_loop, attitude_command
-from uavguide.geometry.angles import clamp, wrap_pi
+from uavguide.commands import OuterLoopConfig, altitude_loop, attitude_command, heading_rate_for_course_rate
+from uavguide.geometry.angles import wrap_pi
 from uavguide.guidance.base import GuidanceLaw
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
 
@@ -155,18 +155,8 @@ class VectorFieldLaw(GuidanceLaw):
             ff = 0.0
         course_err = wrap_pi(chi_c - chi)
         course_rate = ff + self.course_gain_1_s * course_err
-        va = max(float(state.airspeed_m_s), 0.0)
-        denom = va * math.cos(chi - state.yaw_rad)
-        if vg >= MIN_SPEED_M_S and denom >= MIN_DENOMINATOR_M_S:
-            heading_rate = course_rate * vg / denom
-        else:
-            heading_rate = course_rate
-        rate_clamped = False
-        if va > MIN_SPEED_M_S:
-            rate_lim = G_M_S2 * math.tan(out.roll_limit_rad) / va
-            raw = heading_rate
-            heading_rate = clamp(heading_rate, -rate_lim, rate_lim)
-            rate_clamped = heading_rate != raw
+        heading_rate, rate_clamped = heading_rate_for_course_rate(course_rate, vg, state.airspeed_m_s, chi,
+                                                                  state.yaw_rad, out.roll_limit_rad)
         gamma, gamma_sat = self._altitude.step(state.t_s, self.path.altitude_m, -state.down_m, -state.v_down_m_s,
                                                state.airspeed_m_s, 0.0)
         cmd = attitude_command(out, state, heading_rate, gamma, gamma_sat, roll_saturated=rate_clamped)
