@@ -85,8 +85,9 @@ def _row(law: str, kind: str, path: dict, start: dict, model: str, wind_m_s: flo
     steady = t >= s["steady_after_s"]
     near = np.nonzero(xt <= CONVERGED_M)[0]
     converge = "-" if near.size == 0 else f"{t[near[0]]:.0f}"
-    roll_rate = float(np.sqrt(np.mean(np.asarray(st["roll_rate_rad_s"], float)[steady] ** 2)))
-    felt = s["runs"][run.name].get("felt_wind_ned_m_s") or [math.nan, math.nan]
+    p = np.asarray(st["roll_rate_rad_s"], float)[steady]
+    roll_rate = float(np.sqrt(np.mean(p ** 2))) if p.size else math.nan
+    felt = [math.nan if v is None else v for v in (s["runs"][run.name].get("felt_wind_ned_m_s") or [None, None])]
 
     def f(v, spec=".3f"):
         return "-" if v is None else format(v, spec)
@@ -118,7 +119,11 @@ def main() -> int:
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     t0 = time.monotonic()
     for i, job in enumerate(jobs, 1):
-        lines.append(_row(*job, args.duration))
+        try:
+            lines.append(_row(*job, args.duration))
+        except Exception as exc:          # a broken flight is a row, never a lost table
+            lines.append(f"| {job[0]} | {job[1]} | {job[4]} | {job[5]:g} | error: {type(exc).__name__}: {exc} "
+                         "| - | - | - | - | - | - | - |")
         el = time.monotonic() - t0
         print(f"[{i}/{len(jobs)}] {job[0]} {job[1]} {job[4]} {job[5]:g} m/s  ({el:.0f} s, about "
               f"{el / i * (len(jobs) - i):.0f} s left)", file=sys.stderr, flush=True)
