@@ -99,27 +99,27 @@ REGISTRY_PATHS = {
 
 def time_registry_law_steps(law_name: str, path_spec: dict, samples: int, seed: int = 0) -> np.ndarray:
     """Per-step wall time (us) of a registry law built with its defaults (``guidance: {law:
-    NAME}``) on ``path_spec``, at random states within 200 m of the origin, 4 m/s of wind."""
+    NAME}``) on ``path_spec``, over the states of a flight: the law flies the path on the
+    reduced-order model in 4 m/s of wind, then a fresh law is timed on those states in order
+    (as in flight: each step near the last, so path queries search from their last answer)."""
     from uavguide.laws import build_law
     from uavguide.mission.loader import mission_from_data
+    from uavguide.sim.runner import SimOptions, fly_mission
 
     mission = mission_from_data({"name": "bench", "model": "reduced", "path": path_spec,
                                  "initial_state": {"north_m": -150, "east_m": -20, "altitude_m": 50,
                                                    "heading_deg": 0},
-                                 "guidance": {"law": law_name}, "sim": {"duration_s": 60}}, "bench")
-    rng = np.random.default_rng(seed)
-    out = np.empty(samples)
+                                 "guidance": {"law": law_name}, "wind": {"north_m_s": 0, "east_m_s": 4},
+                                 "sim": {"duration_s": samples / 60.0, "physics_rate_hz": 60}}, "bench")
+    st = fly_mission(mission, SimOptions()).log.runs[0].channels["state"]
+    states = [VehicleState(*row) for row in zip(*(np.asarray(st[f], float).tolist() for f in VehicleState._fields))]
+    law = build_law(mission, 0.04, next(iter(mission.initial_states_map().values())))
+    out = np.empty(len(states))
     perf = time.perf_counter_ns
-    law = build_law(mission, 0.04)
-    for i in range(samples):
-        if i % 500 == 0:
-            law = build_law(mission, 0.04)
-        n, e = (float(v) for v in rng.uniform(-200, 200, 2))
-        h = float(rng.uniform(-math.pi, math.pi))
-        st = VehicleState(i / 60.0, n, e, -50.0, 11.5 * math.cos(h), 11.5 * math.sin(h) + 4.0, 0.0, 0.0, 0.05, h,
-                          0.0, 0.0, 0.0, 11.5, 0.0, 4.0, 0.0)
+    step = law.step
+    for i, s_ in enumerate(states):
         t0 = perf()
-        law.step(st)
+        step(s_)
         out[i] = (perf() - t0) / 1000.0
     return out
 
@@ -128,14 +128,14 @@ def bench_registry(samples: int = 5000) -> None:
     """Print p50/p99 step time of every law of the registry on each path kind it flies."""
     from uavguide.laws import LAWS
 
-    print(f"\nevery law of the registry, with its default gains, {samples} random states "
+    print(f"\nevery law of the registry, with its default gains, over {samples} steps of a flight "
           f"(targets p99 <= {STEP_TARGET_P99_US:.0f} us 2-D, {STEP3D_TARGET_P99_US:.0f} us 3-D)")
-    print(f"{'law':<8} {'path':<12} {'p50 us':>8} {'p99 us':>8} {'max us':>9}")
+    print(f"{'law':<17} {'path':<11} {'p50 us':>8} {'p99 us':>8} {'max us':>9}")
     for name, cfg in LAWS.items():
         for kind, spec in REGISTRY_PATHS.items():
             if spec["type"] in cfg.path_types:
                 us = time_registry_law_steps(name, spec, samples)
-                print(f"{name:<8} {kind:<12} {np.percentile(us, 50):8.2f} {np.percentile(us, 99):8.2f} "
+                print(f"{name:<17} {kind:<11} {np.percentile(us, 50):8.2f} {np.percentile(us, 99):8.2f} "
                       f"{us.max():9.1f}")
 
 
