@@ -173,3 +173,64 @@ def test_degenerate_states_raise_nothing(law, shape):
                _state(0.0, 0.0, 0.0, speed=0.0, wind=(0.0, 12.0))):
         c = lw.step(st).command
         assert c.is_finite() and abs(c.roll_rad) <= ROLL_LIMIT + 1e-12, (law, st, c)
+
+
+#: one path of each kind a law may claim, with a start near it (30 s flights)
+EVERY_KIND = {
+    "line": {"type": "line", "angle_deg": 20.0, "altitude_m": ALT},
+    "circle": {"type": "circle", "radius_m": R, "altitude_m": ALT},
+    "ellipse": {"type": "ellipse", "semi_major_m": 150.0, "semi_minor_m": 80.0, "rotation_deg": 20.0,
+                "altitude_m": ALT},
+    "sinusoid": {"type": "sinusoid", "amplitude_m": 50.0, "omega_rad_m": 0.0251, "altitude_m": ALT},
+    "cassini": {"type": "cassini", "a_m": 110.0, "c_m": 100.0, "altitude_m": ALT},
+    "figure8": {"type": "figure8", "half_length_m": 200.0, "half_width_m": 80.0, "altitude_m": ALT},
+    "expression": {"type": "expression", "expression": "25*((x/150)**4 + (y/150)**4 - 1)", "altitude_m": ALT},
+    "primitives": {"type": "primitives", "closed": True, "segments": [
+        {"kind": "line", "start_m": [0.0, -60.0, ALT], "course_deg": 0.0, "length_m": 300.0},
+        {"kind": "helix", "center_m": [300.0, 0.0], "radius_m": 60.0, "direction": 1, "start_angle_deg": -90.0,
+         "start_altitude_m": ALT, "turn_deg": 180.0},
+        {"kind": "line", "start_m": [300.0, 60.0, ALT], "course_deg": 180.0, "length_m": 300.0},
+        {"kind": "helix", "center_m": [0.0, 0.0], "radius_m": 60.0, "direction": 1, "start_angle_deg": 90.0,
+         "start_altitude_m": ALT, "turn_deg": 180.0}]},
+    "waypoints": {"type": "waypoints", "waypoints_m": [[0, 0, 50], [400, 0, 60], [400, 400, 60]]},
+    "parametric": {"type": "parametric", "curve": {"type": "figure8_3d", "center_ned_m": [0, 0, -60],
+                                                   "half_length_m": 200, "half_width_m": 80}},
+}
+KIND_START = {"north_m": -150.0, "east_m": -40.0, "altitude_m": ALT, "heading_deg": 0.0}
+CLAIMS = [(law, kind) for law, cfg in LAWS.items() for kind in cfg.path_types]
+
+
+def test_every_path_kind_has_a_path_here():
+    assert {k for _, k in CLAIMS} <= set(EVERY_KIND)
+
+
+@pytest.mark.parametrize("law, kind", CLAIMS)
+def test_every_law_flies_every_path_kind_it_claims(law, kind):
+    """30 s on the reduced model in 4 m/s of wind: a flight that ends as a flight should, with
+    finite commands inside the roll limit, on every path kind the law says it flies."""
+    res = fly_mission(_mission(law, EVERY_KIND[kind], KIND_START, wind_e=4.0, duration_s=30.0), SimOptions())
+    run = res.log.runs[0]
+    assert run.status in ("completed", "path_complete"), (law, kind, run.status)
+    roll = np.asarray(run.channels["command"]["roll_rad"], float)
+    assert np.all(np.isfinite(roll)) and np.max(np.abs(roll)) <= ROLL_LIMIT + 1e-12
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("law", list(LAWS))
+def test_every_law_flies_over_mavlink(law, tmp_path):
+    """``uavguide fly`` builds every law through the registry: 30 s against the built-in SITL
+    vehicle (reduced model, 8x), on the first of line / circle / waypoints / parametric it flies;
+    the flight completes and the daemon sends targets (measured: 1735-1746 of 1800 cycles)."""
+    from uavguide.link.daemon import fly
+
+    kinds = LAWS[law].path_types
+    kind = next(k for k in ("circle", "line", "waypoints", "parametric") if k in kinds)
+    m = _mission(law, EVERY_KIND[kind], KIND_START, wind_e=4.0, duration_s=30.0)
+    s = fly(m, log_dir=tmp_path, take_control=True, duration_s=30.0, speedup=8.0, sitl_model="reduced",
+            console=None, wall_timeout_s=60.0)
+    assert s is not None and s["status"] in ("completed", "path_complete"), (law, s and s["status"])
+    assert s["link"]["commands_sent"] > 0.3 * 30 * 60, s["link"]["commands_sent"]
+    from uavguide.log.mcap_log import read_flight_log
+
+    meta = read_flight_log(tmp_path / "flight.mcap").meta["guidance"]
+    assert meta == m.guidance.log_meta() and meta["law"] == law        # the law's gains, logged

@@ -1,7 +1,7 @@
 """The waypoint GVF that the HGVF paper (Zhao et al.) compares against as "GVFSG": straight-line
 vector fields between consecutive waypoints (the line surfaces of its eq. 30, the
 ``Line3D`` primitive), switched at each waypoint's half-plane by the same path manager as the
-HGVF (``uavguide.guidance.hgvf.PathManager``).  See docs/hgvf.md ("The waypoint GVF").
+HGVF (``uavguide.guidance.hgvf.PathManager``).  See docs/gvf_waypoints.md.
 
 Gains are the paper's for its comparison: k_conv 0.1, k_circ 1, and the HGVF's course gain.
 No Dubins-airplane arcs are planned: each leg is the straight 3-D segment between two
