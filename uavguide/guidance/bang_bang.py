@@ -52,7 +52,8 @@ from types import MappingProxyType
 from typing import NamedTuple
 
 from uavguide.commands import OuterLoopConfig, altitude_loop, attitude_command
-from uavguide.guidance.base import GuidanceLaw, query_polylines
+from uavguide.guidance.base import (MIN_HORIZONTAL_TANGENT, GuidanceLaw, ground_velocity_ne, horizontal_tangent,
+                                   query_polylines)
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
 
 #: the constant of the landing curve's maximum curvature, |kappa|_max = (C_x / BETA)^(1/2)
@@ -60,7 +61,6 @@ from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
 BETA = 18.0 * 5.0 ** -2.5
 MIN_SPEED_M_S = 0.1             # below this the velocity is the heading at this speed
 MIN_COS_CRAB = 0.3              # cos(chi - psi) kept above this (as uavguide.guidance.frenet_serret)
-MIN_HORIZONTAL_TANGENT = 1e-3   # a more vertical tangent than this: the course is kept
 MAX_STEP_GAP_S = 1.0            # a longer time step than this: the last command is forgotten
 FINISH_CROSS_TRACK_M = 10.0     # an open path is finished at its end within this of it
 
@@ -150,21 +150,13 @@ class BangBangLaw(GuidanceLaw):
 
     def step(self, state: VehicleState) -> GuidanceOutput:
         px, py = state.north_m, state.east_m
-        vx, vy = state.v_north_m_s, state.v_east_m_s
-        vg = math.hypot(vx, vy)
-        if vg < MIN_SPEED_M_S:
-            vx, vy, vg = MIN_SPEED_M_S * math.cos(state.yaw_rad), MIN_SPEED_M_S * math.sin(state.yaw_rad), MIN_SPEED_M_S
+        vx, vy, vg = ground_velocity_ne(state)
         course = math.atan2(vy, vx)
         va = max(state.airspeed_m_s, MIN_SPEED_M_S)
         q = self.query.nearest(px, py, state.down_m, t_s=state.t_s, s_hint_m=self._s_hint)
         self._s_hint = q.s_m
-        tx, ty, tz = q.tangent_ned
-        th = math.hypot(tx, ty)
-        if th > MIN_HORIZONTAL_TANGENT:
-            tx, ty = tx / th, ty / th
-            kappa = q.curvature_1_m / th           # per metre of horizontal arc
-        else:
-            tx, ty, kappa = vx / vg, vy / vg, 0.0
+        tx, ty, kappa, th = horizontal_tangent(q, vx, vy, vg)      # kappa per metre of horizontal arc
+        tz = q.tangent_ned[2]
         d = -(px - q.north_m) * ty + (py - q.east_m) * tx
         chi_p = math.atan2(ty, tx)
         lc = landing_curve(d, self.c_x)

@@ -84,3 +84,36 @@ def query_polylines(query, path_is_3d: bool, spacing_m: float = 1.0, max_points:
     if query.closed:
         seg[-1] = seg[0]
     return [seg]
+
+
+#: below this ground speed the velocity a law steers with is the heading at this speed (m/s)
+MIN_GROUND_SPEED_M_S = 0.1
+#: a path tangent more vertical than this (horizontal part of the unit tangent): the course is kept
+MIN_HORIZONTAL_TANGENT = 1e-3
+
+
+def ground_velocity_ne(state: VehicleState) -> tuple[float, float, float]:
+    """(v_N, v_E, V_g) of the state, m/s; (nearly) hovering in a headwind, below
+    ``MIN_GROUND_SPEED_M_S``, the nose shows the way: the heading at that speed."""
+    import math
+
+    vx, vy = state.v_north_m_s, state.v_east_m_s
+    vg = math.hypot(vx, vy)
+    if vg < MIN_GROUND_SPEED_M_S:
+        m = MIN_GROUND_SPEED_M_S
+        return m * math.cos(state.yaw_rad), m * math.sin(state.yaw_rad), m
+    return vx, vy, vg
+
+
+def horizontal_tangent(point, vx: float, vy: float, vg: float) -> tuple[float, float, float, float]:
+    """(t_N, t_E, kappa, h) of a path point (``uavguide.paths.query.PathPoint``): the unit
+    horizontal tangent, the curvature per metre of horizontal arc (1/m, > 0 turning right) and
+    the horizontal part h of the unit tangent; a tangent more vertical than
+    ``MIN_HORIZONTAL_TANGENT`` keeps the course of the ground velocity (v_N, v_E, V_g), kappa 0."""
+    import math
+
+    tx, ty, _ = point.tangent_ned
+    th = math.hypot(tx, ty)
+    if th > MIN_HORIZONTAL_TANGENT:
+        return tx / th, ty / th, point.curvature_1_m / th, th
+    return vx / vg, vy / vg, 0.0, th

@@ -60,12 +60,12 @@ from __future__ import annotations
 import math
 
 from uavguide.commands import OuterLoopConfig, altitude_loop, attitude_command
-from uavguide.guidance.base import GuidanceLaw, query_polylines
+from uavguide.guidance.base import (MIN_HORIZONTAL_TANGENT, GuidanceLaw, ground_velocity_ne, horizontal_tangent,
+                                   query_polylines)
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
 
 MIN_SPEED_M_S = 0.1            # below this the velocity is the heading at this speed
 MIN_COS_CRAB = 0.3             # cos(chi - psi) is kept above this in the course -> heading rate
-MIN_HORIZONTAL_TANGENT = 1e-3  # a more vertical tangent than this: the course is kept
 
 
 def course_rate_to_heading_rate(course_rate_rad_s: float, ground_speed_m_s: float, airspeed_m_s: float,
@@ -161,20 +161,13 @@ class FrenetSerretLaw(GuidanceLaw):
 
     def step(self, state: VehicleState) -> GuidanceOutput:
         px, py = state.north_m, state.east_m
-        vx, vy = state.v_north_m_s, state.v_east_m_s
-        vg = math.hypot(vx, vy)
-        if vg < MIN_SPEED_M_S:
-            vx, vy, vg = MIN_SPEED_M_S * math.cos(state.yaw_rad), MIN_SPEED_M_S * math.sin(state.yaw_rad), MIN_SPEED_M_S
+        vx, vy, vg = ground_velocity_ne(state)
         course = math.atan2(vy, vx)
         s = self._advance(state)
         f = self.query.at(s, t_s=state.t_s)
-        tx, ty, tz = f.tangent_ned
-        th = math.hypot(tx, ty)
-        if th > MIN_HORIZONTAL_TANGENT:
-            tx, ty = tx / th, ty / th
-            kappa = f.curvature_1_m / th      # d(course) per metre of horizontal arc
-        else:                                 # a vertical tangent: keep the course
-            tx, ty, kappa, th = vx / vg, vy / vg, 0.0, MIN_HORIZONTAL_TANGENT
+        tx, ty, kappa, th = horizontal_tangent(f, vx, vy, vg)      # kappa per metre of horizontal arc
+        th = max(th, MIN_HORIZONTAL_TANGENT)  # a vertical tangent: the arc-length rate stays finite
+        tz = f.tangent_ned[2]
         x1, x2, x3 = frenet_errors(px, py, course, f.north_m, f.east_m, tx, ty)
         lim = None if self.capture_angle_rad is None else self.lambda2 * vg * math.sin(self.capture_angle_rad)
         omega, s_dot_h = satici_controls(x1, x2, x3, kappa, vg, lambda2=self.lambda2, lambda3_1_s=self.lambda3_1_s,

@@ -43,7 +43,7 @@ import math
 from collections.abc import Sequence
 
 from uavguide.commands import OuterLoopConfig, altitude_loop, attitude_command
-from uavguide.guidance.base import GuidanceLaw
+from uavguide.guidance.base import GuidanceLaw, ground_velocity_ne
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
 
 L1_MIN_M = 1.0                  # the look-ahead never shrinks below this (m): stopped in a headwind
@@ -137,13 +137,6 @@ class L1Law(GuidanceLaw):
         return {"l1": self._extra}
 
     # ------------------------------------------------------------------ geometry
-    def _velocity(self, st: VehicleState) -> tuple[float, float, float]:
-        vx, vy = st.v_north_m_s, st.v_east_m_s
-        vg = math.hypot(vx, vy)
-        if vg < MIN_SPEED_M_S:       # (nearly) hovering in a headwind: the nose shows the way
-            vx, vy, vg = MIN_SPEED_M_S * math.cos(st.yaw_rad), MIN_SPEED_M_S * math.sin(st.yaw_rad), MIN_SPEED_M_S
-        return vx, vy, vg
-
     def _advance(self, px: float, py: float) -> None:
         """Move to the next leg once B is reached (within the waypoint radius or past its finish line)."""
         while not self._done:
@@ -216,7 +209,7 @@ class L1Law(GuidanceLaw):
     # ------------------------------------------------------------------ step
     def step(self, state: VehicleState) -> GuidanceOutput:
         px, py = state.north_m, state.east_m
-        vx, vy, vg = self._velocity(state)
+        vx, vy, vg = ground_velocity_ne(state)
         dt = 0.0 if self._t_prev is None or state.t_s < self._t_prev else state.t_s - self._t_prev
         self._t_prev = state.t_s
         l1 = l1_distance_m(self.period_s, self.damping, vg)

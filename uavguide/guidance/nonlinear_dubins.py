@@ -44,13 +44,13 @@ from __future__ import annotations
 import math
 
 from uavguide.commands import OuterLoopConfig, altitude_loop, attitude_command
-from uavguide.guidance.base import GuidanceLaw, query_polylines
+from uavguide.guidance.base import (MIN_HORIZONTAL_TANGENT, GuidanceLaw, ground_velocity_ne, horizontal_tangent,
+                                   query_polylines)
 from uavguide.guidance.frenet_serret import course_rate_to_heading_rate
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
 
 MIN_SPEED_M_S = 0.1             # below this the velocity is the heading at this speed
 MIN_CENTRE_FACTOR = 0.2         # 1 - kappa d kept >= this (eq. 5.21: V_c indeterminate at the centre)
-MIN_HORIZONTAL_TANGENT = 1e-3   # a more vertical tangent than this: the course is kept
 
 
 def path_errors(px: float, py: float, course_rad: float, cx: float, cy: float, tx: float, ty: float
@@ -108,20 +108,12 @@ class NonlinearDubinsLaw(GuidanceLaw):
 
     def step(self, state: VehicleState) -> GuidanceOutput:
         px, py = state.north_m, state.east_m
-        vx, vy = state.v_north_m_s, state.v_east_m_s
-        vg = math.hypot(vx, vy)
-        if vg < MIN_SPEED_M_S:
-            vx, vy, vg = MIN_SPEED_M_S * math.cos(state.yaw_rad), MIN_SPEED_M_S * math.sin(state.yaw_rad), MIN_SPEED_M_S
+        vx, vy, vg = ground_velocity_ne(state)
         course = math.atan2(vy, vx)
         q = self.query.nearest(px, py, state.down_m, t_s=state.t_s, s_hint_m=self._s_hint)
         self._s_hint = q.s_m
-        tx, ty, tz = q.tangent_ned
-        th = math.hypot(tx, ty)
-        if th > MIN_HORIZONTAL_TANGENT:
-            tx, ty = tx / th, ty / th
-            kappa = q.curvature_1_m / th
-        else:
-            tx, ty, kappa = vx / vg, vy / vg, 0.0
+        tx, ty, kappa, th = horizontal_tangent(q, vx, vy, vg)      # kappa per metre of horizontal arc
+        tz = q.tangent_ned[2]
         d, e = path_errors(px, py, course, q.north_m, q.east_m, tx, ty)
         d_b = None if self.capture_angle_rad is None else self.k_e * math.sin(self.capture_angle_rad) / (self.k_d * vg)
         omega, vc = turn_rate(d, e, kappa, vg, self.k_d, self.k_e, d_b)

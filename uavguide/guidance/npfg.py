@@ -44,7 +44,7 @@ from __future__ import annotations
 import math
 
 from uavguide.commands import OuterLoopConfig, altitude_loop, attitude_command
-from uavguide.guidance.base import GuidanceLaw, query_polylines
+from uavguide.guidance.base import GuidanceLaw, ground_velocity_ne, query_polylines
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
 
 FEASIBILITY_BUFFER_M_S = 1.5     # the bearing-feasibility ramp (m/s of airspeed margin)
@@ -140,10 +140,7 @@ class NpfgLaw(GuidanceLaw):
 
     def step(self, state: VehicleState) -> GuidanceOutput:
         px, py = state.north_m, state.east_m
-        vx, vy = state.v_north_m_s, state.v_east_m_s
-        vg = math.hypot(vx, vy)
-        if vg < MIN_SPEED_M_S:
-            vx, vy, vg = MIN_SPEED_M_S * math.cos(state.yaw_rad), MIN_SPEED_M_S * math.sin(state.yaw_rad), MIN_SPEED_M_S
+        vx, vy, vg = ground_velocity_ne(state)
         wx, wy = state.wind_north_m_s, state.wind_east_m_s
         va = max(state.airspeed_m_s, MIN_SPEED_M_S)
         q = self.query.nearest(px, py, state.down_m, t_s=state.t_s, s_hint_m=self._s_hint)
