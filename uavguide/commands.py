@@ -151,7 +151,8 @@ def heading_rate_for_course_rate(course_rate_rad_s: float, ground_speed_m_s: flo
     cos(chi - psi)); the course rate itself where V_g or V_a cos(chi - psi) is below 1e-3 m/s.
     Then limited to the roll-limited turn rate g tan(roll limit) / V_a (``limited`` True when
     that cut it: report it as roll saturation)."""
-    va = max(float(airspeed_m_s), 0.0)
+    # (the clamps are written out: this runs every guidance step)
+    va = airspeed_m_s if airspeed_m_s > 0.0 else 0.0
     denom = va * math.cos(course_rad - heading_rad)
     if ground_speed_m_s >= COURSE_MIN_SPEED_M_S and denom >= COURSE_MIN_DENOMINATOR_M_S:
         rate = course_rate_rad_s * ground_speed_m_s / denom
@@ -159,6 +160,6 @@ def heading_rate_for_course_rate(course_rate_rad_s: float, ground_speed_m_s: flo
         rate = course_rate_rad_s
     if va > COURSE_MIN_SPEED_M_S:
         lim = G_M_S2 * math.tan(roll_limit_rad) / va
-        limited = clamp(rate, -lim, lim)
+        limited = lim if rate > lim else -lim if rate < -lim else rate
         return limited, limited != rate
     return rate, False

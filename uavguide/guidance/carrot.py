@@ -45,8 +45,13 @@ from __future__ import annotations
 
 import math
 
-from uavguide.commands import OuterLoopConfig, altitude_loop, attitude_command, heading_rate_for_course_rate
-from uavguide.geometry.angles import clamp, wrap_pi
+from uavguide.commands import (
+    OuterLoopConfig,
+    altitude_loop,
+    attitude_command,
+    heading_rate_for_course_rate,
+)
+from uavguide.geometry.angles import wrap_pi
 from uavguide.guidance.base import GuidanceLaw, query_polylines
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
 
@@ -108,11 +113,12 @@ class CarrotLaw(GuidanceLaw):
             los = math.atan2(c.tangent_ned[1], c.tangent_ned[0])
         else:
             los = math.atan2(ly, lx)
-        course_err = wrap_pi(los - chi)
-        va = max(float(state.airspeed_m_s), 0.0)
+        course_err = wrap_pi(los - chi)     # (los is atan2's, in (-pi, pi] already)
+        va = state.airspeed_m_s if state.airspeed_m_s > 0.0 else 0.0
         kappa = self.gain_1_s
         if self.ground_speed_scheduled and va > MIN_SPEED_M_S:
-            kappa *= clamp(vg / va, SCHEDULE_MIN, SCHEDULE_MAX)
+            r = vg / va
+            kappa *= SCHEDULE_MIN if r < SCHEDULE_MIN else SCHEDULE_MAX if r > SCHEDULE_MAX else r
         course_rate = kappa * course_err
         heading_rate, rate_clamped = heading_rate_for_course_rate(course_rate, vg, va, chi, state.yaw_rad,
                                                                   out.roll_limit_rad)
@@ -124,8 +130,8 @@ class CarrotLaw(GuidanceLaw):
                                                state.airspeed_m_s, climb_ref)
         cmd = attitude_command(out, state, heading_rate, gamma, gamma_sat, roll_saturated=rate_clamped)
         e = q.distance_m
-        diag = GuidanceDiagnostics(e, wrap_pi(los), course_rate, heading_rate, -course_err, singular)
-        self._extra = (e, c.north_m, c.east_m, wrap_pi(los), q.s_m, kappa)
+        diag = GuidanceDiagnostics(e, los, course_rate, heading_rate, -course_err, singular)
+        self._extra = (e, c.north_m, c.east_m, los, q.s_m, kappa)
         if not self.query.closed and self.query.length_m is not None and q.s_m >= self.query.length_m - 1e-6 \
                 and vx * tx + vy * ty >= 0.0 and e < self.look_ahead_m:
             self._done = True

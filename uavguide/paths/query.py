@@ -112,6 +112,8 @@ TRACE_STEPS = 1500            # continuation steps across the box span (2-D trac
 SEED_CELLS = 200              # marching-squares cells across the box span (seeds only)
 ARC_NODES = 4096              # arc-length table nodes (parametric curves, sinusoid period)
 NEWTON_STEPS = 14             # safeguarded Newton iterations of a 1-D minimisation
+AHEAD_MEMO_M = 5.0            # sinusoid ``ahead``: Newton from the last answer if within this (m)
+AHEAD_NEWTON_STEPS = 4        # ... and converged within this many steps
 
 
 class PathPoint(NamedTuple):
@@ -172,7 +174,7 @@ def _minimise(ev, p, lo: float, hi: float, u: float, tol: float):
     """Minimise |f(u) - p|^2 over [lo, hi] from u by Newton on the derivative, safeguarded by
     bisection (the bracket shrinks by the sign of the derivative; assumes one minimum in it).
     ``ev(u) -> (f, f', f'')`` as tuples of equal length.  Returns (u, f, f', f'')."""
-    u = min(max(u, lo), hi)
+    u = lo if u < lo else hi if u > hi else u       # (written out: 60 Hz path)
     three = len(p) == 3
     tried_end = False
     for _ in range(NEWTON_STEPS):
@@ -214,7 +216,8 @@ def _parabola(x0, y0, x1, y1, x2, y2):
     if den == 0.0:
         return x1
     x = x1 - 0.5 * ((x1 - x0) * a - (x1 - x2) * b) / den
-    return min(max(x, min(x0, x2)), max(x0, x2))
+    lo, hi = (x0, x2) if x0 <= x2 else (x2, x0)
+    return lo if x < lo else hi if x > hi else x
 
 
 def _descend(dist2, j, jmin, jmax, maxk):
@@ -260,55 +263,55 @@ def _d2(a, p) -> float:
     return sum((a[i] - p[i]) ** 2 for i in range(len(p)))
 
 
-def _hermite_int(t: float):
-    """Integrals over [0, t] of the cubic Hermite basis h00, h10, h01, h11."""
-    t2 = t * t
-    t3 = t2 * t
-    t4 = t3 * t
-    return t4 / 2 - t3 + t, t4 / 4 - 2 * t3 / 3 + t2 / 2, -t4 / 2 + t3, t4 / 4 - t3 / 3
-
-
 class _ArcTable:
     """s(u) on uniform nodes u0 + i h (i = 0..n) from the speed v = |f'(u)| and its derivative:
-    s is the integral of the cubic Hermite interpolant of v (error O(h^5) per interval)."""
+    s is the integral of the cubic Hermite interpolant of v (error O(h^5) per interval).
+
+    On interval i, with t = (u - u0) / h - i in [0, 1]:
+        s(t) = s_i + c1 t + c2 t^2 + c3 t^3 + c4 t^4,   ds/dt = h * (the interpolant of v)
+    c1 = h v_i, c2 = h^2 v'_i / 2, c3 = h (v_i+1 - v_i) - h^2 (2 v'_i + v'_i+1) / 3,
+    c4 = h (v_i - v_i+1) / 2 + h^2 (v'_i + v'_i+1) / 4  (the integrals of the Hermite basis);
+    kept per interval so that a query is one polynomial, no helper call (60 Hz path)."""
 
     def __init__(self, u0: float, h: float, v, dv):
         self.u0, self.h = float(u0), float(h)
-        self.v = [float(a) for a in v]
-        self.dv = [float(a) for a in dv]
-        self.n = len(self.v) - 1
+        v = [float(a) for a in v]
+        dv = [float(a) for a in dv]
+        self.n = len(v) - 1
         s = [0.0]
+        coef = []
         for i in range(self.n):
-            s.append(s[-1] + h * (0.5 * (self.v[i] + self.v[i + 1]) + h * (self.dv[i] - self.dv[i + 1]) / 12))
+            v0, v1, d0, d1 = v[i], v[i + 1], h * dv[i], h * dv[i + 1]
+            coef.append((s[-1], h * v0, h * d0 / 2, h * (v1 - v0) - h * (2 * d0 + d1) / 3,
+                         h * (v0 - v1) / 2 + h * (d0 + d1) / 4))
+            s.append(s[-1] + h * (0.5 * (v0 + v1) + (d0 - d1) / 12))
         self.s = s
+        self.coef = coef
         self.total = s[-1]
-
-    def _seg(self, i: int, t: float) -> float:
-        a, b, c, d = _hermite_int(t)
-        h = self.h
-        return self.s[i] + h * (self.v[i] * a + h * self.dv[i] * b + self.v[i + 1] * c + h * self.dv[i + 1] * d)
 
     def s_of(self, u: float) -> float:
         x = (u - self.u0) / self.h
-        i = min(max(math.floor(x), 0), self.n - 1)
-        return self._seg(i, x - i)
+        i = math.floor(x)
+        i = 0 if i < 0 else self.n - 1 if i > self.n - 1 else i
+        t = x - i
+        s0, c1, c2, c3, c4 = self.coef[i]
+        return s0 + t * (c1 + t * (c2 + t * (c3 + t * c4)))
 
     def u_of(self, s: float) -> float:
-        i = min(max(bisect_right(self.s, s) - 1, 0), self.n - 1)
-        ds = self.s[i + 1] - self.s[i]
-        t = (s - self.s[i]) / ds if ds > 0 else 0.0
-        h = self.h
+        i = bisect_right(self.s, s) - 1
+        i = 0 if i < 0 else self.n - 1 if i > self.n - 1 else i
+        s0, c1, c2, c3, c4 = self.coef[i]
+        ds = self.s[i + 1] - s0
+        t = (s - s0) / ds if ds > 0 else 0.0
         for _ in range(4):
-            t2, t3 = t * t, t * t * t
-            sp = ((2 * t3 - 3 * t2 + 1) * self.v[i] + (t3 - 2 * t2 + t) * h * self.dv[i]
-                  + (-2 * t3 + 3 * t2) * self.v[i + 1] + (t3 - t2) * h * self.dv[i + 1]) * h
+            sp = c1 + t * (2 * c2 + t * (3 * c3 + t * 4 * c4))
             if sp <= 0:
                 break
-            dt = (self._seg(i, t) - s) / sp
+            dt = (s0 + t * (c1 + t * (c2 + t * (c3 + t * c4))) - s) / sp
             t -= dt
             if abs(dt) < 1e-13:
                 break
-        return self.u0 + (i + t) * h
+        return self.u0 + (i + t) * self.h
 
 
 # ------------------------------------------------------------------------------------------
@@ -323,12 +326,19 @@ class _Planar(PathQuery):
         self.frame = path2d.frame
         self.direction = int(path2d.direction)
         self._down = -float(path2d.altitude_m)
-        self._c = math.cos(self.frame.rotation_rad)
-        self._s = math.sin(self.frame.rotation_rad)
+        fr = self.frame
+        self._c = math.cos(fr.rotation_rad)
+        self._s = math.sin(fr.rotation_rad)
+        # the frame's MovingFrame.to_path / to_world, written out with the trigonometry cached
+        # (these run twice per guidance step)
+        self._o = (fr.origin_north_m, fr.origin_east_m, fr.velocity_north_m_s, fr.velocity_east_m_s)
 
     # subclasses: _near_xy(x, y, hint) and _at_xy(s) -> (x, y, s, tx, ty, kappa)
     def nearest(self, north_m, east_m, down_m=0.0, *, t_s=0.0, s_hint_m=None):
-        x, y = self.frame.to_path(float(north_m), float(east_m), t_s)
+        on, oe, vn, ve = self._o
+        c, sn = self._c, self._s
+        dn, de = float(north_m) - (on + vn * t_s), float(east_m) - (oe + ve * t_s)
+        x, y = c * dn + sn * de, -sn * dn + c * de
         qx, qy, s, tx, ty, k = self._near_xy(x, y, s_hint_m)
         return self._out(qx, qy, s, tx, ty, k, t_s, math.hypot(qx - x, qy - y))
 
@@ -337,9 +347,10 @@ class _Planar(PathQuery):
         return self._out(qx, qy, s, tx, ty, k, t_s, 0.0)
 
     def _out(self, qx, qy, s, tx, ty, k, t_s, dist):
-        n, e = self.frame.to_world(qx, qy, t_s)
+        on, oe, vn, ve = self._o
         c, sn = self._c, self._s
-        return PathPoint(n, e, self._down, s, (c * tx - sn * ty, sn * tx + c * ty, 0.0), k, dist)
+        return PathPoint(on + vn * t_s + c * qx - sn * qy, oe + ve * t_s + sn * qx + c * qy, self._down, s,
+                         (c * tx - sn * ty, sn * tx + c * ty, 0.0), k, dist)
 
 
 class _LineQuery(_Planar):
@@ -404,6 +415,7 @@ class _SinusoidQuery(_Planar):
         self._SP = self._tab.total
         self._hu = h * 16                  # descent step (u), 256 steps per period
         self._last = (math.nan, 0.0)
+        self._last_ahead = (math.nan, 0.0)
 
     def _ev_np(self, u):
         d, A, w = self.direction, self._A, self._w
@@ -466,7 +478,8 @@ class _SinusoidQuery(_Planar):
         j, dm, d0, dp = _descend(dist2, 0, -maxk, maxk, maxk)
         uj = u0 + j * h
         u_init = _parabola(uj - h, dm, uj, d0, uj + h, dp) if dm < math.inf and dp < math.inf else uj
-        r = _minimise(self._ev, p, max(uj - h, u0 - w), min(uj + h, u0 + w), u_init, tol)
+        lo, hi = uj - h, uj + h
+        r = _minimise(self._ev, p, lo if lo > u0 - w else u0 - w, hi if hi < u0 + w else u0 + w, u_init, tol)
         return self._result(*r)
 
     def _at_xy(self, s):
@@ -474,6 +487,30 @@ class _SinusoidQuery(_Planar):
         f, d1, d2 = self._ev(u)
         sp = math.hypot(d1[0], d1[1])
         return f[0], f[1], s, d1[0] / sp, d1[1] / sp, _kappa(d1, d2)
+
+    def ahead(self, p, distance_m, *, t_s=0.0):
+        """``at(p.s_m + distance_m)``, the parameter found by Newton on s(u) from the last
+        answer's (a carrot moves a fraction of a metre per step): s(u) is the tabulated arc
+        length, ds/du = |f'(u)|; where the last answer is more than AHEAD_MEMO_M away, or
+        Newton has not converged in AHEAD_NEWTON_STEPS, the table's own inversion."""
+        s = float(p.s_m) + float(distance_m)
+        s_last, u = self._last_ahead
+        u_s = None
+        if abs(s - s_last) <= AHEAD_MEMO_M:
+            A, om, d = self._A, self._w, self.direction
+            tol = 1e-9 * (1.0 + abs(s))
+            for _ in range(AHEAD_NEWTON_STEPS):
+                err = self._s_of(u) - s
+                u -= err / math.hypot(A * om * math.cos(om * d * u), 1.0)
+                if abs(err) <= tol:       # (the last step taken: its error is ~ err^2)
+                    u_s = u
+                    break
+        if u_s is None:
+            u_s = self._u_of(s)
+        self._last_ahead = (s, u_s)
+        f, d1, d2 = self._ev(u_s)
+        sp = math.hypot(d1[0], d1[1])
+        return self._out(f[0], f[1], s, d1[0] / sp, d1[1] / sp, _kappa(d1, d2), t_s, 0.0)
 
 
 class _Component:
