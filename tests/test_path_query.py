@@ -276,6 +276,36 @@ def test_sinusoid_nearest_against_dense_samples():
 
 
 @pytest.mark.parametrize("direction", [1, -1])
+def test_sinusoid_hinted_nearest_and_ahead_follow_a_flight(direction):
+    # the 60 Hz path: nearest from the last answer's s (its own descent and Newton) and the
+    # carrot's ahead() from its last answer (Newton on s(u)); checked at every step against
+    # the global search and against at(), over small steps, a reversal and jumps beyond the
+    # ahead memo (5 m) that fall back to the table's inversion
+    q = query_for_path2d(_p2d({"type": "sinusoid", "amplitude_m": 50, "omega_rad_m": 0.0251}, direction))
+    rng = np.random.default_rng(3)
+    A, w, yc, off = 50.0, 0.0251, 0.0, 0.0
+    hint, worst_d, worst_s, worst_a = None, 0.0, 0.0, 0.0
+    for i in range(3000):
+        yc += -direction * 0.2 * (1 if i < 2000 else -1)
+        if i % 500 == 250:
+            yc += 30.0                                 # a jump: the carrot moves ~30 m at once
+        off = min(max(off + rng.normal(0, 0.2), -5.0), 5.0)
+        nx, ny = 1.0, -A * w * math.cos(w * yc)        # a normal of x = A sin(w y)
+        x = A * math.sin(w * yc) + off * nx / math.hypot(nx, ny)
+        y = yc + off * ny / math.hypot(nx, ny)
+        p = q.nearest(x, y, s_hint_m=hint)
+        g = q.nearest(x, y)
+        hint = p.s_m
+        worst_d = max(worst_d, abs(p.distance_m - g.distance_m))
+        worst_s = max(worst_s, abs(p.s_m - g.s_m))
+        a, b = q.ahead(p, 25.0), q.at(p.s_m + 25.0)
+        worst_a = max(worst_a, math.hypot(a.north_m - b.north_m, a.east_m - b.east_m),
+                      abs(a.curvature_1_m - b.curvature_1_m), abs(a.s_m - b.s_m))
+    assert worst_d < 1e-9 and worst_s < 1e-6       # measured 5e-14 m / 8e-10 m (the same minimum)
+    assert worst_a < 1e-9                          # measured 2e-13
+
+
+@pytest.mark.parametrize("direction", [1, -1])
 def test_open_traced_expression_agrees_with_the_sinusoid_parameterisation(direction):
     # the same curve twice: traced in a box (open component) and by the closed-form y
     # parameterisation of the sinusoid kind

@@ -113,7 +113,8 @@ SEED_CELLS = 200              # marching-squares cells across the box span (seed
 ARC_NODES = 4096              # arc-length table nodes (parametric curves, sinusoid period)
 NEWTON_STEPS = 14             # safeguarded Newton iterations of a 1-D minimisation
 AHEAD_MEMO_M = 5.0            # sinusoid ``ahead``: Newton from the last answer if within this (m)
-AHEAD_NEWTON_STEPS = 4        # ... and converged within this many steps
+AHEAD_NEWTON_STEPS = 5        # ... and converged within this many steps ...
+AHEAD_TOL_M = 1e-6            # ... the last taken from an arc-length error below this (m)
 
 
 class PathPoint(NamedTuple):
@@ -468,19 +469,92 @@ class _SinusoidQuery(_Planar):
         last = self._last
         u0 = last[1] if hint == last[0] else self._u_of(hint)
         w = self._window_m()          # in u: since ds/du >= 1 the s window is at least +-w
+        # The local search of _descend + _parabola + _minimise, written out for this one curve
+        # (it is the step's largest cost; tests/test_path_query.py checks it against brute force):
+        # descent over the nodes u0 + k h (|k| <= w / h) to the local minimum of the squared
+        # distance D, the vertex of the parabola through it and its neighbours, then Newton on
+        # D'(u) = 0 safeguarded by bisection within one node either side (and the window).
         A, om, d = self._A, self._w, self.direction
-
-        def dist2(k):
-            yy = -d * (u0 + k * h)
-            return (A * math.sin(om * yy) - x) ** 2 + (yy - y) ** 2
-
+        sin, cos = math.sin, math.cos
         maxk = int(w / h)
-        j, dm, d0, dp = _descend(dist2, 0, -maxk, maxk, maxk)
+        yy = -d * u0
+        r = A * sin(om * yy) - x
+        d0 = r * r + (yy - y) ** 2
+        yy = -d * (u0 + h)
+        r = A * sin(om * yy) - x
+        dp = r * r + (yy - y) ** 2 if maxk > 0 else math.inf
+        yy = -d * (u0 - h)
+        r = A * sin(om * yy) - x
+        dm = r * r + (yy - y) ** 2 if maxk > 0 else math.inf
+        j = 0
+        if dp < d0:
+            while j < maxk:
+                j += 1
+                dm, d0 = d0, dp
+                if j < maxk:
+                    yy = -d * (u0 + (j + 1) * h)
+                    r = A * sin(om * yy) - x
+                    dp = r * r + (yy - y) ** 2
+                else:
+                    dp = math.inf
+                if dp >= d0:
+                    break
+        elif dm < d0:
+            while j > -maxk:
+                j -= 1
+                dp, d0 = d0, dm
+                if j > -maxk:
+                    yy = -d * (u0 + (j - 1) * h)
+                    r = A * sin(om * yy) - x
+                    dm = r * r + (yy - y) ** 2
+                else:
+                    dm = math.inf
+                if dm >= d0:
+                    break
         uj = u0 + j * h
-        u_init = _parabola(uj - h, dm, uj, d0, uj + h, dp) if dm < math.inf and dp < math.inf else uj
+        u = _parabola(uj - h, dm, uj, d0, uj + h, dp) if dm < math.inf and dp < math.inf else uj
         lo, hi = uj - h, uj + h
-        r = _minimise(self._ev, p, lo if lo > u0 - w else u0 - w, hi if hi < u0 + w else u0 + w, u_init, tol)
-        return self._result(*r)
+        if lo < u0 - w:
+            lo = u0 - w
+        if hi > u0 + w:
+            hi = u0 + w
+        u = lo if u < lo else hi if u > hi else u
+        dA, Aw2 = -d * A * om, A * om * om
+        tried_end = False
+        for _ in range(NEWTON_STEPS):
+            yy = -d * u
+            sn, cs = sin(om * yy), cos(om * yy)
+            r0, r1 = A * sn - x, yy - y
+            x1 = dA * cs                      # dx/du; dy/du = -d
+            x2 = -Aw2 * sn                    # d2x/du2; d2y/du2 = 0
+            g = r0 * x1 - r1 * d
+            hh = x1 * x1 + 1.0 + r0 * x2
+            if g > 0.0:
+                hi = u
+            elif g < 0.0:
+                lo = u
+            else:
+                break
+            un = u - g / hh if hh > 0.0 else 0.5 * (lo + hi)
+            if not lo <= un <= hi:
+                if hh > 0.0 and not tried_end:
+                    tried_end = True
+                    un = hi if un > hi else lo
+                    if un == u:
+                        break
+                else:
+                    un = 0.5 * (lo + hi)
+            if abs(un - u) <= tol:
+                break
+            u = un
+        else:
+            yy = -d * u
+            sn, cs = sin(om * yy), cos(om * yy)
+            x1, x2 = dA * cs, -Aw2 * sn
+        s_u = self._s_of(u)
+        self._last = (s_u, u)
+        sp = math.sqrt(x1 * x1 + 1.0)
+        return A * sn, yy, s_u, x1 / sp, -d / sp, _kappa((x1, -d), (x2, 0.0))
 
     def _at_xy(self, s):
         u = self._u_of(s)
@@ -498,13 +572,23 @@ class _SinusoidQuery(_Planar):
         u_s = None
         if abs(s - s_last) <= AHEAD_MEMO_M:
             A, om, d = self._A, self._w, self.direction
-            tol = 1e-9 * (1.0 + abs(s))
+            P, SP = self._P, self._SP
+            tab = self._tab
+            coef, h_tab, last_i = tab.coef, tab.h, tab.n - 1
+            err = s_last - s                  # s(u_last) = s_last: the first step needs no table
             for _ in range(AHEAD_NEWTON_STEPS):
-                err = self._s_of(u) - s
-                u -= err / math.hypot(A * om * math.cos(om * d * u), 1.0)
-                if abs(err) <= tol:       # (the last step taken: its error is ~ err^2)
+                u -= err / math.sqrt((A * om * math.cos(om * d * u)) ** 2 + 1.0)
+                if abs(err) <= AHEAD_TOL_M:   # that step's error is ~ err^2 |s''| / (2 s'): done
                     u_s = u
                     break
+                # s(u) = self._s_of(u), written out (the table starts at u = 0)
+                n_p = math.floor(u / P)
+                xt = (u - n_p * P) / h_tab
+                i = int(xt)
+                i = last_i if i > last_i else i
+                t = xt - i
+                s0, c1, c2, c3, c4 = coef[i]
+                err = n_p * SP + s0 + t * (c1 + t * (c2 + t * (c3 + t * c4))) - s
         if u_s is None:
             u_s = self._u_of(s)
         self._last_ahead = (s, u_s)
