@@ -15,9 +15,10 @@ import pytest
 
 from uavguide.link.daemon import fly
 from uavguide.link.fault_check import KEY, bad_commands, matrix_rows, named_reasons
+from uavguide.log.mcap_log import read_flight_log
 from uavguide.mission.loader import load_mission
 
-pytestmark = pytest.mark.slow          # 18 SITL flights over MAVLink
+pytestmark = pytest.mark.slow          # 19 SITL flights over MAVLink
 
 SPEEDUP = 8.0
 DURATION_S = 40.0
@@ -50,10 +51,25 @@ def test_each_fault_is_named_never_commanded_on_and_ends_honestly(mission, tmp_p
     # one target per 60 Hz cycle at most; at least 40 % of the cycles it should command: all but
     # the longest fault window (10 s), or until 5 s before the fault for a flight the fault ends
     # (measured beside a full test run: 1782-2343 of 2400 cycles; 744 link dies, 660 reboot)
-    commanding_s = FAULT_AT_S - 5.0 if row.expected_status in ("link_lost", "mode_changed") else DURATION_S - 10.0
+    ends = ("link_lost", "mode_changed", "vehicle_emergency")
+    commanding_s = FAULT_AT_S - 5.0 if row.expected_status in ends else DURATION_S - 10.0
     assert 0.4 * 60.0 * commanding_s <= s["link"]["commands_sent"] <= 60.0 * DURATION_S + 1
+    # mission time = vehicle time - t0, the vehicle time guidance began (later when the machine
+    # is loaded: the SITL flies from its start, the daemon begins when it has connected)
+    log = read_flight_log(tmp_path / "flight.mcap").runs[0].channels
+    t0 = next(v - t for v, t in zip(log["link"]["vehicle_t_s"], log["link"]["t_s"]) if t > 0)
     if row.expected_status == "link_lost":
-        assert s["link"]["link_lost_at_s"] and FAULT_AT_S - 5.0 < s["link"]["link_lost_at_s"][-1] < DURATION_S
+        # lost LINK_LOST_S (3 s) of vehicle time after the link went down, within a cycle or two
+        assert s["link"]["link_lost_at_s"], s["link"]
+        assert FAULT_AT_S + 2.9 < s["link"]["link_lost_at_s"][-1] + t0 < FAULT_AT_S + 3.5, t0
+    if row.expected_status == "vehicle_emergency":
+        # the flight ends at once: at the next HEARTBEAT (1 Hz vehicle time) and its cycle,
+        # with the vehicle's own words in the log
+        flown_s = s["runs"]["main"]["duration_s"]
+        assert FAULT_AT_S - 0.1 < flown_s + t0 < FAULT_AT_S + 1.2, (flown_s, t0)   # measured 14.995
+        ev = log["event"]
+        texts = [d for k, d in zip(ev["kind"], ev["detail"]) if k == "vehicle_text"]
+        assert texts and "EMERGENCY" in texts[0] and "aircraft lost (crash)" in texts[0], texts
 
 
 def test_the_fly_command_exits_1_when_the_link_dies_and_2_on_a_bad_fault(tmp_path):

@@ -353,7 +353,8 @@ _until = until
 
 def _companion(mission, url, **kw):
     kw.setdefault("take_control", True)
-    return Companion(mission, connect=url, console=None, write_outputs=False, **kw)
+    kw.setdefault("console", None)
+    return Companion(mission, connect=url, write_outputs=False, **kw)
 
 
 _FORGER = mav2.MAVLink(None, srcSystem=1, srcComponent=1)
@@ -382,6 +383,41 @@ def test_a_heartbeat_from_component_2_does_not_end_guidance(mission, vehicle):
         # still commanding: 20 more targets (a third of a second at 60 Hz; waited for up to 3 s)
         assert _until(lambda: len(v.targets) - n > 20, 3.0) and d.comp.passive_reason is None
         assert d.comp.decoder.counters["other_component"] >= 3
+    finally:
+        d.join()
+
+
+def _heartbeat_with_status(status, comp=1, mode=GUIDED) -> bytes:
+    base = P.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | P.MAV_MODE_FLAG_SAFETY_ARMED
+    return _frame(mav2.MAVLink_heartbeat_message(P.MAV_TYPE_FIXED_WING, P.MAV_AUTOPILOT_ARDUPILOTMEGA, base,
+                                                 mode, status, 3), 1, comp)
+
+
+def test_vehicle_warnings_reach_the_console_bounded_and_its_emergency_ends_the_flight(mission, vehicle):
+    v, url = vehicle()
+    said = []
+    d = Daemon(_companion(mission, url, console=said.append))
+    try:
+        assert _until(lambda: len(v.targets) > 20, 8.0)
+        # a flood of 300 warnings, and INFO texts that are not said
+        for i in range(300):
+            v.send_raw(_frame(mav2.MAVLink_statustext_message(P.MAV_SEVERITY_WARNING, f"warn {i}".encode(), 0, 0)))
+            v.send_raw(_frame(mav2.MAVLink_statustext_message(6, b"just info", 0, 0)))
+        # an EMERGENCY heartbeat from another component (a spoofer, a camera): nothing changes
+        v.send_raw(_heartbeat_with_status(P.MAV_STATE_EMERGENCY, comp=2))
+        assert _until(lambda: d.comp._statustexts >= 300, 5.0)
+        n = len(v.targets)
+        assert _until(lambda: len(v.targets) - n > 20, 3.0) and d.comp.passive_reason is None
+        warned = [x for x in said if "vehicle says (WARNING)" in x]
+        assert len(warned) == 20 + 3 and not any("just info" in x for x in said)   # the first 20; 100th, 200th, 300th
+        # the autopilot itself says EMERGENCY: no more targets, and the flight ends at once
+        v.send_raw(_heartbeat_with_status(P.MAV_STATE_EMERGENCY))
+        assert _until(lambda: not d.thread.is_alive(), 3.0), "the flight did not end"
+        n = len(v.targets)
+        time.sleep(0.2)
+        assert len(v.targets) == n
+        assert d.comp.status == "vehicle_emergency" and d.comp.passive_reason == Failsafe.VEHICLE_EMERGENCY
+        assert any("FAILSAFE VEHICLE_EMERGENCY" in x for x in said)
     finally:
         d.join()
 

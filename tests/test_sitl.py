@@ -13,6 +13,7 @@ import socket
 import threading
 import time
 
+import numpy as np
 import pytest
 
 from uavguide.link import protocol as P
@@ -438,3 +439,53 @@ def test_the_wind_message_carries_the_estimate_guidance_is_handed():
     # (n, e) = (1, 4): 4.12 m/s, coming FROM the south-west quadrant (the wind blows to NE)
     assert abs(w.speed - math.hypot(1.0, 4.0)) < 1e-3
     assert abs(w.direction - (math.degrees(math.atan2(-4.0, -1.0)) % 360.0)) < 1e-2
+
+
+def _fly_alone(mission, model: str, mode: str, seconds: float, autopilot: str = "ardupilot"):
+    """Fly the SITL vehicle by itself (no companion, as fast as it computes) and return its
+    true state every tick: (boot s, physics s, N, E, D m, roll, pitch, yaw rad)."""
+    vehicle = SitlVehicle(mission, model=model, listen=f"udpin:127.0.0.1:{free_udp_port()}",
+                          speedup=math.inf, initial_mode=mode, autopilot=autopilot)
+    vehicle.truth = []
+    try:
+        vehicle.run(duration_s=seconds)
+    finally:
+        vehicle.close()
+    return np.asarray(vehicle.truth, float)
+
+
+@pytest.mark.parametrize("model, mode, autopilot", [("reduced", "FBWA", "ardupilot"), ("jsbsim", "FBWA", "ardupilot"),
+                                                    ("jsbsim", "POSCTL", "px4")])
+def test_pilot_modes_fly_wings_level_at_the_entry_altitude(calm, model, mode, autopilot):
+    # a pilot with centred sticks: roll 0, the heading kept, the altitude of mode entry held,
+    # so a companion that connects late takes over a trimmed aircraft (the SITL used to
+    # loiter in FBWA from the circle's centre: ~47 deg of bank at any moment guidance began)
+    tr = _fly_alone(calm, model, mode, 30.0, autopilot)
+    roll, yaw, alt = tr[:, 5], tr[:, 7], -tr[:, 4]
+    assert np.max(np.abs(np.degrees(roll))) < 1.0                  # measured 0.0 (reduced) / 0.008 deg (JSBSim)
+    assert np.max(np.abs(np.degrees(yaw - yaw[0]))) < 2.0          # heading 90 deg kept: measured 0.0 / 0.20
+    assert np.max(np.abs(alt - 50.0)) < 1.0                        # measured 0.0 / 0.004 m
+    east = tr[:, 3]
+    assert east[-1] - east[0] == pytest.approx(30.0 * calm.airframe.airspeed_m_s, rel=0.05)   # straight east
+
+
+def test_loiter_still_circles_by_itself(calm):
+    tr = _fly_alone(calm, "reduced", "LOITER", 40.0)
+    late = np.degrees(tr[tr[:, 1] > 25.0, 5])
+    assert abs(late.mean() - loiter_bank_deg(calm)) < 2.0          # the 60 m circle's bank
+
+
+def test_a_lost_aircraft_says_emergency_and_freezes(calm):
+    # the ``crash`` fault (as when the model ends in a stall): HEARTBEAT system_status
+    # EMERGENCY from then on, one STATUSTEXT of severity EMERGENCY, the last state streamed
+    with vehicle_and_client(calm, speedup=10.0, faults=("crash@4",)) as (vehicle, c, _):
+        c.hello()
+        c.command(P.MAV_CMD_SET_MESSAGE_INTERVAL, 30, 100_000)
+        got = c.collect(0.8, types=("HEARTBEAT", "STATUSTEXT", "ATTITUDE"))
+    texts = [m for m in got if m.get_type() == "STATUSTEXT"]
+    assert len(texts) == 1 and texts[0].severity == 0 and "aircraft lost (crash)" in texts[0].text
+    hbs = [m for m in got if m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1]
+    assert hbs and hbs[-1].system_status == 6                       # MAV_STATE_EMERGENCY
+    att = [m for m in got if m.get_type() == "ATTITUDE" and m.time_boot_ms > 4500]
+    assert len(att) > 5 and len({(m.roll, m.pitch, m.yaw) for m in att}) == 1
+    assert vehicle.stats()["status"] == "crash"

@@ -31,6 +31,15 @@ Failsafes (:class:`Failsafe`; each one a row on the ``failsafe`` channel and a c
   ``geofence_alt_band_m`` -> request the profile's return mode (RTL / AUTO.RTL) and stay passive.
 * ``COMMAND_INVALID``: the law produced a non-finite or out-of-limit command (or raised):
   that command is not sent; counted and logged with the reason.
+* ``VEHICLE_EMERGENCY``: the vehicle's HEARTBEAT reports ``system_status`` EMERGENCY,
+  POWEROFF or FLIGHT_TERMINATION (MAVLink: "lost control over parts or over the whole
+  airframe ... in mayday and going down"; ArduPlane reports EMERGENCY once it detects a
+  crash, the built-in SITL when its aircraft model ends) -> no target is sent any more and
+  the flight ends at once with the status ``vehicle_emergency``: it did not complete.
+
+The vehicle's STATUSTEXT messages of severity WARNING or worse are said on the console
+(``vehicle says: ...``, the first ``STATUSTEXT_SAY_MAX``, then every 100th) and logged as
+``vehicle_text`` events; all of them are in ``mavlink_in``.
 
 Log (``<log_dir>/flight.mcap``, :class:`uavguide.log.mcap_log.McapFlightWriter`, run ``main``;
 ``t_s`` is *mission time* = vehicle time minus the vehicle time of the first guidance cycle,
@@ -69,7 +78,7 @@ Status at the end (``summary.json`` ``status``; :data:`STATUS_EXIT` gives the ex
 vehicle rebooted, telemetry was unusable - stale or implausible - in more than
 ``DEGRADED_FRACTION`` of the guidance cycles and more than ``DEGRADED_MIN_S`` in all, or,
 once in control, the daemon did not command in that much of them), ``link_lost`` (1), ``mode_changed`` (1), ``geofence`` (1),
-``stopped`` (1: Ctrl-C/SIGTERM), ``timeout`` (1: the wall-clock limit), ``no_vehicle``
+``vehicle_emergency`` (1), ``stopped`` (1: Ctrl-C/SIGTERM), ``timeout`` (1: the wall-clock limit), ``no_vehicle``
 (1, an error line and no outputs).
 
 Latency: once a second the daemon sends TIMESYNC (tc1 = 0, ts1 = its monotonic clock in
@@ -140,7 +149,8 @@ LEAD_SLEW = 0.25             # the lead moves by at most this share of a cycle p
 
 #: end status -> exit code of ``uavguide fly``
 STATUS_EXIT = {"completed": 0, "degraded": 1, "link_lost": 1, "mode_changed": 1, "geofence": 1,
-               "stopped": 1, "timeout": 1, "no_vehicle": 1}
+               "vehicle_emergency": 1, "stopped": 1, "timeout": 1, "no_vehicle": 1}
+STATUSTEXT_SAY_MAX = 20      # vehicle STATUSTEXTs said on the console (then every 100th): a flood cannot drown it
 
 #: message id -> rate (Hz) asked for with MAV_CMD_SET_MESSAGE_INTERVAL
 STREAM_RATES_HZ = {30: 50.0,      # ATTITUDE
@@ -171,6 +181,7 @@ class Failsafe(str, Enum):
     MODE_CHANGED = "MODE_CHANGED"
     GEOFENCE = "GEOFENCE"
     COMMAND_INVALID = "COMMAND_INVALID"
+    VEHICLE_EMERGENCY = "VEHICLE_EMERGENCY"
 
 
 def free_udp_port() -> int:
@@ -294,6 +305,8 @@ class Companion:
         self.vehicle_found = False
         self.in_control = False         # armed + guided mode + we have sent targets
         self.passive_reason: Failsafe | None = None   # MODE_CHANGED/GEOFENCE: never command again
+        self._end_now = False           # VEHICLE_EMERGENCY: the loop ends after this cycle
+        self._statustexts = 0           # STATUSTEXTs from the vehicle (WARNING or worse)
         self.telemetry_failsafe: Failsafe | None = None   # TELEMETRY_STALE / _IMPLAUSIBLE while raised
         # who the vehicle is, and the link's health
         self._candidate_wall: float | None = None      # wall time a heartbeating system became the candidate
@@ -470,6 +483,10 @@ class Companion:
             if not accepted:                 # counted with the decoder's refusals (messages_ignored)
                 reason = "timesync_not_ours"
                 dec.counters[reason] = dec.counters.get(reason, 0) + 1
+        elif mtype == "STATUSTEXT" and self.vehicle_found and msg.get_srcSystem() == dec.vehicle_system_id \
+                and msg.get_srcComponent() == dec.vehicle_component:
+            accepted, reason = True, None
+            self._on_statustext(msg)
         elif mtype == "COMMAND_ACK" and (self.vehicle_found or self._candidate_wall is not None) \
                 and msg.get_srcSystem() == dec.vehicle_system_id \
                 and msg.get_srcComponent() == dec.vehicle_component:
@@ -504,6 +521,19 @@ class Companion:
                 "t_s": self._now_t(wall), "wall_s": wall - self._start_wall, "msg_id": mid, "type": mtype,
                 "src_system": src_s, "src_component": src_c, "accepted": int(bool(accepted)),
                 "reason": reason, "fields": _fields_text(msg)})
+
+    def _on_statustext(self, msg) -> None:
+        """Say the vehicle's warnings and worse on the console (bounded), log them as events."""
+        severity = msg.severity if isinstance(msg.severity, int) else 7
+        if severity > P.MAV_SEVERITY_WARNING:
+            return
+        text = msg.text if isinstance(msg.text, str) else bytes(msg.text or b"").decode("ascii", "replace")
+        text = "".join(c if c.isprintable() else "?" for c in text.rstrip("\x00"))[:50]
+        self._statustexts += 1
+        n = self._statustexts
+        name = P.MAV_SEVERITY_NAMES[severity] if 0 <= severity < len(P.MAV_SEVERITY_NAMES) else str(severity)
+        self._event("vehicle_text", f"vehicle says ({name}): {text}",
+                    say=n <= STATUSTEXT_SAY_MAX or n % 100 == 0)
 
     def _timesync(self) -> None:
         """Ask the vehicle for a TIMESYNC round trip (tc1 = 0, ts1 = our monotonic clock in ns)."""
@@ -694,6 +724,19 @@ class Companion:
         self._cycle_walls.append(wall_start)
         self._cycle_vts.append(vt)
         armed, guided = bool(dec.armed), self._in_guided()
+        lost = P.VEHICLE_LOST_STATES.get(dec.system_status)
+        if lost is not None and not self._end_now:
+            self._end_now = True
+            self.in_control = False
+            self.passive_reason = Failsafe.VEHICLE_EMERGENCY
+            self.status = "vehicle_emergency"
+            self._failsafe(Failsafe.VEHICLE_EMERGENCY,
+                           f"the vehicle reports system status {lost}: not commanding, the flight ends")
+            self._row("link", {"t_s": self._mission_t(vt), "vehicle_t_s": vt, "sent": 0, "armed": int(armed),
+                               "custom_mode": dec.custom_mode if dec.custom_mode is not None else -1,
+                               "pos_age_s": math.nan, "att_age_s": math.nan, "cycle_to_send_us": None,
+                               "lead_s": self.lead_s})
+            return
         # the pilot (or the autopilot) took over: stop at once, for good
         if self.in_control and (not armed or not guided) and self.passive_reason is None:
             self.in_control = False
@@ -998,6 +1041,9 @@ class Companion:
                 self.cycles_skipped += skipped
                 next_vt += skipped * dt
             self._cycle(next_vt, wall, perf_start)
+            if self._end_now:
+                self._event("stop", "the vehicle is lost (VEHICLE_EMERGENCY)", say=False)
+                return
             next_vt += dt
             if self._t0_vehicle is not None and next_vt - self._t0_vehicle > self._duration_s + 1e-9:
                 self._event("stop", f"flew {self._duration_s:g} s", say=False)

@@ -65,6 +65,8 @@ def matrix_rows(at: float, speedup: float) -> list[FaultRow]:
         r("signing-timestamp poisoning", (f"sign_poison{a}",), True, "completed", "signature bad_signature"),
         # the vehicle comes back in its boot mode (FBWA): it left GUIDED, the daemon stays passive
         r("vehicle reboot", (f"reboot{a}",), False, "mode_changed", "vehicle_reboot"),
+        # the aircraft is lost (as after a stall or an impact): the vehicle says EMERGENCY, the flight ends
+        r("aircraft lost", (f"crash{a}",), False, "vehicle_emergency", "VEHICLE_EMERGENCY"),
         r("link down 6 s", (f"link_down{a}+6",), False, "degraded", "LINK_LOST"),
         r("link dies", (f"link_down{a}",), False, "link_lost", "LINK_LOST"),
     ]

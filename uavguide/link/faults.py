@@ -55,10 +55,13 @@ Kinds (the defaults in brackets)
 ``reboot``             one-shot: the boot clock restarts at 0 (physics go on), streams are cleared
                        (only HEARTBEAT, as at boot), the mode returns to the initial one, armed
                        stays, attitude targets and their timeouts reset; signing timestamps stay
+``crash``              one-shot: the aircraft is lost at START (the physics stop, as when the model
+                       ends in a stall or an impact): HEARTBEAT system_status EMERGENCY from then
+                       on, one STATUSTEXT (severity EMERGENCY), the last state still streamed
 ``link_down``          nothing is sent or received (both directions) in the window
 =====================  ============================================================================
 
-One-shot kinds (``sign_poison``, ``reboot``) take no ``+DURATION``.  Several faults combine;
+One-shot kinds (``sign_poison``, ``reboot``, ``crash``) take no ``+DURATION``.  Several faults combine;
 a bad spec raises :class:`FaultSpecError` with one line naming the spec and the problem.
 
 The shim
@@ -107,9 +110,10 @@ KINDS: dict[str, tuple[str | None, dict[str, str]]] = {
     "forged_heartbeat": ("component", {"component": _COMP, "mode": _MODE, "armed": _BOOL, "source": _SOURCE}),
     "sign_poison": (None, {}),
     "reboot": (None, {}),
+    "crash": (None, {}),
     "link_down": (None, {}),
 }
-ONE_SHOT_KINDS = ("sign_poison", "reboot")
+ONE_SHOT_KINDS = ("sign_poison", "reboot", "crash")
 #: kinds the transport shim applies (the rest are applied by the vehicle to its messages)
 LINK_KINDS = ("loss", "latency", "duplicate", "reorder", "dropout", "link_down")
 _REQUIRED = ("loss", "latency", "duplicate", "reorder")

@@ -30,6 +30,15 @@ MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
 MAV_MODE_FLAG_SAFETY_ARMED = 128
 MAV_STATE_STANDBY = 3
 MAV_STATE_ACTIVE = 4
+MAV_STATE_CRITICAL = 5           # "failsafe ... can however still navigate" (MAVLink MAV_STATE)
+MAV_STATE_EMERGENCY = 6          # "lost control over parts or over the whole airframe ... mayday"
+MAV_STATE_POWEROFF = 7
+MAV_STATE_FLIGHT_TERMINATION = 8
+#: HEARTBEAT system_status values after which the vehicle is lost to guidance
+VEHICLE_LOST_STATES = {MAV_STATE_EMERGENCY: "EMERGENCY", MAV_STATE_POWEROFF: "POWEROFF",
+                       MAV_STATE_FLIGHT_TERMINATION: "FLIGHT_TERMINATION"}
+MAV_SEVERITY_WARNING = 4         # STATUSTEXT severities 0 (EMERGENCY) .. 4 (WARNING) reach the console
+MAV_SEVERITY_NAMES = ("EMERGENCY", "ALERT", "CRITICAL", "ERROR", "WARNING", "NOTICE", "INFO", "DEBUG")
 
 # --- commands -----------------------------------------------------------------------------
 MAV_CMD_DO_SET_MODE = 176

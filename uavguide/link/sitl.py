@@ -33,10 +33,15 @@ GLOBAL_POSITION_INT + LOCAL_POSITION_NED, EXTRA1 -> ATTITUDE, EXTRA2 -> VFR_HUD,
 EXTRA3 -> WIND + SYS_STATUS, EXTENDED_STATUS -> SYS_STATUS + NAV_CONTROLLER_OUTPUT,
 ALL -> all of these.  Rates are capped at the 60 Hz navigation tick.
 
-Modes.  GUIDED (ArduPlane 15) / OFFBOARD (PX4) fly attitude targets; every other mode
-loiters by itself: a 60 m clockwise circle (uavguide's GVF circle law + the model's
-autopilot, airspeed held by the energy controller) around the position and altitude
-where the mode was entered (RTL: centred on home, at the entry altitude).  Disarmed, the
+Modes.  GUIDED (ArduPlane 15) / OFFBOARD (PX4) fly attitude targets.  The modes a pilot
+flies with the sticks (ArduPlane MANUAL, STABILIZE, TRAINING, ACRO, FBWA, FBWB, CRUISE;
+PX4 MANUAL, ALTCTL, POSCTL, ACRO, STABILIZED: :data:`PILOT_MODES`) fly as a pilot with
+centred sticks would: wings level, holding the altitude where the mode was entered and the
+airspeed (so the aircraft a companion takes over is in trimmed straight flight, whenever it
+connects).  Every other mode loiters by itself: a 60 m clockwise circle (uavguide's GVF
+circle law + the model's autopilot, airspeed held by the energy controller) around the
+position and altitude where the mode was entered (RTL: centred on home, at the entry
+altitude); GUIDED too, when its targets time out.  Disarmed, the
 vehicle keeps flying (it is in the air) and only reports disarmed.
 
 Attitude targets (SET_ATTITUDE_TARGET, 82), ArduPlane semantics: accepted only in
@@ -86,6 +91,7 @@ import threading
 import time
 from collections import deque
 
+from uavguide.commands import altitude_loop, attitude_command
 from uavguide.errors import UavguideError
 from uavguide.guidance.gvf import GvfGains, GvfLaw
 from uavguide.link import protocol as P
@@ -114,6 +120,7 @@ MSG_HOME_POSITION = 242
 MAV_CMD_GET_MESSAGE_INTERVAL = 510
 MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES = 520
 MAV_STATE_EMERGENCY = 6
+MAV_SEVERITY_EMERGENCY = 0
 #: messages carrying time_boot_ms (what a bad_clock fault shifts)
 TIMED_MESSAGES = (30, 32, 33)
 SIGN_POISON_TIMESTAMP = (1 << 48) - 1
@@ -140,6 +147,10 @@ DEFAULT_INTERVAL_S = {
 REQUESTABLE = (MSG_HEARTBEAT,) + STREAMABLE + (MSG_AUTOPILOT_VERSION,)
 
 LOITER_RADIUS_M = 60.0
+#: modes flown by the pilot's sticks (held centred: wings level, altitude and airspeed held)
+PILOT_MODES = {"ardupilot": frozenset(P.ARDUPLANE_MODES[m] for m in
+                                      ("MANUAL", "STABILIZE", "TRAINING", "ACRO", "FBWA", "FBWB", "CRUISE")),
+               "px4": frozenset(P.px4_custom_mode(m) for m in ("MANUAL", "ALTCTL", "POSCTL", "ACRO", "STABILIZED"))}
 LOITER_DIRECTION = -1                      # clockwise seen from above, like ArduPlane's default
 LOITER_GAINS = GvfGains(0.025, 1.0)
 PITCH_LIMIT_RAD = math.radians(25.0)
@@ -285,6 +296,8 @@ class SitlVehicle:
         self._forgers: dict[int, object] = {}
         self._other_sock: socket.socket | None = None
         self._poison_rng = random.Random(f"sign_poison:{self.system_id}")
+        self._model_end_said = False              # the STATUSTEXT on the model's end was sent
+        self._crashed = False                     # the ``crash`` fault fired
 
     # ------------------------------------------------------------------ public
 
@@ -298,6 +311,15 @@ class SitlVehicle:
         """The true state at the current vehicle time."""
         return self._state
 
+    @property
+    def aircraft_end(self) -> str | None:
+        """Why the aircraft is lost (the model's FlightStatus value, or ``crash`` from the fault
+        of that name), None while it flies."""
+        if self._crashed:
+            return "crash"
+        status = self.model.status
+        return None if status is None else getattr(status, "value", str(status))
+
     def stats(self) -> dict:
         """Counters (targets accepted/dropped, commands, bytes, ...) plus time, mode and status."""
         with self._stats_lock:
@@ -308,8 +330,7 @@ class SitlVehicle:
         out["vehicle_time_s"] = self.t_s
         out["mode"] = self.mode_name
         out["armed"] = self.armed
-        status = self.model.status
-        out["status"] = None if status is None else status.value
+        out["status"] = self.aircraft_end
         out["faults"] = self._shim.snapshot() if self._shim is not None else {}
         return out
 
@@ -396,7 +417,7 @@ class SitlVehicle:
             self._apply_faults(t, st)
         self._send_due(t, st)
         cmd = self._command(t, st)
-        if self.model.status is None:
+        if self.aircraft_end is None:
             if self._fdm is not None:
                 self._set_rudder(t)
             step = self.model.step
@@ -405,11 +426,19 @@ class SitlVehicle:
         self._last_cmd = cmd
         self._k += 1
         self.t_s = self._k / self.rate_hz
-        if self.model.status is None:
+        end = self.aircraft_end
+        if end is None:
             self.model.t_s = self.t_s
             self._state = self.model.state()
         else:
             self._state = self._state._replace(t_s=self.t_s)
+            if not self._model_end_said:
+                # what ArduPlane does on a crash: MAV_STATE_EMERGENCY in every HEARTBEAT from now on
+                # (see _send) and a STATUSTEXT once; the last state goes on being streamed
+                self._model_end_said = True
+                status = end
+                self.events.append((self.t_s, f"aircraft lost: {status}"))
+                self._statustext(MAV_SEVERITY_EMERGENCY, f"SITL: aircraft lost ({status}) at {self.t_s:.1f} s")
         if self._shim is not None:
             self._shim.t_vehicle = self.t_s
 
@@ -437,7 +466,7 @@ class SitlVehicle:
         thrust_fresh = self._fresh("thrust", t)
         fallback = None
         if not (roll_fresh and pitch_fresh and thrust_fresh):
-            fallback = self._loiter.step(st).command
+            fallback = self._pilot_command(st) if self._pilot else self._loiter.step(st).command
         roll = self._target["roll"] if roll_fresh else fallback.roll_rad
         pitch = self._target["pitch"] if pitch_fresh else fallback.pitch_rad
         thrust = self._target["thrust"] if thrust_fresh else fallback.thrust
@@ -462,10 +491,18 @@ class SitlVehicle:
                 "altitude_m": self._loiter_alt, "direction": LOITER_DIRECTION}
         self._loiter = GvfLaw(path_from_spec(spec), LOITER_GAINS, self._outer)
 
+    def _pilot_command(self, st: VehicleState) -> AttitudeCommand:
+        """A pilot mode with the sticks centred: wings level, the entry altitude, the airspeed."""
+        gamma, sat = self._pilot_altitude.step(st.t_s, self._loiter_alt, st.altitude_m, -st.v_down_m_s,
+                                               st.airspeed_m_s)
+        return attitude_command(self._outer, st, 0.0, gamma, sat)
+
     def _enter_mode(self, custom_mode: int) -> None:
         st = self._state
         rtl = P.PX4_RTL if self._px4 else P.ARDUPLANE_MODES["RTL"]
         center = (0.0, 0.0) if custom_mode == rtl else (st.north_m, st.east_m)
+        self._pilot = custom_mode in PILOT_MODES[self.autopilot]
+        self._pilot_altitude = altitude_loop(self._outer)
         self._set_loiter(center, st.altitude_m)
         self._target = {a: None for a in AXES}
         self._target_t = {a: -math.inf for a in AXES}
@@ -726,6 +763,11 @@ class SitlVehicle:
                     self._fired.add(i)
                     self._reboot(t)
                     self._shim.count(i)
+            elif kind == "crash":
+                if i not in self._fired and f.active(t):
+                    self._fired.add(i)
+                    self._crashed = True
+                    self._shim.count(i)
             elif kind == "sign_poison":
                 if i not in self._fired and f.active(t) and self._has_peer():
                     self._fired.add(i)
@@ -856,6 +898,14 @@ class SitlVehicle:
                 nxt = due + self._interval[mid]
                 self._next_due[mid] = nxt if nxt > t + 1e-9 else t + self._interval[mid]
 
+    def _statustext(self, severity: int, text: str) -> None:
+        """A STATUSTEXT to every peer (text cut to the field's 50 characters)."""
+        try:
+            self.conn.mav.statustext_send(severity, text[:50].encode("ascii", "replace"))
+            self._count("messages_sent")
+        except OSError:
+            pass
+
     def _geodetic(self, north_m: float, east_m: float, down_m: float) -> tuple[int, int, int]:
         """(lat degE7, lon degE7, alt mm MSL) on the local tangent plane at home (as JsbsimModel)."""
         lat = self._home[0] + math.degrees(north_m / self._r_north)
@@ -881,7 +931,7 @@ class SitlVehicle:
                 st = st._replace(north_m=st.north_m + on, east_m=st.east_m + oe, down_m=st.down_m + od)
         if mid == MSG_HEARTBEAT:
             base = P.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (P.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
-            status = MAV_STATE_EMERGENCY if self.model.status is not None else \
+            status = MAV_STATE_EMERGENCY if self.aircraft_end is not None else \
                 P.MAV_STATE_ACTIVE if self.armed else P.MAV_STATE_STANDBY
             mav.heartbeat_send(P.MAV_TYPE_FIXED_WING,
                                P.MAV_AUTOPILOT_PX4 if self._px4 else P.MAV_AUTOPILOT_ARDUPILOTMEGA,

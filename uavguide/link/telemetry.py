@@ -684,6 +684,12 @@ class TelemetryDecoder:
         return None if hb is None else bool(hb.values[0] & P.MAV_MODE_FLAG_SAFETY_ARMED)
 
     @property
+    def system_status(self) -> int | None:
+        """The vehicle's HEARTBEAT system_status (MAV_STATE), None before any heartbeat."""
+        hb = self.heartbeat
+        return None if hb is None else int(hb.values[2])
+
+    @property
     def custom_mode(self) -> int | None:
         hb = self.heartbeat
         return None if hb is None else int(hb.values[1])
