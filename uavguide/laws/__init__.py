@@ -61,7 +61,7 @@ def outer_loop_config(mission: Any, pitch_offset_rad: float = 0.0):
         airspeed_cmd_m_s=af.airspeed_m_s, altitude_gain_1_s=g.altitude_gain_1_s,
         climb_rate_gain=g.climb_rate_gain, climb_rate_integral_1_s=g.climb_rate_integral_1_s,
         thrust_mode=af.thrust_mode, thrust_trim=af.thrust_trim, airspeed_gain=g.airspeed_gain,
-        pitch_offset_rad=pitch_offset_rad)
+        pitch_offset_rad=pitch_offset_rad, min_airspeed_m_s=af.min_airspeed_resolved_m_s)
 
 
 def build_law(mission: Any, pitch_offset_rad: float = 0.0, initial: Any = None):

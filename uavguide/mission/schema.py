@@ -114,11 +114,19 @@ MAIN_RUN = "main"
 # ------------------------------------------------------------------------ blocks
 
 
+DEFAULT_MIN_AIRSPEED_M_S = 9.0    # 1.2 x the 7.5 m/s stall of the shipped model (aircraft/README.md)
+
+
 class Airframe(_Model):
     """Aircraft limits and reduced-order model gains (defaults: Paparazzi-class
     0.85 kg, 1.2 m span, 11.5 m/s nominal)."""
 
     airspeed_m_s: Airspeed = 11.5
+    #: the slowest airspeed guidance lets the aircraft fly (stall protection in
+    #: ``uavguide.commands``); None (default): DEFAULT_MIN_AIRSPEED_M_S, 1.2 x the shipped
+    #: model's 7.5 m/s stall (aircraft/README.md), when the airspeed is above it, else off;
+    #: 0: off
+    min_airspeed_m_s: Annotated[Num, Field(ge=0)] | None = None
     roll_limit_deg: Annotated[Num, Field(gt=0, le=80)] = 45.0
     roll_rate_limit_deg_s: Positive = 180.0
     flight_path_limit_deg: Annotated[Num, Field(gt=0, le=45)] = 15.0
@@ -132,6 +140,20 @@ class Airframe(_Model):
     roll_kd: Positive = 10.8
     flight_path_gain_1_s: Positive = 2.0
     airspeed_gain_1_s: Positive = 4.2
+
+    @model_validator(mode="after")
+    def _min_below_cruise(self) -> "Airframe":
+        if self.min_airspeed_m_s is not None and self.min_airspeed_m_s >= self.airspeed_m_s:
+            raise FieldProblems([(("min_airspeed_m_s",), f"must be below airspeed_m_s ({_num(self.airspeed_m_s)} "
+                                                         f"m/s); 0 turns the stall protection off")])
+        return self
+
+    @property
+    def min_airspeed_resolved_m_s(self) -> float:
+        """The stall protection's V_min (m/s; 0: off), the default resolved."""
+        if self.min_airspeed_m_s is not None:
+            return float(self.min_airspeed_m_s)
+        return DEFAULT_MIN_AIRSPEED_M_S if self.airspeed_m_s > DEFAULT_MIN_AIRSPEED_M_S else 0.0
 
     @property
     def roll_limit_rad(self) -> float:
