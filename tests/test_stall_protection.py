@@ -95,23 +95,24 @@ def test_the_minimum_airspeed_is_validated_against_the_cruise(tmp_path):
     with pytest.raises(MissionError) as e:
         mission_from_data({**base, "airframe": {"airspeed_m_s": 8.0, "min_airspeed_m_s": 9.0}}, "slow.yaml")
     assert "slow.yaml" in str(e.value) and "min_airspeed_m_s" in str(e.value) and "below airspeed_m_s" in str(e.value)
-    # the default: 9 m/s for the shipped airframe; off for a mission flying slower than that
+    # the default: 8.25 m/s for the shipped airframe; off for a mission flying slower than that
     # (the seed's 1 m/s unicycle) or with 0
-    assert mission_from_data(base, "ok.yaml").airframe.min_airspeed_resolved_m_s == 9.0
+    assert mission_from_data(base, "ok.yaml").airframe.min_airspeed_resolved_m_s == 8.25
     for af in ({"airspeed_m_s": 8.0}, {"airspeed_m_s": 8.0, "min_airspeed_m_s": 0}):
         assert mission_from_data({**base, "airframe": af}, "ok.yaml").airframe.min_airspeed_resolved_m_s == 0.0
     from uavguide.laws import outer_loop_config
-    assert outer_loop_config(mission_from_data(base, "ok.yaml")).min_airspeed_m_s == 9.0
+    assert outer_loop_config(mission_from_data(base, "ok.yaml")).min_airspeed_m_s == 8.25
 
 
-def _carrot_loop_in_8_m_s(min_airspeed_m_s: float, duration_s: float):
+def _carrot_loop_in_8_m_s(min_airspeed_m_s: float | None, duration_s: float):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
     from law_table import _paths
     from uavguide.sim.runner import SimOptions, fly_mission
 
     path, start = _paths("carrot")["waypoints"]
     m = mission_from_data({"name": "carrot_loop", "model": "jsbsim", "path": path, "initial_state": start,
-                           "airframe": {"min_airspeed_m_s": min_airspeed_m_s}, "guidance": {"law": "carrot"},
+                           "airframe": {} if min_airspeed_m_s is None else {"min_airspeed_m_s": min_airspeed_m_s},
+                           "guidance": {"law": "carrot"},
                            "wind": {"north_m_s": 0.0, "east_m_s": 8.0}, "sim": {"duration_s": duration_s}},
                           "carrot_loop")
     return fly_mission(m, SimOptions())
@@ -123,10 +124,10 @@ def test_jsbsim_carrot_loop_in_8_m_s_stalls_without_and_flies_with_the_protectio
     # the altitude loop asked for the pitch limit and alpha reached 26 deg (JSBSim's own alpha)
     bare = _carrot_loop_in_8_m_s(0.0, 100.0)
     assert bare.log.runs[0].status == "stall"                                # measured at 71.5 s
-    res = _carrot_loop_in_8_m_s(V_MIN, 100.0)
+    res = _carrot_loop_in_8_m_s(None, 100.0)                                # the default: 8.25 m/s
     run = res.log.runs[0]
     assert run.status == "completed"
     alpha = np.degrees(np.asarray(run.channels["air"]["alpha_rad"], float))
     va = np.asarray(run.channels["state"]["airspeed_m_s"], float)
-    assert alpha.max() < 12.0                                                # measured 8.1 deg
-    assert va.min() > 8.8                                                    # measured 9.02 m/s
+    assert alpha.max() < 13.0                            # the CL plateau ends near 14 deg; measured 10.7
+    assert va.min() > 8.6                                # 1.15 x the 7.5 m/s stall; measured 8.90 m/s

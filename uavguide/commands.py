@@ -13,12 +13,12 @@ law ends in :func:`attitude_command` and :class:`AltitudeLoop`), from the measur
 * bank: a level turn at bank phi needs the load factor n = 1 / cos(phi), which raises the
   stall speed by sqrt(n); keeping Va >= V_min sqrt(n) limits the bank to
   phi_max = acos((V_min / Va)^2) (wings level at Va <= V_min), when that is below the roll
-  limit (V_min 9 m/s: 45 deg needs Va >= 10.7 m/s);
+  limit (V_min 8.25 m/s: 45 deg needs Va >= 9.8 m/s);
 * speed priority: the climb side of the flight-path limit shrinks linearly from the full
   limit at Va >= (V_min + V_cmd) / 2 to 0 at V_min and -limit at 2 V_min - (V_min + V_cmd)
   / 2 and below: short of energy, the aircraft stops climbing, then gives up height for
   speed (as TECS's speed priority does).  Descents keep the full limit.
-Above (V_min + V_cmd) / 2 (10.25 m/s for 9 and 11.5) nothing changes.
+Above (V_min + V_cmd) / 2 (9.9 m/s for 8.25 and 11.5) nothing changes.
 """
 
 from __future__ import annotations

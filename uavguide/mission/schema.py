@@ -114,7 +114,7 @@ MAIN_RUN = "main"
 # ------------------------------------------------------------------------ blocks
 
 
-DEFAULT_MIN_AIRSPEED_M_S = 9.0    # 1.2 x the 7.5 m/s stall of the shipped model (aircraft/README.md)
+DEFAULT_MIN_AIRSPEED_M_S = 8.25   # 1.1 x the 7.5 m/s stall of the shipped model (aircraft/README.md)
 
 
 class Airframe(_Model):
@@ -123,7 +123,7 @@ class Airframe(_Model):
 
     airspeed_m_s: Airspeed = 11.5
     #: the slowest airspeed guidance lets the aircraft fly (stall protection in
-    #: ``uavguide.commands``); None (default): DEFAULT_MIN_AIRSPEED_M_S, 1.2 x the shipped
+    #: ``uavguide.commands``); None (default): DEFAULT_MIN_AIRSPEED_M_S, 1.1 x the shipped
     #: model's 7.5 m/s stall (aircraft/README.md), when the airspeed is above it, else off;
     #: 0: off
     min_airspeed_m_s: Annotated[Num, Field(ge=0)] | None = None

@@ -92,7 +92,11 @@ ellipse on a moving rotated frame 36 us, helix 11 us, closed Dubins-airplane pat
 4 waypoints 8 us, ellipse3d 20 us, figure8_3d 21 us, trefoil3d 30 us, lissajous3d 30 us
 (p99 of the best run 5-74 us).  Without a hint (global): line/circle 4-6 us, sinusoid
 0.16 ms, 3-D 0.2-0.36 ms, 2-D traced curves 0.5-0.7 ms.  Building a traced 2-D query takes
-0.05-0.2 s (once).
+0.05-0.2 s (once).  Since then the sinusoid's hinted search and its ``ahead`` are written
+out for the curve and the arc-length table keeps one quartic per interval: a carrot step on
+the sinusoid (nearest, ahead and the law) went from 192.6k to 121.5k interpreter
+instructions (callgrind; nearest alone about 50k); the parametric curves' table lookups are
+cheaper too.
 """
 
 from __future__ import annotations
