@@ -177,6 +177,9 @@ class FakeVehicle:
                 base = P.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (P.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
                 mav.heartbeat_send(P.MAV_TYPE_FIXED_WING, P.MAV_AUTOPILOT_ARDUPILOTMEGA, base, self.mode,
                                    P.MAV_STATE_ACTIVE)
+                # its home: the test missions' (the daemon places the path by it, HOME_MISMATCH else)
+                mav.home_position_send(532194000, 65665000, 10000, 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0],
+                                       0.0, 0.0, 0.0)
                 next_hb = vt + 1.0
             if not self.cut.is_set():
                 mav.attitude_send(ms, 0.0, 0.05, math.pi / 2, 0.0, 0.0, 0.0)

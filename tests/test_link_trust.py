@@ -280,6 +280,7 @@ class Vehicle:
         self.stream_requests: list[float] = []
         self.peer = False
         self.timesync_delay_s = 0.0
+        self.send_home = True
         self._timesync_due: list[tuple[float, int]] = []
         self.t0 = time.monotonic()
         self.thread = threading.Thread(target=self._run, daemon=True)
@@ -317,6 +318,10 @@ class Vehicle:
                 base = P.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (P.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
                 mav.heartbeat_send(P.MAV_TYPE_FIXED_WING, P.MAV_AUTOPILOT_ARDUPILOTMEGA, base, self.mode,
                                    P.MAV_STATE_ACTIVE)
+                # its home: the test missions' (the daemon places the path by it, HOME_MISMATCH else)
+                if self.send_home:
+                    mav.home_position_send(532194000, 65665000, 10000, 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0],
+                                           0.0, 0.0, 0.0)
                 next_hb = vt + 1.0
             drift = 30.0 * max(0.0, now - self.drift_from)
             mav.attitude_send(ms, 0.0, 0.05, math.pi / 2, 0.0, 0.0, 0.0)
@@ -423,6 +428,24 @@ def test_vehicle_warnings_reach_the_console_bounded_and_its_emergency_ends_the_f
         assert len(v.targets) == n
         assert d.comp.status == "vehicle_emergency" and d.comp.passive_reason == Failsafe.VEHICLE_EMERGENCY
         assert any("FAILSAFE VEHICLE_EMERGENCY" in x for x in said)
+    finally:
+        d.join()
+
+
+def test_a_vehicle_that_never_says_where_home_is_is_not_flown(mission, vehicle, monkeypatch):
+    import uavguide.link.daemon as D
+
+    monkeypatch.setattr(D, "HOME_WAIT_S", 1.5)
+    v, url = vehicle()
+    v.send_home = False                  # no HOME_POSITION, no GPS_GLOBAL_ORIGIN: where is the path?
+    said = []
+    d = Daemon(_companion(mission, url, console=said.append))
+    try:
+        assert _until(lambda: not d.thread.is_alive(), 8.0), "the flight did not end"
+        assert d.comp.status == "home_mismatch" and d.comp.passive_reason == Failsafe.HOME_MISMATCH
+        assert v.targets == [] and d.comp.commands_sent == 0
+        assert any("HOME_MISMATCH" in x and "no HOME_POSITION or GPS_GLOBAL_ORIGIN" in x for x in said), said
+        assert any("not known" in x for x in said)          # it said why it waited first
     finally:
         d.join()
 

@@ -32,6 +32,18 @@ def _wind(text: str) -> tuple[float, float, float]:
     return tuple(parts)  # type: ignore[return-value]
 
 
+def _lat_lon_alt(text: str) -> tuple[float, float, float]:
+    """LAT,LON,ALT (degrees, degrees, metres above sea level)."""
+    parts = text.split(",")
+    try:
+        lat, lon, alt = (float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected LAT,LON,ALT (degrees, degrees, m MSL), got {text!r}") from None
+    if not (abs(lat) <= 89.0 and abs(lon) <= 180.0 and -500.0 <= alt <= 9000.0):
+        raise argparse.ArgumentTypeError(f"expected |lat| <= 89, |lon| <= 180, alt in [-500, 9000] m, got {text!r}")
+    return lat, lon, alt
+
+
 def _positive(text: str) -> float:
     try:
         v = float(text)
@@ -251,6 +263,12 @@ def cmd_fly(args) -> int:
         if value is not None and not 1 <= value <= hi:
             raise UavguideError(f"{name} must be 1..{hi}, got {value}")
     kwargs["lead"] = lead_setting(args.lead)     # a bad value is bad input (exit 2) before anything starts
+    kwargs["home"] = args.home
+    kwargs["home_limit_m"] = args.home_limit
+    if args.sitl_home is not None:
+        if args.connect is not None:
+            raise UavguideError("--sitl-home works only with the built-in SITL (no --connect)")
+        kwargs["sitl_home"] = args.sitl_home
     if args.sitl_fault:
         if args.connect is not None:
             raise UavguideError("--sitl-fault works only with the built-in SITL (no --connect)")
@@ -269,6 +287,10 @@ def cmd_fly(args) -> int:
         return STATUS_EXIT["no_vehicle"]
     if summary is None:
         return EXIT_FLIGHT_FAILED
+    if summary.get("flown") is False:
+        print(f"status {summary.get('status')}: nothing was flown ({summary.get('reason')}); wrote {out}",
+              file=sys.stderr)
+        return STATUS_EXIT.get(summary.get("status"), EXIT_FLIGHT_FAILED)
     if "runs" in summary:
         _print_table(summary)
     status = summary.get("status")
@@ -284,7 +306,7 @@ def cmd_sitl(args) -> int:
 
     return run_sitl(args.mission, model=args.model, listen=args.listen, speedup=args.speedup,
                     autopilot=args.autopilot, duration_s=args.duration, signing_key_file=args.signing_key,
-                    initial_mode=args.mode, faults=args.fault or ())
+                    initial_mode=args.mode, faults=args.fault or (), home=args.home)
 
 
 def cmd_bench_link(args) -> int:
@@ -352,6 +374,15 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--lead", default="auto", metavar="auto|off|SECONDS",
                    help="predict each cycle's state this far ahead, for the link's delay: auto (default) "
                         "is the round trip TIMESYNC measures; at most 0.5 s")
+    f.add_argument("--home", choices=["mission", "vehicle"], default="mission",
+                   help="mission (default): fly the path where the mission's home says, and refuse "
+                        "(HOME_MISMATCH) when the vehicle's home is farther than --home-limit from it; "
+                        "vehicle: lay the path around the vehicle's own home (for shapes, not places)")
+    f.add_argument("--home-limit", type=_positive, metavar="M",
+                   help="with --home mission: the farthest the vehicle's home may be from the mission's "
+                        "(default: the geofence radius, 1000 m)")
+    f.add_argument("--sitl-home", type=_lat_lon_alt, metavar="LAT,LON,ALT",
+                   help="built-in SITL only: where the vehicle's home is (default: the mission's)")
     f.add_argument("--pitch-offset-deg", type=float,
                    help="trim angle of attack added to the flight-path command (default 2.25, the "
                         "Paparazzi-class airframe)")
@@ -369,6 +400,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--mode", default="LOITER", help="initial flight mode (default LOITER)")
     v.add_argument("--duration", type=_positive, help="stop after this many seconds of vehicle time")
     v.add_argument("--signing-key", help="MAVLink 2 signing key file")
+    v.add_argument("--home", type=_lat_lon_alt, metavar="LAT,LON,ALT",
+                   help="the vehicle's home (HOME_POSITION, its local origin; default: the mission's)")
     v.add_argument("--fault", action="append", metavar="SPEC",
                    help="inject a fault, KIND[:ARGS][@START[+DURATION]] in vehicle seconds (repeatable), "
                         "e.g. --fault loss:20%%@30+10 --fault latency:150ms,jitter=50@0; "

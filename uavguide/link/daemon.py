@@ -37,6 +37,15 @@ Failsafes (:class:`Failsafe`; each one a row on the ``failsafe`` channel and a c
   crash, the built-in SITL when its aircraft model ends) -> no target is sent any more and
   the flight ends at once with the status ``vehicle_emergency``: it did not complete.
 
+* ``HOME_MISMATCH``: before the first target, the vehicle's home (HOME_POSITION; or its EKF
+  origin, GPS_GLOBAL_ORIGIN) is farther than ``home_limit_m`` (default the geofence radius,
+  else ``HOME_LIMIT_DEFAULT_M``) from the mission's, or the vehicle said neither within
+  ``HOME_WAIT_S`` -> nothing is flown, status ``home_mismatch``.  With ``home="vehicle"`` the
+  mission frame is the vehicle's home instead (a shape, not a place).  Positions: the
+  decoder places LOCAL_POSITION_NED by the EKF origin (else the home) in the mission frame,
+  and GLOBAL_POSITION_INT about the mission's home (:mod:`uavguide.link.telemetry`); the map
+  (``location``) is the vehicle's own GLOBAL_POSITION_INT.
+
 The vehicle's STATUSTEXT messages of severity WARNING or worse are said on the console
 (``vehicle says: ...``, the first ``STATUSTEXT_SAY_MAX``, then every 100th) and logged as
 ``vehicle_text`` events; all of them are in ``mavlink_in``.
@@ -78,7 +87,7 @@ Status at the end (``summary.json`` ``status``; :data:`STATUS_EXIT` gives the ex
 vehicle rebooted, telemetry was unusable - stale or implausible - in more than
 ``DEGRADED_FRACTION`` of the guidance cycles and more than ``DEGRADED_MIN_S`` in all, or,
 once in control, the daemon did not command in that much of them), ``link_lost`` (1), ``mode_changed`` (1), ``geofence`` (1),
-``vehicle_emergency`` (1), ``stopped`` (1: Ctrl-C/SIGTERM), ``timeout`` (1: the wall-clock limit), ``no_vehicle``
+``vehicle_emergency`` (1), ``home_mismatch`` (1, nothing flown), ``stopped`` (1: Ctrl-C/SIGTERM), ``timeout`` (1: the wall-clock limit), ``no_vehicle``
 (1, an error line and no outputs).
 
 Latency: once a second the daemon sends TIMESYNC (tc1 = 0, ts1 = its monotonic clock in
@@ -149,7 +158,9 @@ LEAD_SLEW = 0.25             # the lead moves by at most this share of a cycle p
 
 #: end status -> exit code of ``uavguide fly``
 STATUS_EXIT = {"completed": 0, "degraded": 1, "link_lost": 1, "mode_changed": 1, "geofence": 1,
-               "vehicle_emergency": 1, "stopped": 1, "timeout": 1, "no_vehicle": 1}
+               "vehicle_emergency": 1, "home_mismatch": 1, "stopped": 1, "timeout": 1, "no_vehicle": 1}
+HOME_WAIT_S = 10.0           # vehicle s after the vehicle is confirmed: no home or origin by then -> HOME_MISMATCH
+HOME_LIMIT_DEFAULT_M = 1000.0   # the mission's home this far from the vehicle's (no geofence radius): refuse
 STATUSTEXT_SAY_MAX = 20      # vehicle STATUSTEXTs said on the console (then every 100th): a flood cannot drown it
 
 #: message id -> rate (Hz) asked for with MAV_CMD_SET_MESSAGE_INTERVAL
@@ -182,6 +193,7 @@ class Failsafe(str, Enum):
     GEOFENCE = "GEOFENCE"
     COMMAND_INVALID = "COMMAND_INVALID"
     VEHICLE_EMERGENCY = "VEHICLE_EMERGENCY"
+    HOME_MISMATCH = "HOME_MISMATCH"
 
 
 def free_udp_port() -> int:
@@ -248,8 +260,11 @@ class Companion:
                  source_system: int = 1, console: Callable[[str], None] | None = print,
                  log_mavlink_in: bool = True, write_outputs: bool = True,
                  target_system: int | None = None, target_component: int = P.MAV_COMP_ID_AUTOPILOT1,
-                 lead: str | float = "auto"):
+                 lead: str | float = "auto", home: str = "mission", home_limit_m: float | None = None):
         from uavguide.laws import build_law
+
+        if home not in ("mission", "vehicle"):
+            raise UavguideError(f"home must be 'mission' or 'vehicle', got {home!r}")
 
         self.mission = mission
         self.url = connect
@@ -277,8 +292,17 @@ class Companion:
         h = mission.home
         self.target_system = target_system
         self.target_component = int(target_component)
-        self.decoder = TelemetryDecoder(target_system, (h.lat_deg, h.lon_deg, h.alt_msl_m),
-                                        vehicle_component=self.target_component)
+        #: "mission": the path is where the mission's home says (refused when the vehicle's home
+        #: is farther than home_limit_m from it); "vehicle": the path is laid around the vehicle's
+        #: own home (HOME_POSITION), for missions that are shapes rather than places
+        self.home_mode = home
+        self.home_limit_m = float(home_limit_m if home_limit_m is not None else
+                                  self.geofence_radius_m if self.geofence_radius_m is not None else
+                                  HOME_LIMIT_DEFAULT_M)
+        self._home_ok = False
+        self._home_asked_vt: float | None = None
+        self.decoder = TelemetryDecoder(target_system, (h.lat_deg, h.lon_deg, h.alt_msl_m) if home == "mission"
+                                        else None, vehicle_component=self.target_component)
         self.source_filter = None
         self.fallback_thrust = float(mission.airframe.thrust_trim)
         self.conn = None
@@ -737,6 +761,12 @@ class Companion:
                                "pos_age_s": math.nan, "att_age_s": math.nan, "cycle_to_send_us": None,
                                "lead_s": self.lead_s})
             return
+        if not self._home_ok and self._check_home(vt):
+            self._row("link", {"t_s": self._mission_t(vt), "vehicle_t_s": vt, "sent": 0, "armed": int(armed),
+                               "custom_mode": dec.custom_mode if dec.custom_mode is not None else -1,
+                               "pos_age_s": math.nan, "att_age_s": math.nan, "cycle_to_send_us": None,
+                               "lead_s": self.lead_s})
+            return
         # the pilot (or the autopilot) took over: stop at once, for good
         if self.in_control and (not armed or not guided) and self.passive_reason is None:
             self.in_control = False
@@ -808,7 +838,7 @@ class Companion:
             logged = cmd._replace(t_s=t)
             self._last_cmd = logged
         # decide whether to send
-        fence = self._geofence_problem(st) if (self.passive_reason is None and armed) else None
+        fence = self._geofence_problem(st) if (self.passive_reason is None and armed and self._home_ok) else None
         if fence is not None and (self.in_control or self.take_control):
             self.in_control = False
             self.passive_reason = Failsafe.GEOFENCE
@@ -818,6 +848,8 @@ class Companion:
             self._retry_return_mode(force=True)
         elif self.passive_reason is not None:
             self._retry_return_mode()
+        elif not self._home_ok:
+            pass                          # _check_home said why it waits
         elif not armed:
             self._wait("vehicle not armed" if dec.armed is not None else "no heartbeat yet")
         elif guided:
@@ -875,11 +907,66 @@ class Companion:
                                   "guidance_step_us": step_us})
         self._row("link", link)
         if self.cycles % 12 == 0 and self.writer is not None:
-            from uavguide.geometry.geodesy import ned_to_geodetic
+            # the map: the vehicle's own GLOBAL_POSITION_INT; without one, the state placed at home
+            geo = dec.global_geodetic
+            if geo is not None:
+                lat, lon, alt = geo
+            else:
+                from uavguide.geometry.geodesy import ned_to_geodetic
 
-            h = self.mission.home
-            lat, lon, alt = ned_to_geodetic(st.north_m, st.east_m, st.down_m, h.lat_deg, h.lon_deg, h.alt_msl_m)
+                h = self._frame_home()
+                lat, lon, alt = ned_to_geodetic(st.north_m, st.east_m, st.down_m, *h)
             self.writer.write_location(RUN_NAME, t, float(lat), float(lon), float(alt))
+
+    def _frame_home(self) -> tuple[float, float, float]:
+        """(lat, lon, alt MSL) of the mission frame's origin: the mission's home, or with
+        ``home="vehicle"`` the vehicle's (the mission's until the vehicle has said it)."""
+        h = self.mission.home
+        if self.home_mode == "vehicle" and self.decoder.vehicle_home is not None:
+            return self.decoder.vehicle_home
+        return (h.lat_deg, h.lon_deg, h.alt_msl_m)
+
+    def _check_home(self, vt: float) -> bool:
+        """Where the path is, before the first target: True when the flight must end (HOME_MISMATCH)."""
+        dec = self.decoder
+        if self._home_asked_vt is None:
+            self._home_asked_vt = vt
+            for mid in (242, 49):         # HOME_POSITION, GPS_GLOBAL_ORIGIN
+                self._command_long(P.MAV_CMD_REQUEST_MESSAGE, mid)
+        h = self.mission.home
+        ref = dec.vehicle_home or (dec.ekf_origin if self.home_mode == "mission" else None)
+        if ref is None:
+            if vt - self._home_asked_vt < HOME_WAIT_S:
+                self._wait("no HOME_POSITION or GPS_GLOBAL_ORIGIN from the vehicle yet: where the path is "
+                           "is not known")
+                return False
+            detail = (f"the vehicle sent no {'HOME_POSITION' if self.home_mode == 'vehicle' else 'HOME_POSITION or GPS_GLOBAL_ORIGIN'}"
+                      f" within {HOME_WAIT_S:g} s: the path cannot be placed, not flying")
+        elif self.home_mode == "vehicle":
+            self._home_ok = True
+            self._event("home", f"flying the path around the vehicle's home {ref[0]:.7f}, {ref[1]:.7f}, "
+                                f"{ref[2]:.1f} m (--home vehicle)")
+            return False
+        else:
+            from uavguide.geometry.geodesy import geodetic_to_ned
+
+            n, e, _ = geodetic_to_ned(ref[0], ref[1], ref[2], h.lat_deg, h.lon_deg, h.alt_msl_m)
+            d = math.hypot(float(n), float(e))
+            if d <= self.home_limit_m:
+                self._home_ok = True
+                self._event("home", f"the vehicle's home is {d:.0f} m from the mission's (limit "
+                                    f"{self.home_limit_m:g} m): the path is placed at the mission's home", say=False)
+                return False
+            where = f"{d / 1000:.1f} km" if d >= 1000 else f"{d:.0f} m"
+            detail = (f"the vehicle's home ({ref[0]:.5f}, {ref[1]:.5f}) is {where} from the mission's "
+                      f"({h.lat_deg:.5f}, {h.lon_deg:.5f}), beyond the {self.home_limit_m:g} m limit: not flying "
+                      f"(--home vehicle flies the path around the vehicle's home)")
+        self._end_now = True
+        self.in_control = False
+        self.passive_reason = Failsafe.HOME_MISMATCH
+        self.status = "home_mismatch"
+        self._failsafe(Failsafe.HOME_MISMATCH, detail)
+        return True
 
     def _retry_return_mode(self, force: bool = False) -> None:
         if self.passive_reason != Failsafe.GEOFENCE:
@@ -1042,7 +1129,7 @@ class Companion:
                 next_vt += skipped * dt
             self._cycle(next_vt, wall, perf_start)
             if self._end_now:
-                self._event("stop", "the vehicle is lost (VEHICLE_EMERGENCY)", say=False)
+                self._event("stop", f"flight ended: {self.passive_reason.value}", say=False)
                 return
             next_vt += dt
             if self._t0_vehicle is not None and next_vt - self._t0_vehicle > self._duration_s + 1e-9:
@@ -1192,6 +1279,14 @@ class Companion:
                 pass
         if self.write_outputs and self.log_dir is not None and self._t0_vehicle is not None:
             self.summary = self._write_outputs(time.monotonic() - self._start_wall)
+        elif self.write_outputs and self.log_dir is not None and self.passive_reason is not None:
+            # refused before the first guidance cycle (HOME_MISMATCH, VEHICLE_EMERGENCY): say so
+            self.summary = {"mission": self.mission.name, "status": self.status, "flown": False,
+                            "reason": self.passive_reason.value, "link": self.stats()}
+            try:
+                (self.log_dir / "summary.json").write_text(json.dumps(self.summary, indent=1, default=str) + "\n")
+            except OSError as exc:
+                self._say(f"summary.json not written: {exc}")
 
     def _write_outputs(self, wall_s: float) -> dict[str, Any]:
         from uavguide.log.mcap_log import read_flight_log
@@ -1241,7 +1336,7 @@ def _sitl_child_main() -> None:
     extra = {"faults": tuple(args["faults"])} if args.get("faults") else {}
     vehicle = SitlVehicle(mission, model=args["model"], listen=args["listen"], speedup=args["speedup"],
                           autopilot=args["profile"], initial_mode=initial_mode, armed=True, signing_key=key,
-                          **extra)
+                          home=tuple(args["home"]) if args.get("home") else None, **extra)
     if args.get("truth_path"):
         vehicle.truth = []
     try:
@@ -1255,7 +1350,7 @@ def _sitl_child_main() -> None:
 
 
 def start_sitl(mission, *, port: int, profile: str, speedup: float, model: str,
-               signing_key: bytes | None, duration_s: float, faults=(), truth_path=None):
+               signing_key: bytes | None, duration_s: float, faults=(), truth_path=None, home=None):
     """Start the built-in SITL vehicle (``uavguide.link.sitl.SitlVehicle``) in its own process,
     listening on udpin:127.0.0.1:``port``, armed, in FBWA (PX4: AUTO.LOITER), with the fault
     specs ``faults`` (:mod:`uavguide.link.faults`).  Arguments (the key too) go through stdin,
@@ -1269,7 +1364,8 @@ def start_sitl(mission, *, port: int, profile: str, speedup: float, model: str,
     args = {"mission": mission.to_dict(), "listen": f"udpin:127.0.0.1:{port}", "profile": profile,
             "speedup": float(speedup), "model": model, "duration_s": float(duration_s),
             "signing_key": signing_key.hex() if signing_key else None, "faults": [str(f) for f in faults],
-            "truth_path": str(truth_path) if truth_path else None}
+            "truth_path": str(truth_path) if truth_path else None,
+            "home": list(home) if home is not None else None}
     proc.stdin.write(json.dumps(args) + "\n")
     proc.stdin.close()
     return proc
@@ -1295,7 +1391,9 @@ def fly(mission, *, connect: str | None = None, profile: str = "ardupilot", log_
         geofence_alt_band_m: tuple[float, float] | None = None, wall_timeout_s: float | None = None,
         console: Callable[[str], None] | None = print, sitl_faults=(), sitl_truth_path=None,
         target_system: int | None = None,
-        target_component: int = P.MAV_COMP_ID_AUTOPILOT1, lead: str | float = "auto") -> dict[str, Any] | None:
+        target_component: int = P.MAV_COMP_ID_AUTOPILOT1, lead: str | float = "auto",
+        home: str = "mission", home_limit_m: float | None = None,
+        sitl_home: tuple[float, float, float] | None = None) -> dict[str, Any] | None:
     """Fly ``mission`` over MAVLink; returns the summary dict (also in ``log_dir/summary.json``).
 
     ``connect`` None: start the built-in SITL vehicle (``uavguide.link.sitl``) in a separate
@@ -1304,6 +1402,10 @@ def fly(mission, *, connect: str | None = None, profile: str = "ardupilot", log_
     stop the flight cleanly (handlers installed only when called from the main thread).
     ``sitl_faults``: fault specs for the built-in SITL (``uavguide sitl --fault``);
     ``sitl_truth_path``: where the built-in SITL saves its true state (see :func:`start_sitl`).
+    ``home``: ``"mission"`` (the path where the mission's home says; refused with HOME_MISMATCH
+    when the vehicle's home is farther than ``home_limit_m``, default the geofence radius) or
+    ``"vehicle"`` (the path laid around the vehicle's home).  ``sitl_home``: (lat, lon, alt MSL)
+    where the built-in SITL's home is (default the mission's).
     """
     duration = float(duration_s) if duration_s is not None else float(mission.sim.duration_s)
     stop = threading.Event()
@@ -1320,7 +1422,7 @@ def fly(mission, *, connect: str | None = None, profile: str = "ardupilot", log_
             port = free_udp_port()
             proc = start_sitl(mission, port=port, profile=profile, speedup=sp, model=sitl_model,
                               signing_key=signing_key, duration_s=duration + 60.0, faults=sitl_faults,
-                              truth_path=sitl_truth_path)
+                              truth_path=sitl_truth_path, home=sitl_home)
             connect = f"udpout:127.0.0.1:{port}"
             take_control = True
             if wall_timeout_s is None:
@@ -1329,7 +1431,8 @@ def fly(mission, *, connect: str | None = None, profile: str = "ardupilot", log_
                          signing_key=signing_key, pitch_offset_rad=pitch_offset_rad,
                          geofence_radius_m=geofence_radius_m, geofence_alt_band_m=geofence_alt_band_m,
                          console=console, connect_timeout_s=60.0 if proc is not None else 30.0,
-                         target_system=target_system, target_component=target_component, lead=lead)
+                         target_system=target_system, target_component=target_component, lead=lead,
+                         home=home, home_limit_m=home_limit_m)
         if proc is not None:
             comp.abort_check = lambda: None if proc.poll() is None else \
                 f"the SITL vehicle process exited (code {proc.returncode})"

@@ -116,6 +116,7 @@ MSG_VFR_HUD = 74
 MSG_AUTOPILOT_VERSION = 148
 MSG_WIND = 168
 MSG_HOME_POSITION = 242
+MSG_GPS_GLOBAL_ORIGIN = 49
 
 MAV_CMD_GET_MESSAGE_INTERVAL = 510
 MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES = 520
@@ -144,7 +145,7 @@ DEFAULT_INTERVAL_S = {
     MSG_GLOBAL_POSITION_INT: 0.2, MSG_NAV_CONTROLLER_OUTPUT: 0.5, MSG_VFR_HUD: 0.25, MSG_WIND: 0.5,
     MSG_HOME_POSITION: 1.0,
 }
-REQUESTABLE = (MSG_HEARTBEAT,) + STREAMABLE + (MSG_AUTOPILOT_VERSION,)
+REQUESTABLE = (MSG_HEARTBEAT,) + STREAMABLE + (MSG_AUTOPILOT_VERSION, MSG_GPS_GLOBAL_ORIGIN)
 
 LOITER_RADIUS_M = 60.0
 #: modes flown by the pilot's sticks (held centred: wings level, altitude and airspeed held)
@@ -197,7 +198,7 @@ class SitlVehicle:
     def __init__(self, mission, *, model: str = "jsbsim", listen: str = "udpin:127.0.0.1:14550",
                  speedup: float = 1.0, autopilot: str = "ardupilot", initial_mode: str = "LOITER",
                  armed: bool = True, signing_key: bytes | None = None, system_id: int = 1,
-                 seed: int | None = None, faults=()):
+                 seed: int | None = None, faults=(), home: tuple[float, float, float] | None = None):
         faults = parse_faults(faults)
         if model not in ("jsbsim", "reduced"):
             raise UavguideError(f"the SITL vehicle flies the jsbsim or reduced model, not {model!r}")
@@ -241,8 +242,14 @@ class SitlVehicle:
         self._fdm = getattr(self.model, "fdm", None)
         self._rudder_trim = float(self._fdm["fcs/rudder-cmd-norm"]) if self._fdm is not None else 0.0
         self._rudder_set = self._rudder_trim
+        # the vehicle's home (HOME_POSITION, GPS_GLOBAL_ORIGIN: its local NED origin); default the
+        # mission's; elsewhere, the vehicle flies the same flight in its own local frame there
         h = mission.home
-        self._home = (float(h.lat_deg), float(h.lon_deg), float(h.alt_msl_m))
+        self._home = tuple(float(v) for v in home) if home is not None else \
+            (float(h.lat_deg), float(h.lon_deg), float(h.alt_msl_m))
+        if not (len(self._home) == 3 and abs(self._home[0]) <= 89.0 and abs(self._home[1]) <= 180.0
+                and all(math.isfinite(v) for v in self._home)):
+            raise UavguideError(f"home must be LAT,LON,ALT with |lat| <= 89 and |lon| <= 180, got {home!r}")
         lat0 = math.radians(self._home[0])
         wq = math.sqrt(1.0 - WGS84_E2 * math.sin(lat0) ** 2)
         self._r_north = WGS84_A_M * (1.0 - WGS84_E2) / wq ** 3     # meridian radius of curvature
@@ -988,6 +995,9 @@ class SitlVehicle:
             lat, lon, alt = self._geodetic(0.0, 0.0, 0.0)
             mav.home_position_send(lat, lon, alt, 0.0, 0.0, 0.0, (1.0, 0.0, 0.0, 0.0), 0.0, 0.0, 0.0,
                                    int(round((t - self._boot_t0) * 1e6)))
+        elif mid == MSG_GPS_GLOBAL_ORIGIN:
+            lat, lon, alt = self._geodetic(0.0, 0.0, 0.0)       # the EKF origin: home
+            mav.gps_global_origin_send(lat, lon, alt, int(round(t * 1e6)))
         elif mid == MSG_AUTOPILOT_VERSION:
             caps = (MAV_PROTOCOL_CAPABILITY_MAVLINK2 | MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
                     | MAV_PROTOCOL_CAPABILITY_COMMAND_INT)
@@ -997,7 +1007,7 @@ class SitlVehicle:
 def run_sitl(mission_name_or_path, model: str = "jsbsim", listen: str = "udpin:127.0.0.1:14550",
              speedup: float = 1.0, autopilot: str = "ardupilot", duration_s: float | None = None,
              signing_key_file=None, *, initial_mode: str = "LOITER", system_id: int = 1,
-             seed: int | None = None, out=None, faults=()) -> int:
+             seed: int | None = None, out=None, faults=(), home=None) -> int:
     """The CLI's ``sitl`` command: serve until SIGINT/SIGTERM or ``duration_s`` (vehicle s); returns 0.
 
     ``faults``: spec strings or :class:`uavguide.link.faults.Fault` objects (a bad spec raises
@@ -1010,7 +1020,7 @@ def run_sitl(mission_name_or_path, model: str = "jsbsim", listen: str = "udpin:1
     key = load_signing_key(signing_key_file) if signing_key_file else None
     vehicle = SitlVehicle(mission, model=model, listen=listen, speedup=speedup, autopilot=autopilot,
                           initial_mode=initial_mode, signing_key=key, system_id=system_id, seed=seed,
-                          faults=faults)
+                          faults=faults, home=home)
     stop = threading.Event()
     previous = {}
     if threading.current_thread() is threading.main_thread():

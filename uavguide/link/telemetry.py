@@ -6,7 +6,9 @@
 * attitude and body rates: ATTITUDE (30)
 * position and ground velocity: LOCAL_POSITION_NED (32) is preferred (NED relative to
   the vehicle's EKF origin, shifted onto the mission home when GPS_GLOBAL_ORIGIN (49)
-  says where that origin is); GLOBAL_POSITION_INT (33) is the fallback, converted to
+  says where that origin is, else when HOME_POSITION says where the home is, which is where
+  ArduPlane and PX4 put the origin; a new placement restarts the local track, counted
+  ``origin_placed``); GLOBAL_POSITION_INT (33) is the fallback, converted to
   NED around the mission home (or, without one, around HOME_POSITION (242)).
   A LOCAL_POSITION_NED sample is used while it is at most ``max_age_s`` old.
 * airspeed: VFR_HUD (74); without a fresh one, |ground velocity - wind|.
@@ -122,7 +124,9 @@ IGNORED_TYPES = frozenset({"COMMAND_ACK", "STATUSTEXT", "TIMESYNC", "PARAM_VALUE
                            "AUTOPILOT_VERSION", "NAV_CONTROLLER_OUTPUT", "ATTITUDE_TARGET"})
 
 #: counters that are not rejections
-INFO_COUNTERS = frozenset({"accepted", "no_home_yet", "vehicle_reboot", "vehicle_clock_jump", "position_reanchored"})
+INFO_COUNTERS = frozenset({"accepted", "no_home_yet", "vehicle_reboot", "vehicle_clock_jump", "position_reanchored",
+                           "origin_placed"})
+ORIGIN_MOVE_M = 0.5          # the local origin's placement moving more than this restarts the local track
 
 
 @dataclass
@@ -298,6 +302,8 @@ class TelemetryDecoder:
         self.wind: Sample | None = None              # wn, we, wd (wall-timed; WIND has no time)
         self.vehicle_home: tuple[float, float, float] | None = None
         self.ekf_origin: tuple[float, float, float] | None = None
+        #: the newest accepted GLOBAL_POSITION_INT as (lat deg, lon deg, alt m MSL): the map's position
+        self.global_geodetic: tuple[float, float, float] | None = None
         self._origin_offset = (0.0, 0.0, 0.0)
         self.heartbeat: Sample | None = None         # base_mode, custom_mode, system_status, type, autopilot
         self.battery: tuple[float, float] | None = None
@@ -602,6 +608,7 @@ class TelemetryDecoder:
         t = self._timed(m, wall_s, self.global_pos)
         if t is False:
             return False
+        self.global_geodetic = (m.lat * 1e-7, m.lon * 1e-7, m.alt / 1000.0)
         ned = self._ned_of(m.lat * 1e-7, m.lon * 1e-7, m.alt / 1000.0)
         if ned is None:   # no reference yet: keep the clock, not the position
             self._count("no_home_yet")
@@ -662,15 +669,34 @@ class TelemetryDecoder:
         if not self._geodetic_ok(m.latitude, m.longitude, m.altitude):
             return self._reject("out_of_range")
         self.vehicle_home = (m.latitude * 1e-7, m.longitude * 1e-7, m.altitude / 1000.0)
+        self._update_origin_offset()
         return self._accept()
+
+    def _update_origin_offset(self) -> None:
+        """Where LOCAL_POSITION_NED's origin is in the mission frame: the EKF origin
+        (GPS_GLOBAL_ORIGIN) when the vehicle said it, else its home (HOME_POSITION; ArduPlane
+        and PX4 set the origin at the first home), else the mission frame's own origin."""
+        origin = self.ekf_origin or self.vehicle_home
+        if origin is None:
+            return
+        off = self._ned_of(*origin)
+        if off is None:
+            return
+        old = self._origin_offset
+        if math.dist(off, old) > ORIGIN_MOVE_M:
+            # the local frame was placed anew (the home or origin arrived, or moved): the local
+            # samples so far are in the old placement, so the local track starts again rather
+            # than seeing the new one as a jump
+            self._tracks["local"] = _PositionTrack()
+            self.local = None
+            self._count("origin_placed")
+        self._origin_offset = off
 
     def _on_GPS_GLOBAL_ORIGIN(self, m, wall_s: float) -> bool:
         if not self._geodetic_ok(m.latitude, m.longitude, m.altitude):
             return self._reject("out_of_range")
         self.ekf_origin = (m.latitude * 1e-7, m.longitude * 1e-7, m.altitude / 1000.0)
-        off = self._ned_of(*self.ekf_origin)
-        if off is not None:
-            self._origin_offset = off
+        self._update_origin_offset()
         return self._accept()
 
     def _on_SYS_STATUS(self, m, wall_s: float) -> bool:

@@ -1,0 +1,102 @@
+"""Where the path is, on a vehicle whose home is not the mission's (``uavguide fly --home``).
+
+The built-in SITL is started with its own home (``sitl_home``): its LOCAL_POSITION_NED,
+HOME_POSITION and GPS_GLOBAL_ORIGIN are about that home, and its recorded truth is in that
+local frame.  The checks are against that truth and against the geodesy of pymap3d, not
+against what the daemon believed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pymap3d
+import pytest
+from mcap.reader import make_reader
+
+from uavguide.link.daemon import fly
+from uavguide.log.mcap_log import LOCATION_TOPIC
+from uavguide.mission.loader import load_mission
+
+pytestmark = pytest.mark.slow          # SITL flights over MAVLink
+
+ZURICH = (47.3769, 8.5417, 408.0)      # 663.7 km from the shipped missions' home (Groningen)
+SPEEDUP = 8.0
+
+
+@pytest.fixture(scope="module")
+def circle():
+    return load_mission("circle_wind")
+
+
+def _fly(mission, tmp_path, duration_s, **kw):
+    return fly(mission, log_dir=tmp_path, duration_s=duration_s, speedup=SPEEDUP, sitl_model="reduced",
+               sitl_truth_path=tmp_path / "truth.npy", console=None, wall_timeout_s=60.0, **kw)
+
+
+def _fixes(path):
+    with open(path, "rb") as fh:
+        return [json.loads(m.data) for _, _, m in make_reader(fh).iter_messages(topics=[LOCATION_TOPIC])]
+
+
+def test_a_vehicle_664_km_away_is_refused_with_home_mismatch(circle, tmp_path):
+    s = _fly(circle, tmp_path, 30.0, sitl_home=ZURICH)
+    assert s["status"] == "home_mismatch" and s["flown"] is False and s["reason"] == "HOME_MISMATCH"
+    assert s["link"]["commands_sent"] == 0 and s["link"]["failsafes"] == {"HOME_MISMATCH": 1}
+    assert json.loads((tmp_path / "summary.json").read_text())["status"] == "home_mismatch"
+
+
+def test_home_vehicle_flies_the_shape_around_the_vehicles_home_and_maps_it_there(circle, tmp_path):
+    s = _fly(circle, tmp_path, 100.0, sitl_home=ZURICH, home="vehicle")
+    assert s["status"] == "completed", s["link"].get("degraded_reasons")
+    assert s["steady_cross_track_rms_m"] < 2.0                       # the circle, flown (measured 0.6 m)
+    fixes = _fixes(tmp_path / "flight.mcap")
+    assert len(fixes) > 150                                           # 5 Hz, fewer under load
+    # every map position is the vehicle's own, at Zurich: within the 80 m circle's reach of its home
+    ned = np.array([pymap3d.geodetic2ned(f["latitude"], f["longitude"], f["altitude"], *ZURICH) for f in fixes])
+    assert np.max(np.hypot(ned[:, 0], ned[:, 1])) < 300.0             # starts 200 m south; circle r 80
+    # ... and they are the truth: the SITL's true track in its local frame, at its home
+    truth = np.load(tmp_path / "truth.npy")
+    late = ned[len(ned) // 2:]
+    r_fix = np.hypot(late[:, 0], late[:, 1])
+    r_true = np.hypot(truth[len(truth) // 2:, 2], truth[len(truth) // 2:, 3])
+    assert abs(np.median(r_fix) - 80.0) < 3.0 and abs(np.median(r_true) - 80.0) < 3.0
+
+
+def test_the_mission_home_places_the_path_where_the_mission_says(circle, tmp_path):
+    # the vehicle's home 300 m north of the mission's: within the 1000 m limit, so it flies, and
+    # the circle centred on the mission's home is 300 m south of the vehicle's home, in the
+    # vehicle's own frame (unanchored, it would be flown around the vehicle's home instead)
+    h = circle.home
+    lat, lon, alt = pymap3d.ned2geodetic(300.0, 0.0, 0.0, h.lat_deg, h.lon_deg, h.alt_msl_m)
+    s = _fly(circle, tmp_path, 150.0, sitl_home=(float(lat), float(lon), float(alt)))
+    assert s["status"] == "completed", s["link"].get("degraded_reasons")
+    truth = np.load(tmp_path / "truth.npy")
+    t = truth[:, 1]                                                   # vehicle (physics) s
+    from uavguide.log.mcap_log import read_flight_log
+
+    link = read_flight_log(tmp_path / "flight.mcap").runs[0].channels["link"]
+    t0 = next(v - tm for v, tm in zip(link["vehicle_t_s"], link["t_s"]) if tm > 0)   # guidance began
+    last_lap = truth[(t > t0 + 95.0) & (t < t0 + 145.0)]              # a lap is 44 s
+    assert s["link"]["messages_ignored"].get("implausible_position_jump", 0) == 0    # the local frame placed once
+    cn = 0.5 * (last_lap[:, 2].min() + last_lap[:, 2].max())
+    ce = 0.5 * (last_lap[:, 3].min() + last_lap[:, 3].max())
+    assert math.hypot(cn - (-300.0), ce - 0.0) < 6.0, (cn, ce)        # the wind skews the extents a little
+    assert 0.5 * (last_lap[:, 2].max() - last_lap[:, 2].min()) == pytest.approx(80.0, abs=4.0)
+
+
+def test_the_fly_command_says_home_mismatch_and_exits_1(tmp_path):
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, "-m", "uavguide.cli.main", "fly", "circle_wind", "--sitl-model", "reduced",
+           "--speedup", "8", "--duration", "20", "--log", str(tmp_path / "out"),
+           "--sitl-home", ",".join(map(str, ZURICH))]
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 1, (p.stdout, p.stderr)
+    assert "FAILSAFE HOME_MISMATCH" in p.stdout and "663.7 km" in p.stdout and "--home vehicle" in p.stdout
+    assert "status home_mismatch: nothing was flown" in p.stderr and "Traceback" not in p.stderr
+    bad = subprocess.run(cmd[:-1] + ["95,0,0"], capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "LAT,LON,ALT" not in bad.stdout and "|lat| <= 89" in bad.stderr
