@@ -26,6 +26,18 @@ def _run(args, timeout_s):
     return subprocess.run(CLI + args, capture_output=True, text=True, timeout=timeout_s)
 
 
+def test_a_reader_that_stops_early_gets_no_traceback():
+    # `uavguide missions | head -1`: the pipe closes after the first line
+    p = subprocess.Popen(CLI + ["missions"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    first = p.stdout.readline()
+    p.stdout.close()
+    err = p.stderr.read().decode()
+    rc = p.wait(timeout=60)
+    assert first.startswith(b"circle_wind")
+    assert "Traceback" not in err and "BrokenPipeError" not in err, err
+    assert rc == 141                     # 128 + SIGPIPE, as a tool the pipe ended
+
+
 def test_missions_lists_every_shipped_mission():
     p = _run(["missions"], 60)
     assert p.returncode == 0, p.stderr

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -18,6 +19,7 @@ from uavguide.errors import LogError, MissionError, UavguideError
 EXIT_OK = 0
 EXIT_FLIGHT_FAILED = 1
 EXIT_BAD_INPUT = 2
+EXIT_BROKEN_PIPE = 141        # 128 + SIGPIPE, as a tool killed by a closed pipe
 
 
 def _wind(text: str) -> tuple[float, float, float]:
@@ -445,6 +447,15 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader went away (`uavguide missions | head`): not an error of ours, and no traceback;
+        # stdout is pointed at devnull so that the interpreter's final flush cannot raise again
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return EXIT_BROKEN_PIPE
 
 
 if __name__ == "__main__":  # pragma: no cover
