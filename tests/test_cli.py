@@ -110,3 +110,15 @@ def test_sitl_process_and_fly_connect(tmp_path):
         assert s["status"] == "completed" and s["link"]["commands_sent"] > 0.8 * 60 * 15
     finally:
         stop_process(vehicle, 10)
+
+
+def test_fly_with_no_vehicle_says_where_it_waits_and_exits_1_once(tmp_path):
+    from uavguide.link.daemon import free_udp_port
+
+    url = f"udpin:127.0.0.1:{free_udp_port()}"
+    p = _run(["fly", "circle_wind", "--connect", url, "--heartbeat-timeout", "1.5", "--log", str(tmp_path / "o")], 60)
+    assert p.returncode == 1, (p.stdout, p.stderr)                # a missing vehicle is not bad input (2)
+    assert f"waiting for a heartbeat on {url} (up to 1.5 s)" in p.stdout
+    said = (p.stdout + p.stderr).count("no vehicle heartbeat within 1.5 s")
+    assert said == 1 and p.stderr.startswith("error: no vehicle heartbeat within 1.5 s"), (p.stdout, p.stderr)
+    assert "status no_vehicle: nothing was flown" in p.stderr and "Traceback" not in p.stderr

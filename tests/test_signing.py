@@ -236,8 +236,10 @@ def test_daemon_with_the_wrong_key_says_so(sitl):
     with pytest.raises(LinkError, match="fail the signature check: wrong --signing-key"):
         comp.run(duration_s=math.inf, wall_timeout_s=5.0)
     assert comp.status == "no_vehicle" and not comp.vehicle_found
-    assert any("wrong --signing-key" in line for line in lines[:-1])     # said while waiting, too
-    assert lines[-1].startswith("uavguide fly: no vehicle heartbeat") and "wrong --signing-key" in lines[-1]
+    assert lines[0].startswith("uavguide fly: waiting for a heartbeat on")
+    assert any("wrong --signing-key" in line for line in lines)          # said while waiting, too
+    # the end is the exception's (the CLI prints it once, as its error line), not a console line too
+    assert not any(line.startswith("uavguide fly: no vehicle heartbeat") for line in lines)
     st = comp.stats()
     assert st["signing"]["rejected_by_reason"]["bad_signature"] >= 1 and st["signing"]["good"] == 0
     assert veh.stats()["targets_accepted"] == 0 and veh.mode_name == "FBWA"

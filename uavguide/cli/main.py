@@ -266,6 +266,7 @@ def cmd_fly(args) -> int:
             raise UavguideError(f"{name} must be 1..{hi}, got {value}")
     kwargs["lead"] = lead_setting(args.lead)     # a bad value is bad input (exit 2) before anything starts
     kwargs["home"] = args.home
+    kwargs["heartbeat_timeout_s"] = args.heartbeat_timeout
     kwargs["home_limit_m"] = args.home_limit
     if args.sitl_home is not None:
         if args.connect is not None:
@@ -383,6 +384,9 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--home-limit", type=_positive, metavar="M",
                    help="with --home mission: the farthest the vehicle's home may be from the mission's "
                         "(default: the geofence radius, 1000 m)")
+    f.add_argument("--heartbeat-timeout", type=_positive, metavar="S",
+                   help="give up when no vehicle heartbeats and answers within S seconds: exit 1 "
+                        "(default 30; 60 with the built-in SITL)")
     f.add_argument("--sitl-home", type=_lat_lon_alt, metavar="LAT,LON,ALT",
                    help="built-in SITL only: where the vehicle's home is (default: the mission's)")
     f.add_argument("--pitch-offset-deg", type=float,

@@ -1003,6 +1003,7 @@ class Companion:
             # a failing disk never stops guidance: LOG_FAILED is said once, logging stops
             self.writer = GuardedWriter(McapFlightWriter(self.log_dir / "flight.mcap"), self._log_failed)
             self.writer.write_meta(self._meta(), self.mission.path_spec())
+        self._event("waiting", f"waiting for a heartbeat on {self.url} (up to {self.connect_timeout_s:g} s)")
 
     def _meta(self) -> dict[str, Any]:
         from uavguide import __version__
@@ -1089,7 +1090,7 @@ class Companion:
                 signing = self._signing_problem() if self.signing_key is not None else None
                 if signing is not None:
                     why = f"{why}: {signing}"
-                self._event("stop", why)
+                self._event("stop", why, say=False)     # the exception says it (the CLI: one error line)
                 raise NoVehicleError(why)
             if (self._stream_request_wall is not None and not self._stream_acks
                     and not self._fallback_streams_sent and now - self._stream_request_wall >= STREAM_ACK_WAIT_S):
@@ -1393,7 +1394,8 @@ def fly(mission, *, connect: str | None = None, profile: str = "ardupilot", log_
         target_system: int | None = None,
         target_component: int = P.MAV_COMP_ID_AUTOPILOT1, lead: str | float = "auto",
         home: str = "mission", home_limit_m: float | None = None,
-        sitl_home: tuple[float, float, float] | None = None) -> dict[str, Any] | None:
+        sitl_home: tuple[float, float, float] | None = None,
+        heartbeat_timeout_s: float | None = None) -> dict[str, Any] | None:
     """Fly ``mission`` over MAVLink; returns the summary dict (also in ``log_dir/summary.json``).
 
     ``connect`` None: start the built-in SITL vehicle (``uavguide.link.sitl``) in a separate
@@ -1405,7 +1407,8 @@ def fly(mission, *, connect: str | None = None, profile: str = "ardupilot", log_
     ``home``: ``"mission"`` (the path where the mission's home says; refused with HOME_MISMATCH
     when the vehicle's home is farther than ``home_limit_m``, default the geofence radius) or
     ``"vehicle"`` (the path laid around the vehicle's home).  ``sitl_home``: (lat, lon, alt MSL)
-    where the built-in SITL's home is (default the mission's).
+    where the built-in SITL's home is (default the mission's).  ``heartbeat_timeout_s``: how long
+    to wait for the vehicle (default 30 s; 60 s for the built-in SITL, which must start first).
     """
     duration = float(duration_s) if duration_s is not None else float(mission.sim.duration_s)
     stop = threading.Event()
@@ -1430,7 +1433,9 @@ def fly(mission, *, connect: str | None = None, profile: str = "ardupilot", log_
         comp = Companion(mission, connect=connect, profile=profile, log_dir=log_dir, take_control=take_control,
                          signing_key=signing_key, pitch_offset_rad=pitch_offset_rad,
                          geofence_radius_m=geofence_radius_m, geofence_alt_band_m=geofence_alt_band_m,
-                         console=console, connect_timeout_s=60.0 if proc is not None else 30.0,
+                         console=console,
+                         connect_timeout_s=heartbeat_timeout_s if heartbeat_timeout_s is not None else
+                         60.0 if proc is not None else 30.0,
                          target_system=target_system, target_component=target_component, lead=lead,
                          home=home, home_limit_m=home_limit_m)
         if proc is not None:
