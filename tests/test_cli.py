@@ -122,3 +122,12 @@ def test_fly_with_no_vehicle_says_where_it_waits_and_exits_1_once(tmp_path):
     said = (p.stdout + p.stderr).count("no vehicle heartbeat within 1.5 s")
     assert said == 1 and p.stderr.startswith("error: no vehicle heartbeat within 1.5 s"), (p.stdout, p.stderr)
     assert "status no_vehicle: nothing was flown" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_a_log_file_given_to_connect_is_refused_in_one_line(tmp_path):
+    log = tmp_path / "flight.tlog"
+    log.write_bytes(b"\xfe\x09\x00\x01\x01\x00" + bytes(12))      # any content: it is a file, not a link
+    p = _run(["fly", "circle_wind", "--connect", str(log), "--log", str(tmp_path / "o")], 60)
+    assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
+    assert p.stderr.startswith(f"error: --connect {log}: this is a telemetry log, not a link to a vehicle")
+    assert "uavguide replay" in p.stderr and len(p.stderr.strip().splitlines()) == 1

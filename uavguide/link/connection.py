@@ -152,6 +152,15 @@ def open_connection(url: str, *, source_system: int, source_component: int,
     os.environ["MAVLINK20"] = "1"   # pymavlink picks the protocol version from this at set_dialect
     from pymavlink import mavutil
 
+    if os.path.isfile(url):
+        # pymavlink would open a regular file as a log to read, then fail on the first write
+        kind = os.path.splitext(url)[1].lower()
+        what = {".tlog": "a telemetry log", ".bin": "a dataflash log", ".ulg": "a PX4 ULog",
+                ".mcap": "a uavguide flight log"}.get(kind, "a file")
+        raise LinkError(f"--connect {url}: this is {what}, not a link to a vehicle (a serial device such as "
+                        f"/dev/ttyAMA0, or a udpin:, udpout: or tcp:HOST:PORT URL). A recorded flight is replayed, not "
+                        f"flown: `uavguide replay` (to come; `uavguide plot` draws a uavguide log)")
+
     try:
         conn = mavutil.mavlink_connection(url, source_system=source_system, source_component=source_component,
                                           dialect=DIALECT, baud=baud, autoreconnect=False)
