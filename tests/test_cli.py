@@ -131,3 +131,15 @@ def test_a_log_file_given_to_connect_is_refused_in_one_line(tmp_path):
     assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
     assert p.stderr.startswith(f"error: --connect {log}: this is a telemetry log, not a link to a vehicle")
     assert "uavguide replay" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+
+
+def test_fly_json_prints_the_summary_alone_on_stdout(tmp_path):
+    p = _run(["fly", "circle_wind", "--sitl-model", "reduced", "--speedup", "8", "--duration", "15", "--json",
+              "--log", str(tmp_path / "o")], 120)
+    assert p.returncode == 0, (p.stdout[-500:], p.stderr[-2000:])
+    s = json.loads(p.stdout)                                       # nothing else on stdout
+    assert s["status"] == "completed" and s == json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert "uavguide fly: in control" in p.stderr and "status completed" in p.stderr
+    q = _run(["fly", "circle_wind", "--sitl-model", "reduced", "--speedup", "8", "--duration", "5", "-q",
+              "--log", str(tmp_path / "q")], 120)
+    assert q.returncode == 0 and q.stdout.strip().splitlines() == [f"status completed; wrote {tmp_path / 'q'}"], q.stdout

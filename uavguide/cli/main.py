@@ -85,13 +85,14 @@ def _progress_factory(enabled: bool):
     return factory
 
 
-def _print_table(summary: dict) -> None:
+def _print_table(summary: dict, file=None) -> None:
+    file = sys.stdout if file is None else file
     head = f"{'run':<10} {'status':<14} {'xt rms':>8} {'xt max':>8} {'steady rms':>10} {'steady max':>10} " \
            f"{'alt rms':>8} {'roll sat':>8} {'rt factor':>9}"
     print(f"mission {summary['mission']}  law {summary['law']}  model {summary['model']}  "
-          f"duration {summary['duration_s']} s")
-    print(head)
-    print("-" * len(head))
+          f"duration {summary['duration_s']} s", file=file)
+    print(head, file=file)
+    print("-" * len(head), file=file)
 
     def fmt(v, spec):
         return format(v, spec) if isinstance(v, (int, float)) else "-"
@@ -100,10 +101,10 @@ def _print_table(summary: dict) -> None:
         print(f"{name:<10} {r['status']:<14} {fmt(r['cross_track_rms_m'], '8.3f')} "
               f"{fmt(r['cross_track_max_m'], '8.2f')} {fmt(r['steady_cross_track_rms_m'], '10.3f')} "
               f"{fmt(r['steady_cross_track_max_m'], '10.3f')} {fmt(r['altitude_rms_m'], '8.3f')} "
-              f"{fmt(r['roll_cmd_saturated_fraction'], '8.3f')} {fmt(r['realtime_factor'], '9.0f')}")
+              f"{fmt(r['roll_cmd_saturated_fraction'], '8.3f')} {fmt(r['realtime_factor'], '9.0f')}", file=file)
     print("(errors in metres; steady = after "
           f"{summary['steady_after_s']} s; guidance step p50/p99 "
-          f"{fmt(summary['guidance_step_us_p50'], '.1f')}/{fmt(summary['guidance_step_us_p99'], '.1f')} us)")
+          f"{fmt(summary['guidance_step_us_p50'], '.1f')}/{fmt(summary['guidance_step_us_p99'], '.1f')} us)", file=file)
 
 
 def _warn_mission(mission) -> None:
@@ -267,6 +268,11 @@ def cmd_fly(args) -> int:
     kwargs["lead"] = lead_setting(args.lead)     # a bad value is bad input (exit 2) before anything starts
     kwargs["home"] = args.home
     kwargs["heartbeat_timeout_s"] = args.heartbeat_timeout
+    if args.quiet:
+        kwargs["console"] = None
+    elif args.json:
+        kwargs["console"] = lambda line: print(line, file=sys.stderr, flush=True)
+    report = sys.stderr if args.json else sys.stdout      # where the table and status line go
     kwargs["home_limit_m"] = args.home_limit
     if args.sitl_home is not None:
         if args.connect is not None:
@@ -290,17 +296,19 @@ def cmd_fly(args) -> int:
         return STATUS_EXIT["no_vehicle"]
     if summary is None:
         return EXIT_FLIGHT_FAILED
+    if args.json:
+        print(json.dumps(summary, indent=1, default=str), flush=True)
     if summary.get("flown") is False:
         print(f"status {summary.get('status')}: nothing was flown ({summary.get('reason')}); wrote {out}",
               file=sys.stderr)
         return STATUS_EXIT.get(summary.get("status"), EXIT_FLIGHT_FAILED)
-    if "runs" in summary:
-        _print_table(summary)
+    if "runs" in summary and not args.quiet:
+        _print_table(summary, file=report)
     status = summary.get("status")
     link = summary.get("link") or {}
     if status == "link_lost":
         print(f"link lost at mission time {link.get('link_lost_at_s', ['?'])[-1]} s", file=sys.stderr)
-    print(f"status {status}; wrote {out}")
+    print(f"status {status}; wrote {out}", file=report)
     return STATUS_EXIT.get(status, EXIT_FLIGHT_FAILED)
 
 
@@ -384,6 +392,10 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--home-limit", type=_positive, metavar="M",
                    help="with --home mission: the farthest the vehicle's home may be from the mission's "
                         "(default: the geofence radius, 1000 m)")
+    f.add_argument("--json", action="store_true",
+                   help="print summary.json to stdout at the end (console lines go to stderr), for scripts")
+    f.add_argument("-q", "--quiet", action="store_true",
+                   help="no console lines and no table; errors and the last status line only")
     f.add_argument("--heartbeat-timeout", type=_positive, metavar="S",
                    help="give up when no vehicle heartbeats and answers within S seconds: exit 1 "
                         "(default 30; 60 with the built-in SITL)")
