@@ -673,6 +673,10 @@ class Companion:
         rebooted = dec.counters.get("vehicle_reboot", 0) > 0
         self.in_control = False
         self._resume_by_pilot_only = True
+        if dec.vehicle_home is None and dec.ekf_origin is None:
+            # a rebooted vehicle has forgotten (for us) where its frame is: place it again first
+            self._home_ok = False
+            self._home_asked_vt = None
         vt = dec.vehicle_time_at(now)
         if self._t0_vehicle is not None and self._last_cycle is not None and vt is not None:
             w, m = self._last_cycle
