@@ -63,6 +63,10 @@ def test_modes():
     assert p.px4_mode_name(p.PX4_RTL) == "AUTO.RTL"
     assert p.PX4_OFFBOARD == 6 << 16
     assert p.mode_name(p.Profile.ARDUPILOT, 15) == "GUIDED"
+    # names beyond the SITL's own modes come from pymavlink's maps: QuadPlane, newer PX4 modes
+    assert p.mode_name(p.Profile.ARDUPILOT, 19) == "QLOITER" and p.mode_name(p.Profile.ARDUPILOT, 21) == "QRTL"
+    assert p.px4_mode_name(8 << 16) == "RATTITUDE" and p.px4_mode_name(4 << 16 | 7 << 24) == "AUTO.RTGS"
+    assert p.mode_name(p.Profile.ARDUPILOT, 200) == "MODE200"                     # unknown: its number
 
 
 def test_signing_keys(tmp_path):

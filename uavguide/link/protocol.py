@@ -78,13 +78,31 @@ def px4_custom_mode(main: str, sub: str | None = None) -> int:
     return (PX4_MAIN[main] << 16) | ((PX4_AUTO_SUB[sub] if sub else 0) << 24)
 
 
+def _pymavlink_mode_names():
+    """(ArduPlane number -> name, PX4 main -> name, PX4 AUTO sub -> name) from pymavlink's own
+    maps (QuadPlane's QLOITER, PX4's RATTITUDE, AUTO.RTGS, ...), ours where it has none."""
+    try:
+        from pymavlink import mavutil
+    except ImportError:                     # pragma: no cover - pymavlink is a dependency
+        return {}, {}, {}
+    plane = dict(getattr(mavutil, "mode_mapping_apm", {}))
+    main = {v: k[len("PX4_CUSTOM_MAIN_MODE_"):] for k, v in vars(mavutil).items()
+            if k.startswith("PX4_CUSTOM_MAIN_MODE_") and isinstance(v, int)}
+    sub = {v: k[len("PX4_CUSTOM_SUB_MODE_AUTO_"):] for k, v in vars(mavutil).items()
+           if k.startswith("PX4_CUSTOM_SUB_MODE_AUTO_") and isinstance(v, int)}
+    return plane, main, sub
+
+
+_PLANE_NAMES, _PX4_MAIN_NAMES, _PX4_SUB_NAMES = _pymavlink_mode_names()
+
+
 def px4_mode_name(custom_mode: int) -> str:
     main = (custom_mode >> 16) & 0xFF
     sub = (custom_mode >> 24) & 0xFF
-    names = {v: k for k, v in PX4_MAIN.items()}
+    names = {**_PX4_MAIN_NAMES, **{v: k for k, v in PX4_MAIN.items()}}
     name = names.get(main, f"MAIN{main}")
     if name == "AUTO":
-        subs = {v: k for k, v in PX4_AUTO_SUB.items()}
+        subs = {**_PX4_SUB_NAMES, **{v: k for k, v in PX4_AUTO_SUB.items()}}
         return f"AUTO.{subs.get(sub, sub)}"
     return name
 
@@ -120,7 +138,7 @@ PROFILES = {
 def mode_name(profile: Profile, custom_mode: int) -> str:
     if profile == Profile.PX4:
         return px4_mode_name(custom_mode)
-    return ARDUPLANE_MODE_NAMES.get(custom_mode, f"MODE{custom_mode}")
+    return ARDUPLANE_MODE_NAMES.get(custom_mode) or _PLANE_NAMES.get(custom_mode, f"MODE{custom_mode}")
 
 
 # --- quaternions ------------------------------------------------------------------------------

@@ -312,7 +312,7 @@ class SitlVehicle:
     def mode_name(self) -> str:
         if self._px4:
             return P.px4_mode_name(self.custom_mode)
-        return P.ARDUPLANE_MODE_NAMES.get(self.custom_mode, f"MODE{self.custom_mode}")
+        return P.mode_name(P.Profile.ARDUPILOT, self.custom_mode)
 
     def state(self) -> VehicleState:
         """The true state at the current vehicle time."""
