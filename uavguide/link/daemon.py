@@ -760,16 +760,10 @@ class Companion:
             self.status = "vehicle_emergency"
             self._failsafe(Failsafe.VEHICLE_EMERGENCY,
                            f"the vehicle reports system status {lost}: not commanding, the flight ends")
-            self._row("link", {"t_s": self._mission_t(vt), "vehicle_t_s": vt, "sent": 0, "armed": int(armed),
-                               "custom_mode": dec.custom_mode if dec.custom_mode is not None else -1,
-                               "pos_age_s": math.nan, "att_age_s": math.nan, "cycle_to_send_us": None,
-                               "lead_s": self.lead_s})
+            self._idle_link_row(vt, armed)
             return
         if not self._home_ok and self._check_home(vt):
-            self._row("link", {"t_s": self._mission_t(vt), "vehicle_t_s": vt, "sent": 0, "armed": int(armed),
-                               "custom_mode": dec.custom_mode if dec.custom_mode is not None else -1,
-                               "pos_age_s": math.nan, "att_age_s": math.nan, "cycle_to_send_us": None,
-                               "lead_s": self.lead_s})
+            self._idle_link_row(vt, armed)
             return
         # the pilot (or the autopilot) took over: stop at once, for good
         if self.in_control and (not armed or not guided) and self.passive_reason is None:
@@ -921,6 +915,14 @@ class Companion:
                 h = self._frame_home()
                 lat, lon, alt = ned_to_geodetic(st.north_m, st.east_m, st.down_m, *h)
             self.writer.write_location(RUN_NAME, t, float(lat), float(lon), float(alt))
+
+    def _idle_link_row(self, vt: float, armed: bool) -> None:
+        """The ``link`` row of a cycle that ended before the telemetry was read (nothing sent)."""
+        dec = self.decoder
+        self._row("link", {"t_s": self._mission_t(vt), "vehicle_t_s": vt, "sent": 0, "armed": int(armed),
+                           "custom_mode": dec.custom_mode if dec.custom_mode is not None else -1,
+                           "pos_age_s": math.nan, "att_age_s": math.nan, "cycle_to_send_us": None,
+                           "lead_s": self.lead_s})
 
     def _frame_home(self) -> tuple[float, float, float]:
         """(lat, lon, alt MSL) of the mission frame's origin: the mission's home, or with

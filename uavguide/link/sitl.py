@@ -443,9 +443,8 @@ class SitlVehicle:
                 # what ArduPlane does on a crash: MAV_STATE_EMERGENCY in every HEARTBEAT from now on
                 # (see _send) and a STATUSTEXT once; the last state goes on being streamed
                 self._model_end_said = True
-                status = end
-                self.events.append((self.t_s, f"aircraft lost: {status}"))
-                self._statustext(MAV_SEVERITY_EMERGENCY, f"SITL: aircraft lost ({status}) at {self.t_s:.1f} s")
+                self.events.append((self.t_s, f"aircraft lost: {end}"))
+                self._statustext(MAV_SEVERITY_EMERGENCY, f"SITL: aircraft lost ({end}) at {self.t_s:.1f} s")
         if self._shim is not None:
             self._shim.t_vehicle = self.t_s
 
