@@ -39,7 +39,7 @@ LOSS_LATENCY_GOAL = 1.5     # steady RMS of "20 % loss + 100 ms latency" over th
 
 
 def main() -> int:
-    from uavguide.link.daemon import fly
+    from uavguide.flight import fly
     from uavguide.link.fault_check import KEY, bad_commands, matrix_rows, named_reasons, \
         truth_steady_cross_track_rms
     from uavguide.mission.loader import load_mission

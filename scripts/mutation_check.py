@@ -103,7 +103,7 @@ GVF, HGVF, PGVF, CMDS = "uavguide/guidance/gvf.py", "uavguide/guidance/hgvf.py",
 REDUCED, JSB, JSB_AP, WIND = "uavguide/sim/reduced.py", "uavguide/sim/jsbsim_model.py", \
     "uavguide/sim/jsbsim_autopilot.py", "uavguide/sim/wind.py"
 METRICS = "uavguide/metrics.py"
-DAEMON, TELEM, PROTO, CONN = "uavguide/link/daemon.py", "uavguide/link/telemetry.py", "uavguide/link/protocol.py", \
+DAEMON, SUPER, TELEM, PROTO, CONN = "uavguide/link/companion.py", "uavguide/link/supervisor.py", "uavguide/link/telemetry.py", "uavguide/link/protocol.py", \
     "uavguide/link/connection.py"
 MCAP = "uavguide/log/mcap_log.py"
 SCHEMA, CHECKS, BUILD = "uavguide/mission/schema.py", "uavguide/mission/checks.py", "uavguide/laws/hgvf.py"
@@ -219,19 +219,19 @@ MUTATIONS: tuple[Mutation, ...] = (
        T + "test_metrics.py::test_the_moving_frame_is_followed",
        "cross_track_m: a moving path frame is taken at t = 0 for every sample"),
     # ----------------------------------------------------------------------------- link
-    _m("geofence-altitude-band-never-trips", "link", DAEMON,
-       "if band is not None and not (band[0] <= st.altitude_m <= band[1]):",
-       "if band is not None and not (band[0] <= st.altitude_m or st.altitude_m <= band[1]):",
+    _m("geofence-altitude-band-never-trips", "link", SUPER,
+       "if band is not None and not (band[0] <= altitude_m <= band[1]):",
+       "if band is not None and not (band[0] <= altitude_m or altitude_m <= band[1]):",
        T + "test_daemon.py::test_geofence_altitude_band_requests_rtl",
        "daemon geofence: the altitude band test uses 'or' (never outside the band)"),
-    _m("disarm-does-not-end-guidance", "link", DAEMON,
+    _m("disarm-does-not-end-guidance", "link", SUPER,
        "if self.in_control and (not armed or not guided) and self.passive_reason is None:",
        "if self.in_control and (not guided) and self.passive_reason is None:",
        T + "test_daemon.py::test_disarming_ends_guidance_for_good",
        "daemon: disarming while in control no longer ends guidance (only a mode change does)"),
-    _m("link-back-retakes-control", "link", DAEMON,
-       "        self._resume_by_pilot_only = True\n        if self.source_filter is not None and self.source_filter.server:\n",
-       "        self._resume_by_pilot_only = False\n        if self.source_filter is not None and self.source_filter.server:\n",
+    _m("link-back-retakes-control", "link", SUPER,
+       "    def on_link_back(self) -> None:\n        self.resume_by_pilot_only = True\n",
+       "    def on_link_back(self) -> None:\n        self.resume_by_pilot_only = False\n",
        T + "test_link_trust.py::test_a_link_that_comes_back_resumes_only_in_guided_and_ends_degraded",
        "LINK_LOST: when the link comes back the daemon asks for GUIDED itself again"),
     _m("command-invalid-check-skipped", "link", DAEMON,

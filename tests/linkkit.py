@@ -37,7 +37,7 @@ def until(cond, timeout_s) -> bool:
 
 
 class DaemonRunner:
-    """A :class:`uavguide.link.daemon.Companion` run in a thread; :meth:`join` stops it (unless
+    """A :class:`uavguide.link.companion.Companion` run in a thread; :meth:`join` stops it (unless
     ``stop=False``: then it runs out its duration) and re-raises nothing but asserts it ended cleanly."""
 
     def __init__(self, comp, duration_s=math.inf, wall_timeout_s=20.0):

@@ -16,7 +16,7 @@ import sys
 import pytest
 from linkkit import stop_process
 
-from uavguide.link.daemon import free_udp_port
+from uavguide.link.connection import free_udp_port
 from uavguide.mission.loader import list_shipped_missions
 
 CLI = [sys.executable, "-m", "uavguide.cli.main"]
@@ -113,7 +113,7 @@ def test_sitl_process_and_fly_connect(tmp_path):
 
 
 def test_fly_with_no_vehicle_says_where_it_waits_and_exits_1_once(tmp_path):
-    from uavguide.link.daemon import free_udp_port
+    from uavguide.link.connection import free_udp_port
 
     url = f"udpin:127.0.0.1:{free_udp_port()}"
     p = _run(["fly", "circle_wind", "--connect", url, "--heartbeat-timeout", "1.5", "--log", str(tmp_path / "o")], 60)

@@ -7,7 +7,6 @@ stopped by its test (fixtures join them).
 from __future__ import annotations
 
 import math
-from types import SimpleNamespace
 import os
 import threading
 import time
@@ -19,7 +18,9 @@ from pymavlink.dialects.v20 import ardupilotmega as mav2  # noqa: E402
 
 from uavguide.link import protocol as P  # noqa: E402
 from uavguide.link.connection import open_connection  # noqa: E402
-from uavguide.link.daemon import Companion, Failsafe, fly, free_udp_port  # noqa: E402
+from uavguide.flight import fly  # noqa: E402
+from uavguide.link.companion import Companion, Failsafe  # noqa: E402
+from uavguide.link.connection import free_udp_port  # noqa: E402
 from uavguide.link.telemetry import TelemetryDecoder  # noqa: E402
 from linkkit import DaemonRunner, received, until  # noqa: E402
 from uavguide.types import AttitudeCommand, GuidanceDiagnostics, GuidanceOutput  # noqa: E402
@@ -218,7 +219,7 @@ _until = until
 
 def _companion(mission, url, tmp_path=None, **kw):
     kw.setdefault("take_control", True)
-    return Companion(mission, connect=url, log_dir=tmp_path, console=None, write_outputs=False, **kw)
+    return Companion(mission, connect=url, log_dir=tmp_path, console=None, **kw)
 
 
 def test_hostile_input_is_ignored_and_counted(mission, fake):
@@ -359,7 +360,7 @@ def test_geofence_altitude_band_requests_rtl(mission, sitl):
     inside = _companion(mission, url, geofence_alt_band_m=(40.0, 120.0))
     # the band alone, both sides: 10 and 200 m are out, 50 m is in
     for alt, out in ((10.0, True), (50.0, False), (200.0, True)):
-        problem = inside._geofence_problem(SimpleNamespace(north_m=0.0, east_m=0.0, altitude_m=alt))
+        problem = inside.supervisor.geofence.problem(0.0, 0.0, alt)
         assert (problem is not None) is out and (not out or "outside the band" in problem), (alt, problem)
 
 

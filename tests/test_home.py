@@ -16,7 +16,7 @@ import pymap3d
 import pytest
 from mcap.reader import make_reader
 
-from uavguide.link.daemon import fly
+from uavguide.flight import fly
 from uavguide.log.mcap_log import LOCATION_TOPIC
 from uavguide.mission.loader import load_mission
 

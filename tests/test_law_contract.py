@@ -221,7 +221,7 @@ def test_every_law_flies_over_mavlink(law, tmp_path):
     """``uavguide fly`` builds every law through the registry: 30 s against the built-in SITL
     vehicle (reduced model, 8x), on the first of line / circle / waypoints / parametric it flies;
     the flight completes and the daemon sends targets (measured: 1735-1746 of 1800 cycles)."""
-    from uavguide.link.daemon import fly
+    from uavguide.flight import fly
 
     kinds = LAWS[law].path_types
     kind = next(k for k in ("circle", "line", "waypoints", "parametric") if k in kinds)

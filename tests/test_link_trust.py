@@ -23,7 +23,8 @@ from pymavlink.dialects.v20 import ardupilotmega as mav2  # noqa: E402
 from uavguide.link import protocol as P  # noqa: E402
 from uavguide.link import telemetry as T  # noqa: E402
 from uavguide.link.connection import open_connection  # noqa: E402
-from uavguide.link.daemon import Companion, Failsafe, free_udp_port  # noqa: E402
+from uavguide.link.companion import Companion, Failsafe  # noqa: E402
+from uavguide.link.connection import free_udp_port  # noqa: E402
 from uavguide.link.telemetry import TelemetryDecoder  # noqa: E402
 from linkkit import DaemonRunner, received, until  # noqa: E402
 
@@ -359,7 +360,7 @@ _until = until
 def _companion(mission, url, **kw):
     kw.setdefault("take_control", True)
     kw.setdefault("console", None)
-    return Companion(mission, connect=url, write_outputs=False, **kw)
+    return Companion(mission, connect=url, **kw)
 
 
 _FORGER = mav2.MAVLink(None, srcSystem=1, srcComponent=1)
@@ -433,9 +434,9 @@ def test_vehicle_warnings_reach_the_console_bounded_and_its_emergency_ends_the_f
 
 
 def test_a_vehicle_that_never_says_where_home_is_is_not_flown(mission, vehicle, monkeypatch):
-    import uavguide.link.daemon as D
+    import uavguide.link.supervisor as S
 
-    monkeypatch.setattr(D, "HOME_WAIT_S", 1.5)
+    monkeypatch.setattr(S, "HOME_WAIT_S", 1.5)
     v, url = vehicle()
     v.send_home = False                  # no HOME_POSITION, no GPS_GLOBAL_ORIGIN: where is the path?
     said = []
@@ -568,7 +569,7 @@ def test_a_link_that_comes_back_resumes_only_in_guided_and_ends_degraded(mission
 
 
 def test_a_flood_is_logged_at_a_bounded_rate_and_guidance_goes_on(mission, vehicle, tmp_path):
-    from uavguide.link.daemon import RAW_LOG_BURST, RAW_LOG_PER_TYPE_HZ
+    from uavguide.link.companion import RAW_LOG_BURST, RAW_LOG_PER_TYPE_HZ
     from uavguide.log.mcap_log import read_flight_log
 
     v, url = vehicle()
@@ -662,7 +663,7 @@ def test_lead_off_keeps_the_state_at_the_cycle(mission, vehicle):
 @pytest.mark.parametrize("bad", ["soon", "-0.1", "0.6", "nan", "inf"])
 def test_a_bad_lead_is_refused_with_its_value(mission, bad):
     from uavguide.errors import UavguideError
-    from uavguide.link.daemon import lead_setting
+    from uavguide.link.companion import lead_setting
 
     with pytest.raises(UavguideError, match=r"lead must be auto, off or seconds in \[0, 0.5\], got"):
         lead_setting(bad)

@@ -177,7 +177,7 @@ def test_the_daemon_flies_on_when_its_log_disk_fills(tmp_path, monkeypatch):
     import socket
     import threading
 
-    from uavguide.link import daemon as D
+    from uavguide.link import companion as D
     from uavguide.link.sitl import SitlVehicle
     from uavguide.log import mcap_log
     from uavguide.mission.loader import load_mission_text
@@ -203,7 +203,7 @@ def test_the_daemon_flies_on_when_its_log_disk_fills(tmp_path, monkeypatch):
     said = []
     try:
         comp = D.Companion(mission, connect=f"udpout:127.0.0.1:{port}", log_dir=tmp_path, console=said.append,
-                           write_outputs=False, take_control=True)
+                           take_control=True)
         comp.run(duration_s=math.inf, wall_timeout_s=6.0)
     finally:
         stop.set()

@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 from linkkit import stop_process
 
-from uavguide.link.daemon import Companion, free_udp_port
+from uavguide.link.companion import Companion
+from uavguide.link.connection import free_udp_port
 from uavguide.link.sitl import SitlVehicle
 from uavguide.mission.loader import load_mission
 
@@ -46,7 +47,7 @@ def test_mavproxy_sees_the_vehicle_changes_mode_and_forwards_for_the_daemon(tmp_
         assert _until(lambda: veh.mode_name == "FBWA", 20.0), "MAVProxy did not change the mode"
         # ... and the daemon, connected to MAVProxy's output, takes control through it
         comp = Companion(mission, connect=f"udpin:127.0.0.1:{fport}", log_dir=tmp_path / "fly", console=None,
-                         take_control=True, write_outputs=False)
+                         take_control=True)
         comp.run(duration_s=10.0, wall_timeout_s=25.0)
         s = comp.stats()
         assert veh.mode_name == "GUIDED"

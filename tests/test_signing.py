@@ -21,7 +21,8 @@ from pymavlink.generator.mavcrc import x25crc  # noqa: E402
 
 from uavguide.link import protocol as P  # noqa: E402
 from uavguide.link.connection import LinkError, open_connection  # noqa: E402
-from uavguide.link.daemon import Companion, free_udp_port  # noqa: E402
+from uavguide.link.companion import Companion  # noqa: E402
+from uavguide.link.connection import free_udp_port  # noqa: E402
 from uavguide.mission.loader import load_mission_text  # noqa: E402
 
 KEY = hashlib.sha256(b"the right key").digest()
@@ -185,7 +186,7 @@ def test_every_signed_project_connection_has_the_check():
     mission = load_mission_text(MISSION, "signing.yaml")
     port = free_udp_port()
     veh = SitlVehicle(mission, listen=f"udpin:127.0.0.1:{port}", model="reduced", signing_key=KEY)
-    comp = Companion(mission, connect=f"udpout:127.0.0.1:{port}", console=None, write_outputs=False,
+    comp = Companion(mission, connect=f"udpout:127.0.0.1:{port}", console=None,
                      signing_key=KEY)
     try:
         comp._open()
@@ -231,7 +232,7 @@ def sitl():
 def test_daemon_with_the_wrong_key_says_so(sitl):
     mission, veh, url = sitl(signing_key=KEY)
     lines: list[str] = []
-    comp = Companion(mission, connect=url, console=lines.append, write_outputs=False, take_control=True,
+    comp = Companion(mission, connect=url, console=lines.append, take_control=True,
                      signing_key=OTHER_KEY, connect_timeout_s=1.5)
     with pytest.raises(LinkError, match="fail the signature check: wrong --signing-key"):
         comp.run(duration_s=math.inf, wall_timeout_s=5.0)
@@ -247,7 +248,7 @@ def test_daemon_with_the_wrong_key_says_so(sitl):
 
 def test_daemon_with_a_key_and_an_unsigned_vehicle_says_so(sitl):
     mission, veh, url = sitl()
-    comp = Companion(mission, connect=url, console=None, write_outputs=False, take_control=True,
+    comp = Companion(mission, connect=url, console=None, take_control=True,
                      signing_key=KEY, connect_timeout_s=1.5)
     with pytest.raises(LinkError, match="unsigned messages .* are refused"):
         comp.run(duration_s=math.inf, wall_timeout_s=5.0)
@@ -257,7 +258,7 @@ def test_daemon_with_a_key_and_an_unsigned_vehicle_says_so(sitl):
 def test_daemon_without_signing_trouble_keeps_the_plain_message(sitl):
     mission, _, _ = sitl(signing_key=KEY)
     port = free_udp_port()          # nobody there
-    comp = Companion(mission, connect=f"udpout:127.0.0.1:{port}", console=None, write_outputs=False,
+    comp = Companion(mission, connect=f"udpout:127.0.0.1:{port}", console=None,
                      signing_key=KEY, connect_timeout_s=0.5)
     with pytest.raises(LinkError) as err:
         comp.run(duration_s=math.inf, wall_timeout_s=3.0)

@@ -191,7 +191,7 @@ def bench_link(seconds: float = 30.0, model: str = "jsbsim", mission_name: str =
     process, real time) and print the daemon's latency and loop-jitter figures."""
     import tempfile
 
-    from uavguide.link.daemon import fly
+    from uavguide.flight import fly
     from uavguide.mission.loader import load_mission
 
     mission = load_mission(mission_name)

@@ -148,11 +148,9 @@ def _restore_sigterm(previous) -> None:
 
 def cmd_sim(args) -> int:
     from uavguide.log.mcap_log import LiveFlightLog, replace_flight_log
-    from uavguide.metrics import cross_track_by_run
     from uavguide.mission.loader import load_mission
-    from uavguide.plots import plot_all
+    from uavguide.outputs import write_flight_outputs
     from uavguide.sim.runner import SimOptions, fly_mission
-    from uavguide.summary import flight_summary
 
     mission = load_mission(args.mission)
     _warn_mission(mission)
@@ -186,16 +184,15 @@ def cmd_sim(args) -> int:
         live.close()             # a failed flight keeps its live log: a cut log, status log_cut
     if any(r.status == "stopped" for r in result.log.runs):
         print("stopped: the flight was interrupted; writing what was flown", file=sys.stderr)
-    cross_track = cross_track_by_run(result.log)
-    summary = flight_summary(result, cross_track)
-    summary["mission_file"] = str(args.mission)
-    result.log.meta["warnings"] = summary["warnings"]      # every warning is in the log too
-    _warn_flight(summary)
-    replace_flight_log(result.log, out / "flight.mcap", live)    # the complete log, in one step
-    figures = plot_all(result.log, out, cross_track)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n")
+    def complete_log(log, summary):
+        log.meta["warnings"] = summary["warnings"]      # every warning is in the log too
+        _warn_flight(summary)
+        replace_flight_log(log, out / "flight.mcap", live)    # the complete log, in one step
+
+    summary, written = write_flight_outputs(result, out, extra={"mission_file": str(args.mission)},
+                                            before_plots=complete_log)
     _print_table(summary)
-    print("wrote " + ", ".join(str(p) for p in [out / "flight.mcap", *figures, out / "summary.json"]))
+    print("wrote " + ", ".join(str(p) for p in [out / "flight.mcap", *written]))
     return EXIT_OK if summary["status"] in ("completed", "path_complete") else EXIT_FLIGHT_FAILED
 
 
@@ -251,7 +248,9 @@ def cmd_laws(args) -> int:
 
 def cmd_fly(args) -> int:
     from uavguide.link.connection import load_signing_key
-    from uavguide.link.daemon import STATUS_EXIT, NoVehicleError, fly, lead_setting
+    from uavguide.flight import fly
+    from uavguide.link.companion import NoVehicleError, lead_setting
+    from uavguide.link.supervisor import STATUS_EXIT
     from uavguide.mission.loader import load_mission
 
     mission = load_mission(args.mission)
@@ -330,6 +329,82 @@ def cmd_bench_step(args) -> int:
     from uavguide.bench import bench_steps
 
     return bench_steps(samples=args.samples, sim_seconds=args.sim_seconds)
+
+
+def cmd_mission_import(args) -> int:
+    """``uavguide mission import FILE --out MISSION.yaml``: a .plan, WPL, GeoJSON or KML file as a mission."""
+    from uavguide.mission.interchange import import_mission
+
+    src, out = Path(args.file), Path(args.out)
+    try:
+        if out.exists() and src.exists() and out.resolve() == src.resolve():
+            raise UavguideError(f"--out {args.out} is the file being imported: give another name")
+        extra = {"altitude_m": args.altitude} if args.altitude is not None else {}
+        result = import_mission(src, fmt=args.format, home=args.home, name=args.name or out.stem, **extra)
+    except MissionError as exc:
+        for line in exc.problems:
+            print(f"error: {line}", file=sys.stderr)
+        print("nothing was written.", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(result.summary())
+    for line in result.unsupported:
+        print(f"not imported: {line}")
+    for line in result.notes:
+        print(f"note: {line}")
+    try:
+        out.write_text(result.to_yaml(), encoding="utf-8")
+    except OSError as exc:
+        raise UavguideError(f"cannot write {args.out}: {exc.strerror or exc}") from None
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
+def cmd_mission_export(args) -> int:
+    """``uavguide mission export MISSION --format plan|geojson|kml [--out FILE]``."""
+    from uavguide.mission.interchange import export_mission
+    from uavguide.mission.loader import load_mission
+
+    mission = load_mission(args.mission)
+    text, notes = export_mission(mission, args.format)
+    for line in notes:
+        print(f"note: {line}", file=sys.stderr)
+    if args.out:
+        try:
+            Path(args.out).write_text(text, encoding="utf-8")
+        except OSError as exc:
+            raise UavguideError(f"cannot write {args.out}: {exc.strerror or exc}") from None
+        print(f"wrote {args.out}", file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+    return EXIT_OK
+
+
+def _add_mission_commands(sub) -> None:
+    """The ``mission`` group: ``import`` and ``export`` (uavguide/mission/interchange.py)."""
+    mi = sub.add_parser("mission", help="import a mission from, or export one to, QGroundControl, MAVLink WPL, "
+                                        "GeoJSON or KML files")
+    msub = mi.add_subparsers(dest="mission_command", required=True)
+    im = msub.add_parser("import", help="a .plan, QGC WPL 110, GeoJSON or KML file as a uavguide mission",
+                         description="Read FILE and write a mission YAML: navigation waypoints and loiters become "
+                                     "one waypoints path flown by law hgvf; what is not imported is listed.")
+    im.add_argument("file", help="a QGroundControl .plan, a QGC WPL 110 file (.waypoints), a .geojson or a .kml")
+    im.add_argument("--out", required=True, help="the mission YAML to write")
+    im.add_argument("--format", choices=["plan", "wpl", "geojson", "kml"],
+                    help="the file's format (default: from the suffix, else the content)")
+    im.add_argument("--home", type=_lat_lon_alt, metavar="LAT,LON,ALT",
+                    help="the mission's home, ALT m MSL (default: the file's planned home; GeoJSON/KML: the "
+                         "home point, else the first point)")
+    im.add_argument("--name", help="the mission's name (default: the output file's stem)")
+    im.add_argument("--altitude", type=float, metavar="M",
+                    help="height above home of points without an altitude (GeoJSON, KML clampToGround; default 50)")
+    im.set_defaults(func=cmd_mission_import)
+    ex = msub.add_parser("export", help="write a mission's path as a .plan, GeoJSON or KML file",
+                         description="Write MISSION's path (its waypoints, or the curve sampled) with its home, for "
+                                     "viewing in QGroundControl or a GIS.")
+    ex.add_argument("mission", help="mission YAML file, or the name of a shipped mission")
+    ex.add_argument("--format", choices=["plan", "geojson", "kml"], required=True, help="the file format")
+    ex.add_argument("--out", help="the file to write (default: standard output)")
+    ex.set_defaults(func=cmd_mission_export)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -425,6 +500,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "e.g. --fault loss:20%%@30+10 --fault latency:150ms,jitter=50@0; "
                         "kinds and keys: uavguide/link/faults.py")
     v.set_defaults(func=cmd_sitl)
+
+    _add_mission_commands(sub)
 
     m = sub.add_parser("missions", help="list the shipped missions")
     m.set_defaults(func=cmd_missions)

@@ -255,3 +255,10 @@ def source_filter(conn) -> SourceFilter | None:
     """The :class:`SourceFilter` of a connection (None if it has none)."""
     f = getattr(conn, "recv", None)
     return f if isinstance(f, SourceFilter) else None
+
+
+def free_udp_port() -> int:
+    """A UDP port on 127.0.0.1 that was free a moment ago."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]

@@ -738,7 +738,7 @@ class TelemetryDecoder:
         stale at ``t_vehicle_s`` (the lead ``ahead_s`` >= 0 never makes a sample stale).
 
         The daemon leads by the link's round trip so that the state is the one the vehicle
-        will be in when the command it leads to arrives (:mod:`uavguide.link.daemon`)."""
+        will be in when the command it leads to arrives (:mod:`uavguide.link.companion`)."""
         att, pos = self.attitude, self.position_sample(t_vehicle_s)
         if att is None or pos is None:
             return None

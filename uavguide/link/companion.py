@@ -120,12 +120,8 @@ import inspect
 import json
 import math
 import os
-import signal
-import socket
-import sys
 import threading
 import time
-from enum import Enum
 from pathlib import Path
 from typing import Any, Callable
 
@@ -134,16 +130,16 @@ import numpy as np
 from uavguide.guidance.base import GuidanceLaw, law_geometry_ned
 from uavguide.laws import guidance_meta
 from uavguide.link import protocol as P
-from uavguide.errors import LogError, UavguideError
+from uavguide.errors import UavguideError
 from uavguide.link.connection import (LinkError, install_source_filter, open_connection, refused_unsigned_source,
                                       signature_check)
+from uavguide.link.supervisor import (HOME_LIMIT_DEFAULT_M, STATUS_EXIT, Decision, Failsafe, Geofence,  # noqa: F401
+                                      Supervisor)
 from uavguide.link.telemetry import TelemetryDecoder
 from uavguide.mission.checks import mission_warnings
 from uavguide.types import AttitudeCommand
 
 DEFAULT_PITCH_OFFSET_RAD = math.radians(2.25)   # trim alpha of the Paparazzi-class airframe
-PX4_PRESTREAM_S = 0.5                           # setpoints streamed before asking for OFFBOARD
-MODE_RETRY_S = 1.0
 STREAM_ACK_WAIT_S = 1.0
 RUN_NAME = "main"
 LINK_LOST_S = 3.0            # nothing accepted from the vehicle this long (vehicle s): link lost
@@ -156,24 +152,20 @@ RAW_LOG_BURST = 500.0
 LEAD_MAX_S = 0.5             # the state is never predicted further ahead than this (vehicle s)
 LEAD_SLEW = 0.25             # the lead moves by at most this share of a cycle per cycle (state time stays monotonic)
 
-#: end status -> exit code of ``uavguide fly``
-STATUS_EXIT = {"completed": 0, "degraded": 1, "link_lost": 1, "mode_changed": 1, "geofence": 1,
-               "vehicle_emergency": 1, "home_mismatch": 1, "stopped": 1, "timeout": 1, "no_vehicle": 1}
-HOME_WAIT_S = 10.0           # vehicle s after the vehicle is confirmed: no home or origin by then -> HOME_MISMATCH
-HOME_LIMIT_DEFAULT_M = 1000.0   # the mission's home this far from the vehicle's (no geofence radius): refuse
 STATUSTEXT_SAY_MAX = 20      # vehicle STATUSTEXTs said on the console (then every 100th): a flood cannot drown it
 
 #: message id -> rate (Hz) asked for with MAV_CMD_SET_MESSAGE_INTERVAL
-STREAM_RATES_HZ = {30: 50.0,      # ATTITUDE
-                   33: 20.0,      # GLOBAL_POSITION_INT
-                   32: 20.0,      # LOCAL_POSITION_NED
-                   74: 10.0,      # VFR_HUD
-                   168: 2.0,      # WIND (ardupilotmega)
-                   242: 1.0,      # HOME_POSITION
-                   2: 1.0}        # SYSTEM_TIME (UNIX and boot time: tells a reboot)
+STREAM_RATES_HZ = {P.MSG_ATTITUDE: 50.0,
+                   P.MSG_GLOBAL_POSITION_INT: 20.0,
+                   P.MSG_LOCAL_POSITION_NED: 20.0,
+                   P.MSG_VFR_HUD: 10.0,
+                   P.MSG_WIND: 2.0,               # ardupilotmega
+                   P.MSG_HOME_POSITION: 1.0,
+                   P.MSG_SYSTEM_TIME: 1.0}        # UNIX and boot time: tells a reboot
 #: message id -> name, to tell which asked-for stream has not arrived
-STREAM_NAMES = {30: "ATTITUDE", 33: "GLOBAL_POSITION_INT", 32: "LOCAL_POSITION_NED", 74: "VFR_HUD",
-                168: "WIND", 242: "HOME_POSITION", 2: "SYSTEM_TIME"}
+STREAM_NAMES = {P.MSG_ATTITUDE: "ATTITUDE", P.MSG_GLOBAL_POSITION_INT: "GLOBAL_POSITION_INT",
+                P.MSG_LOCAL_POSITION_NED: "LOCAL_POSITION_NED", P.MSG_VFR_HUD: "VFR_HUD",
+                P.MSG_WIND: "WIND", P.MSG_HOME_POSITION: "HOME_POSITION", P.MSG_SYSTEM_TIME: "SYSTEM_TIME"}
 WATCH_PERIOD_S = 0.05         # the stream checks run at most this often (wall s), not per message
 STREAM_REASKS_MAX = 5        # a stream that never comes (unsupported) is asked for this often, then left
 #: MAV_DATA_STREAM id -> rate (Hz) for the REQUEST_DATA_STREAM fallback
@@ -183,24 +175,6 @@ DATA_STREAM_RATES_HZ = {6: 20, 10: 50, 11: 10, 12: 2}
 
 class NoVehicleError(LinkError):
     """No vehicle answered within the connect timeout (status ``no_vehicle``, exit 1)."""
-
-
-class Failsafe(str, Enum):
-    TELEMETRY_STALE = "TELEMETRY_STALE"
-    TELEMETRY_IMPLAUSIBLE = "TELEMETRY_IMPLAUSIBLE"
-    LINK_LOST = "LINK_LOST"
-    MODE_CHANGED = "MODE_CHANGED"
-    GEOFENCE = "GEOFENCE"
-    COMMAND_INVALID = "COMMAND_INVALID"
-    VEHICLE_EMERGENCY = "VEHICLE_EMERGENCY"
-    HOME_MISMATCH = "HOME_MISMATCH"
-
-
-def free_udp_port() -> int:
-    """A UDP port on 127.0.0.1 that was free a moment ago."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _pct(xs, q) -> float | None:
@@ -258,7 +232,7 @@ class Companion:
                  geofence_alt_band_m: tuple[float, float] | None = None,
                  limits: P.CommandLimits | None = None, law: GuidanceLaw | None = None, connect_timeout_s: float = 30.0,
                  source_system: int = 1, console: Callable[[str], None] | None = print,
-                 log_mavlink_in: bool = True, write_outputs: bool = True,
+                 log_mavlink_in: bool = True,
                  target_system: int | None = None, target_component: int = P.MAV_COMP_ID_AUTOPILOT1,
                  lead: str | float = "auto", home: str = "mission", home_limit_m: float | None = None):
         from uavguide.laws import build_law
@@ -287,7 +261,6 @@ class Companion:
         self.source_system = source_system
         self.console = console
         self.log_mavlink_in = log_mavlink_in
-        self.write_outputs = write_outputs
         self.log_dir = Path(log_dir) if log_dir is not None else None
         h = mission.home
         self.target_system = target_system
@@ -299,8 +272,10 @@ class Companion:
         self.home_limit_m = float(home_limit_m if home_limit_m is not None else
                                   self.geofence_radius_m if self.geofence_radius_m is not None else
                                   HOME_LIMIT_DEFAULT_M)
-        self._home_ok = False
-        self._home_asked_vt: float | None = None
+        self.supervisor = Supervisor(self.profile, take_control=self.take_control,
+                                     mission_home=(h.lat_deg, h.lon_deg, h.alt_msl_m), home_mode=home,
+                                     home_limit_m=self.home_limit_m,
+                                     geofence=Geofence(self.geofence_radius_m, self.geofence_alt_band_m))
         self.decoder = TelemetryDecoder(target_system, (h.lat_deg, h.lon_deg, h.alt_msl_m) if home == "mission"
                                         else None, vehicle_component=self.target_component)
         self.source_filter = None
@@ -308,7 +283,7 @@ class Companion:
         self.conn = None
         self.writer = None
         self.log_failure: str | None = None         # LOG_FAILED reason, once the log broke
-        self.summary: dict[str, Any] | None = None
+        self.wall_s = 0.0                           # wall time of the whole run (s), once it ended
         # counters
         self.msgs_in = 0
         self.msgs_in_by_type: dict[str, int] = {}
@@ -327,11 +302,7 @@ class Companion:
         # control state
         self.vehicle_component = P.MAV_COMP_ID_AUTOPILOT1
         self.vehicle_found = False
-        self.in_control = False         # armed + guided mode + we have sent targets
-        self.passive_reason: Failsafe | None = None   # MODE_CHANGED/GEOFENCE: never command again
-        self._end_now = False           # VEHICLE_EMERGENCY: the loop ends after this cycle
         self._statustexts = 0           # STATUSTEXTs from the vehicle (WARNING or worse)
-        self.telemetry_failsafe: Failsafe | None = None   # TELEMETRY_STALE / _IMPLAUSIBLE while raised
         # who the vehicle is, and the link's health
         self._candidate_wall: float | None = None      # wall time a heartbeating system became the candidate
         self._passed_over: list[int] = []              # systems that heartbeat but never answered
@@ -339,7 +310,6 @@ class Companion:
         self.link_lost_now = False
         self.link_lost_at_s: list[float] = []          # mission times the link was lost
         self._link_lost_wall: float | None = None
-        self._resume_by_pilot_only = False             # after a link loss or reboot: ask for no mode
         self._epoch = 0
         self._stream_retry_wall = -math.inf
         self._stream_asked: dict[int, float] = {}      # message id -> wall time it was last asked for
@@ -361,15 +331,8 @@ class Companion:
         self._last_cycle: tuple[float, float] | None = None   # (wall, mission t) of the newest cycle
         self._raw_tokens: dict[str, list[float]] = {}  # message type -> [tokens, wall]
         self.mavlink_in_unlogged: dict[str, int] = {}
-        self.status = "completed"
         self._t0_vehicle: float | None = None
         self._last_cmd: AttitudeCommand | None = None
-        self._waiting: str | None = None
-        self._mode_request_wall = -math.inf
-        self._mode_requests = 0
-        self._return_requests = 0
-        self._return_request_wall = -math.inf
-        self._prestream_start_vt: float | None = None
         self._stream_request_wall: float | None = None
         self._stream_acks: dict[int, int] = {}
         self._fallback_streams_sent = False
@@ -383,13 +346,43 @@ class Companion:
         #: optional callable: a reason (str) to stop now, or None (fly() uses it to watch the SITL)
         self.abort_check: Callable[[], str | None] | None = None
 
+    # ---------------------------------------------------------------- the supervisor's state
+    @property
+    def status(self) -> str:
+        return self.supervisor.status
+
+    @status.setter
+    def status(self, value: str) -> None:
+        self.supervisor.status = value
+
+    @property
+    def in_control(self) -> bool:
+        return self.supervisor.in_control
+
+    @property
+    def passive_reason(self) -> Failsafe | None:
+        return self.supervisor.passive_reason
+
+    @property
+    def telemetry_failsafe(self) -> Failsafe | None:
+        return self.supervisor.telemetry_failsafe
+
+    @property
+    def flown(self) -> bool:
+        """A guidance cycle ran (the log has a flight in it)."""
+        return self._t0_vehicle is not None
+
     # ---------------------------------------------------------------- console / log helpers
     def _log_failed(self, reason: str) -> None:
         """LOG_FAILED: the log can no longer be written (disk full, permission); guidance goes on."""
         self.log_failure = reason
-        self._say(f"LOG_FAILED: {reason}; logging stopped, guidance goes on")
+        self.say(f"LOG_FAILED: {reason}; logging stopped, guidance goes on")
 
-    def _say(self, text: str) -> None:
+    @property
+    def commands_refused_total(self) -> int:
+        return sum(self.commands_refused.values())
+
+    def say(self, text: str) -> None:
         if self.console is not None:
             self.console(f"uavguide fly: {text}")
 
@@ -408,7 +401,7 @@ class Companion:
     def _event(self, kind: str, detail: str, say: bool = True) -> None:
         self._row("event", {"t_s": self._now_t(), "kind": kind, "detail": detail})
         if say:
-            self._say(detail)
+            self.say(detail)
 
     def _failsafe(self, reason: Failsafe, detail: str, active: bool = True, say: bool = True) -> None:
         if active:
@@ -416,7 +409,22 @@ class Companion:
         self._row("failsafe", {"t_s": self._now_t(), "reason": reason.value, "active": int(active),
                                "detail": detail})
         if say:
-            self._say(f"{'FAILSAFE' if active else 'cleared'} {reason.value}: {detail}")
+            self.say(f"{'FAILSAFE' if active else 'cleared'} {reason.value}: {detail}")
+
+    def _carry_out(self, d: Decision) -> None:
+        """Log and say the supervisor's notices, and send what it asked for (but the target)."""
+        for n in d.notices:
+            if n.failsafe:
+                self._failsafe(Failsafe(n.name), n.detail, active=n.active, say=n.say)
+            else:
+                self._event(n.name, n.detail, say=n.say)
+        if d.request_home:
+            for mid in (P.MSG_HOME_POSITION, P.MSG_GPS_GLOBAL_ORIGIN):
+                self._command_long(P.MAV_CMD_REQUEST_MESSAGE, mid)
+        if d.request_mode:
+            self._request_mode(self.facts.guided_custom_mode)
+        if d.request_return:
+            self._request_mode(self.facts.return_custom_mode)
 
     # ---------------------------------------------------------------- sending
     def _send(self, msg) -> None:
@@ -647,8 +655,7 @@ class Companion:
         self._link_lost_wall = now
         t = self._now_t(now)
         self.link_lost_at_s.append(t)
-        was = self.in_control
-        self.in_control = False
+        was = self.supervisor.on_link_lost()
         if self.source_filter is not None:
             self.source_filter.unlock()
         self._failsafe(Failsafe.LINK_LOST, f"nothing from the vehicle for {LINK_LOST_S:g} s at mission time "
@@ -657,7 +664,7 @@ class Companion:
     def _link_back(self, wall: float) -> None:
         self.link_lost_now = False
         gap = (wall - (self._link_lost_wall or wall)) * self.decoder.clock_rate + LINK_LOST_S
-        self._resume_by_pilot_only = True
+        self.supervisor.on_link_back()
         if self.source_filter is not None and self.source_filter.server:
             self.source_filter.lock(self.source_filter.last_source)
         self._failsafe(Failsafe.LINK_LOST, f"vehicle heard again after about {gap:.1f} s: asking for its "
@@ -671,12 +678,8 @@ class Companion:
         dec = self.decoder
         self._epoch = dec.clock_epoch
         rebooted = dec.counters.get("vehicle_reboot", 0) > 0
-        self.in_control = False
-        self._resume_by_pilot_only = True
-        if dec.vehicle_home is None and dec.ekf_origin is None:
-            # a rebooted vehicle has forgotten (for us) where its frame is: place it again first
-            self._home_ok = False
-            self._home_asked_vt = None
+        # a rebooted vehicle that has forgotten (for us) where its frame is must be placed again first
+        self.supervisor.on_new_clock(home_known=dec.vehicle_home is not None or dec.ekf_origin is not None)
         vt = dec.vehicle_time_at(now)
         if self._t0_vehicle is not None and self._last_cycle is not None and vt is not None:
             w, m = self._last_cycle
@@ -722,57 +725,19 @@ class Companion:
         self.lead_s += max(-step, min(step, target - self.lead_s))
         self._lead_max_s = max(self._lead_max_s, self.lead_s)
 
-    def _in_guided(self) -> bool:
-        mode = self.decoder.custom_mode
-        if mode is None:
-            return False
-        if self.profile == P.Profile.PX4:
-            return (mode >> 16) & 0xFF == (self.facts.guided_custom_mode >> 16) & 0xFF
-        return mode == self.facts.guided_custom_mode
-
-    def _wait(self, why: str) -> None:
-        if why != self._waiting:
-            self._waiting = why
-            self._event("waiting", f"not commanding: {why}")
-
-    def _geofence_problem(self, st) -> str | None:
-        r = self.geofence_radius_m
-        if r is not None:
-            d = math.hypot(st.north_m, st.east_m)
-            if d > r:
-                return f"{d:.0f} m from home, beyond the {r:g} m geofence"
-        band = self.geofence_alt_band_m
-        if band is not None and not (band[0] <= st.altitude_m <= band[1]):
-            return f"altitude {st.altitude_m:.1f} m outside the band [{band[0]:g}, {band[1]:g}] m"
-        return None
-
     def _cycle(self, vt: float, wall_start: float, perf_start: float) -> None:
-        dec = self.decoder
+        dec, sup = self.decoder, self.supervisor
         self.cycles += 1
         self._cycle_walls.append(wall_start)
         self._cycle_vts.append(vt)
-        armed, guided = bool(dec.armed), self._in_guided()
-        lost = P.VEHICLE_LOST_STATES.get(dec.system_status)
-        if lost is not None and not self._end_now:
-            self._end_now = True
-            self.in_control = False
-            self.passive_reason = Failsafe.VEHICLE_EMERGENCY
-            self.status = "vehicle_emergency"
-            self._failsafe(Failsafe.VEHICLE_EMERGENCY,
-                           f"the vehicle reports system status {lost}: not commanding, the flight ends")
+        armed, guided = bool(dec.armed), sup.in_guided(dec.custom_mode)
+        d = sup.begin_cycle(vt, armed=armed, guided=guided, custom_mode=dec.custom_mode,
+                            system_status=dec.system_status, vehicle_home=dec.vehicle_home,
+                            ekf_origin=dec.ekf_origin)
+        self._carry_out(d)
+        if d.idle:
             self._idle_link_row(vt, armed)
             return
-        if not self._home_ok and self._check_home(vt):
-            self._idle_link_row(vt, armed)
-            return
-        # the pilot (or the autopilot) took over: stop at once, for good
-        if self.in_control and (not armed or not guided) and self.passive_reason is None:
-            self.in_control = False
-            self.passive_reason = Failsafe.MODE_CHANGED
-            self.status = "mode_changed"
-            self._failsafe(Failsafe.MODE_CHANGED,
-                           "disarmed" if not armed else
-                           f"vehicle now in {P.mode_name(self.profile, dec.custom_mode)}: not commanding any more")
         self._update_lead()
         raw = dec.state_at(vt, ahead_s=self.lead_s)
         if self._t0_vehicle is not None:
@@ -784,29 +749,18 @@ class Companion:
                 "custom_mode": dec.custom_mode if dec.custom_mode is not None else -1,
                 "pos_age_s": pos_age, "att_age_s": att_age, "cycle_to_send_us": None,
                 "lead_s": self.lead_s}
+        d = sup.telemetry(vt, fresh=raw is not None, started=self._t0_vehicle is not None,
+                          implausible=dec.last_implausible, pos_age_s=pos_age, att_age_s=att_age)
         if raw is None:
-            if self.in_control or self._t0_vehicle is not None:
-                imp = dec.last_implausible
-                kind = Failsafe.TELEMETRY_IMPLAUSIBLE if imp is not None and vt - imp[0] <= 1.0 \
-                    else Failsafe.TELEMETRY_STALE
-                if self.telemetry_failsafe != kind:
-                    if self.telemetry_failsafe is not None:
-                        self._failsafe(self.telemetry_failsafe, f"now {kind.value}", active=False, say=False)
-                    self.telemetry_failsafe = kind
-                    detail = f"position {pos_age:.2f} s / attitude {att_age:.2f} s old"
-                    if kind == Failsafe.TELEMETRY_IMPLAUSIBLE:
-                        detail = f"samples rejected ({imp[1]}): {detail}"
-                    self._failsafe(kind, f"{detail}: not sending")
+            sup.retry_return(d, dec.custom_mode, time.monotonic())
+            self._carry_out(d)
             if self._cycles_in_charge:
                 self._cycles_in_charge += 1
                 self._cycles_uncommanded += 1
             link["t_s"] = self._mission_t(vt)
             self._row("link", link)
-            self._retry_return_mode()
             return
-        if self.telemetry_failsafe is not None:
-            self._failsafe(self.telemetry_failsafe, "telemetry fresh again", active=False)
-            self.telemetry_failsafe = None
+        self._carry_out(d)
         if self._t0_vehicle is None:
             self._t0_vehicle = vt
             self._event("start", f"guidance started at vehicle time {vt:.3f} s")
@@ -836,55 +790,12 @@ class Companion:
             logged = cmd._replace(t_s=t)
             self._last_cmd = logged
         # decide whether to send
-        fence = self._geofence_problem(st) if (self.passive_reason is None and armed and self._home_ok) else None
-        if fence is not None and (self.in_control or self.take_control):
-            self.in_control = False
-            self.passive_reason = Failsafe.GEOFENCE
-            self.status = "geofence"
-            self._failsafe(Failsafe.GEOFENCE, f"{fence}: requesting "
-                           f"{P.mode_name(self.profile, self.facts.return_custom_mode)}")
-            self._retry_return_mode(force=True)
-        elif self.passive_reason is not None:
-            self._retry_return_mode()
-        elif not self._home_ok:
-            pass                          # _check_home said why it waits
-        elif not armed:
-            self._wait("vehicle not armed" if dec.armed is not None else "no heartbeat yet")
-        elif guided:
-            if problem is None:
-                self._send_target(cmd)
-                sent = True
-                if not self.in_control:
-                    self.in_control = True
-                    self._waiting = None
-                    self._event("control", f"in control: sending attitude targets in "
-                                           f"{P.mode_name(self.profile, dec.custom_mode)}")
-        elif self._resume_by_pilot_only:
-            self._wait(f"vehicle in mode {P.mode_name(self.profile, dec.custom_mode)}: after a link loss or "
-                       f"reboot the daemon resumes only when the pilot selects "
-                       f"{P.mode_name(self.profile, self.facts.guided_custom_mode)}")
-        elif self.take_control:
-            now = time.monotonic()
-            if self.profile == P.Profile.PX4:
-                # PX4 accepts OFFBOARD only while setpoints already stream
-                if problem is None:
-                    self._send_target(cmd)
-                    sent = True
-                if self._prestream_start_vt is None:
-                    self._prestream_start_vt = vt
-                ready = vt - self._prestream_start_vt >= PX4_PRESTREAM_S
-            else:
-                ready = True
-            if ready and now - self._mode_request_wall >= MODE_RETRY_S:
-                self._mode_request_wall = now
-                self._mode_requests += 1
-                self._request_mode(self.facts.guided_custom_mode)
-                self._event("mode_request", f"requesting {P.mode_name(self.profile, self.facts.guided_custom_mode)} "
-                                            f"(vehicle in {P.mode_name(self.profile, dec.custom_mode)})",
-                            say=self._mode_requests <= 3)
-        else:
-            self._wait(f"vehicle in mode {P.mode_name(self.profile, dec.custom_mode)}, not "
-                       f"{P.mode_name(self.profile, self.facts.guided_custom_mode)} (no --take-control)")
+        d = sup.decide(vt, time.monotonic(), north_m=st.north_m, east_m=st.east_m, altitude_m=st.altitude_m,
+                       command_ok=problem is None, armed=dec.armed, guided=guided, custom_mode=dec.custom_mode)
+        if d.send:
+            self._send_target(cmd)
+            sent = True
+        self._carry_out(d)
         if sent or self._cycles_in_charge:
             self._cycles_in_charge += 1
             self._cycles_uncommanded += not sent
@@ -932,62 +843,6 @@ class Companion:
             return self.decoder.vehicle_home
         return (h.lat_deg, h.lon_deg, h.alt_msl_m)
 
-    def _check_home(self, vt: float) -> bool:
-        """Where the path is, before the first target: True when the flight must end (HOME_MISMATCH)."""
-        dec = self.decoder
-        if self._home_asked_vt is None:
-            self._home_asked_vt = vt
-            for mid in (242, 49):         # HOME_POSITION, GPS_GLOBAL_ORIGIN
-                self._command_long(P.MAV_CMD_REQUEST_MESSAGE, mid)
-        h = self.mission.home
-        ref = dec.vehicle_home or (dec.ekf_origin if self.home_mode == "mission" else None)
-        if ref is None:
-            if vt - self._home_asked_vt < HOME_WAIT_S:
-                self._wait("no HOME_POSITION or GPS_GLOBAL_ORIGIN from the vehicle yet: where the path is "
-                           "is not known")
-                return False
-            detail = (f"the vehicle sent no {'HOME_POSITION' if self.home_mode == 'vehicle' else 'HOME_POSITION or GPS_GLOBAL_ORIGIN'}"
-                      f" within {HOME_WAIT_S:g} s: the path cannot be placed, not flying")
-        elif self.home_mode == "vehicle":
-            self._home_ok = True
-            self._event("home", f"flying the path around the vehicle's home {ref[0]:.7f}, {ref[1]:.7f}, "
-                                f"{ref[2]:.1f} m (--home vehicle)")
-            return False
-        else:
-            from uavguide.geometry.geodesy import geodetic_to_ned
-
-            n, e, _ = geodetic_to_ned(ref[0], ref[1], ref[2], h.lat_deg, h.lon_deg, h.alt_msl_m)
-            d = math.hypot(float(n), float(e))
-            if d <= self.home_limit_m:
-                self._home_ok = True
-                self._event("home", f"the vehicle's home is {d:.0f} m from the mission's (limit "
-                                    f"{self.home_limit_m:g} m): the path is placed at the mission's home", say=False)
-                return False
-            where = f"{d / 1000:.1f} km" if d >= 1000 else f"{d:.0f} m"
-            detail = (f"the vehicle's home ({ref[0]:.5f}, {ref[1]:.5f}) is {where} from the mission's "
-                      f"({h.lat_deg:.5f}, {h.lon_deg:.5f}), beyond the {self.home_limit_m:g} m limit: not flying "
-                      f"(--home vehicle flies the path around the vehicle's home)")
-        self._end_now = True
-        self.in_control = False
-        self.passive_reason = Failsafe.HOME_MISMATCH
-        self.status = "home_mismatch"
-        self._failsafe(Failsafe.HOME_MISMATCH, detail)
-        return True
-
-    def _retry_return_mode(self, force: bool = False) -> None:
-        if self.passive_reason != Failsafe.GEOFENCE:
-            return
-        mode = self.decoder.custom_mode
-        if mode is not None and not force and (
-                mode == self.facts.return_custom_mode
-                or (self.profile == P.Profile.PX4 and P.px4_mode_name(mode) == "AUTO.RTL")):
-            return
-        now = time.monotonic()
-        if force or (now - self._return_request_wall >= MODE_RETRY_S and self._return_requests < 10):
-            self._return_request_wall = now
-            self._return_requests += 1
-            self._request_mode(self.facts.return_custom_mode)
-
     # ---------------------------------------------------------------- running
     def _open(self) -> None:
         self.conn = open_connection(self.url, source_system=self.source_system,
@@ -1034,11 +889,11 @@ class Companion:
         } | ({"geometry_ned_m": {"main": geometry}} if (geometry := law_geometry_ned(self.law)) else {})
 
     def run(self, stop_event: threading.Event | None = None, duration_s: float | None = None,
-            wall_timeout_s: float | None = None) -> dict[str, Any] | None:
+            wall_timeout_s: float | None = None) -> str:
         """Fly until ``stop_event`` is set, ``duration_s`` of vehicle time have passed since the
         first guidance cycle (default: the mission's ``sim.duration_s``; pass ``math.inf`` to
-        fly until stopped), or ``wall_timeout_s`` of wall time.  Returns the summary (None
-        when ``write_outputs`` is False or no guidance cycle ran)."""
+        fly until stopped), or ``wall_timeout_s`` of wall time.  Returns the status it ended
+        with; :func:`uavguide.flight.flight_outputs` writes the summary and plots."""
         stop_event = stop_event or threading.Event()
         self._duration_s = float(duration_s) if duration_s is not None else float(self.mission.sim.duration_s)
         self._open()
@@ -1051,7 +906,7 @@ class Companion:
         finally:
             gc.unfreeze()
             self._finish()
-        return self.summary
+        return self.status
 
     def _loop(self, stop: threading.Event, wall_timeout_s: float | None) -> None:
         dec = self.decoder
@@ -1135,7 +990,7 @@ class Companion:
                 self.cycles_skipped += skipped
                 next_vt += skipped * dt
             self._cycle(next_vt, wall, perf_start)
-            if self._end_now:
+            if self.supervisor.end_now:
                 self._event("stop", f"flight ended: {self.passive_reason.value}", say=False)
                 return
             next_vt += dt
@@ -1232,7 +1087,8 @@ class Companion:
             "commands_sent": self.commands_sent, "commands_refused": sum(self.commands_refused.values()),
             "commands_refused_by_reason": dict(self.commands_refused),
             "failsafes": dict(self.failsafe_counts), "cycles": self.cycles, "cycles_skipped": self.cycles_skipped,
-            "mode_requests": self._mode_requests, "return_mode_requests": self._return_requests,
+            "mode_requests": self.supervisor.mode_requests,
+            "return_mode_requests": self.supervisor.return_requests,
             "cycle_to_send_us_p50": _pct(self._cycle_to_send_us, 50),
             "cycle_to_send_us_p99": _pct(self._cycle_to_send_us, 99),
             "telemetry_to_send_ms_p50": _pct(self._telemetry_to_send_ms, 50),
@@ -1284,172 +1140,4 @@ class Companion:
                 self.conn.close()
             except Exception:
                 pass
-        if self.write_outputs and self.log_dir is not None and self._t0_vehicle is not None:
-            self.summary = self._write_outputs(time.monotonic() - self._start_wall)
-        elif self.write_outputs and self.log_dir is not None and self.passive_reason is not None:
-            # refused before the first guidance cycle (HOME_MISMATCH, VEHICLE_EMERGENCY): say so
-            self.summary = {"mission": self.mission.name, "status": self.status, "flown": False,
-                            "reason": self.passive_reason.value, "link": self.stats()}
-            try:
-                (self.log_dir / "summary.json").write_text(json.dumps(self.summary, indent=1, default=str) + "\n")
-            except OSError as exc:
-                self._say(f"summary.json not written: {exc}")
-
-    def _write_outputs(self, wall_s: float) -> dict[str, Any]:
-        from uavguide.log.mcap_log import read_flight_log
-        from uavguide.metrics import cross_track_by_run
-        from uavguide.plots import plot_all
-        from uavguide.sim.runner import FlightResult, RunResult
-        from uavguide.summary import flight_summary
-
-        try:
-            # a log cut by LOG_FAILED is read up to its last complete record
-            log = read_flight_log(self.log_dir / "flight.mcap", recover=self.log_failure is not None)
-        except LogError as exc:
-            self._say(f"no outputs: the log cannot be read back ({exc})")
-            return {"mission": self.mission.name, "status": self.status, "link": self.stats()}
-        rec = log.run(RUN_NAME)
-        rec.status = self.status
-        t = rec.channels["state"]["t_s"]
-        sim_s = float(t[-1] - t[0]) if len(t) else 0.0
-        result = FlightResult(log, [RunResult(rec, wall_s, sim_s, sum(self.commands_refused.values()))])
-        cross_track = cross_track_by_run(log)
-        summary = flight_summary(result, cross_track)
-        summary["link"] = self.stats()
-        if log.meta.get("recovered"):
-            summary["log_recovered"] = log.meta["recovered"]
-        try:
-            plot_all(log, self.log_dir, cross_track)
-            (self.log_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
-        except OSError as exc:                 # the disk that failed the log may fail these too
-            self._say(f"could not write the plots or summary.json: {exc}")
-        return summary
-
-
-# ------------------------------------------------------------------------ fly()
-
-def _sitl_child_main() -> None:
-    """Entry point of the SITL process: reads its arguments as JSON from stdin."""
-    args = json.loads(sys.stdin.readline())
-    stop = threading.Event()
-    signal.signal(signal.SIGINT, signal.SIG_IGN)     # the parent stops us with SIGTERM
-    signal.signal(signal.SIGTERM, lambda signum, frame: stop.set())
-    from uavguide.link.sitl import SitlVehicle
-    from uavguide.mission.loader import mission_from_data
-
-    mission = mission_from_data(args["mission"], "<fly>")
-    key = bytes.fromhex(args["signing_key"]) if args["signing_key"] else None
-    initial_mode = "FBWA" if args["profile"] == "ardupilot" else "AUTO.LOITER"
-    extra = {"faults": tuple(args["faults"])} if args.get("faults") else {}
-    vehicle = SitlVehicle(mission, model=args["model"], listen=args["listen"], speedup=args["speedup"],
-                          autopilot=args["profile"], initial_mode=initial_mode, armed=True, signing_key=key,
-                          home=tuple(args["home"]) if args.get("home") else None, **extra)
-    if args.get("truth_path"):
-        vehicle.truth = []
-    try:
-        vehicle.run(stop, args["duration_s"])
-    finally:
-        vehicle.close()
-        if vehicle.truth is not None:      # the true state, for checks against what the daemon believed
-            import numpy as _np
-
-            _np.save(args["truth_path"], _np.asarray(vehicle.truth, dtype=float).reshape(-1, 8))
-
-
-def start_sitl(mission, *, port: int, profile: str, speedup: float, model: str,
-               signing_key: bytes | None, duration_s: float, faults=(), truth_path=None, home=None):
-    """Start the built-in SITL vehicle (``uavguide.link.sitl.SitlVehicle``) in its own process,
-    listening on udpin:127.0.0.1:``port``, armed, in FBWA (PX4: AUTO.LOITER), with the fault
-    specs ``faults`` (:mod:`uavguide.link.faults`).  Arguments (the key too) go through stdin,
-    not the command line.  ``truth_path``: the vehicle saves its true state there (``.npy``, one
-    row per navigation tick: boot-clock s, physics s, N, E, D m, roll, pitch, yaw rad) when it
-    stops.  Returns the ``subprocess.Popen``."""
-    import subprocess
-
-    proc = subprocess.Popen([sys.executable, "-c", "from uavguide.link.daemon import _sitl_child_main as m; m()"],
-                            stdin=subprocess.PIPE, text=True)
-    args = {"mission": mission.to_dict(), "listen": f"udpin:127.0.0.1:{port}", "profile": profile,
-            "speedup": float(speedup), "model": model, "duration_s": float(duration_s),
-            "signing_key": signing_key.hex() if signing_key else None, "faults": [str(f) for f in faults],
-            "truth_path": str(truth_path) if truth_path else None,
-            "home": list(home) if home is not None else None}
-    proc.stdin.write(json.dumps(args) + "\n")
-    proc.stdin.close()
-    return proc
-
-
-def stop_sitl(proc, timeout_s: float = 5.0) -> None:
-    """Stop a process from :func:`start_sitl` (SIGTERM, then SIGKILL) and reap it."""
-    import subprocess
-
-    if proc.poll() is None:
-        proc.terminate()
-        try:
-            proc.wait(timeout_s)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(2.0)
-
-
-def fly(mission, *, connect: str | None = None, profile: str = "ardupilot", log_dir,
-        take_control: bool = False, duration_s: float | None = None, signing_key: bytes | None = None,
-        speedup: float | None = None, sitl_model: str = "jsbsim",
-        pitch_offset_rad: float = DEFAULT_PITCH_OFFSET_RAD, geofence_radius_m: float | None = None,
-        geofence_alt_band_m: tuple[float, float] | None = None, wall_timeout_s: float | None = None,
-        console: Callable[[str], None] | None = print, sitl_faults=(), sitl_truth_path=None,
-        target_system: int | None = None,
-        target_component: int = P.MAV_COMP_ID_AUTOPILOT1, lead: str | float = "auto",
-        home: str = "mission", home_limit_m: float | None = None,
-        sitl_home: tuple[float, float, float] | None = None,
-        heartbeat_timeout_s: float | None = None) -> dict[str, Any] | None:
-    """Fly ``mission`` over MAVLink; returns the summary dict (also in ``log_dir/summary.json``).
-
-    ``connect`` None: start the built-in SITL vehicle (``uavguide.link.sitl``) in a separate
-    process on a free loopback UDP port, armed, take control of it and fly the mission's
-    duration (or ``duration_s``) at ``speedup`` (default 1), then stop it.  SIGINT/SIGTERM
-    stop the flight cleanly (handlers installed only when called from the main thread).
-    ``sitl_faults``: fault specs for the built-in SITL (``uavguide sitl --fault``);
-    ``sitl_truth_path``: where the built-in SITL saves its true state (see :func:`start_sitl`).
-    ``home``: ``"mission"`` (the path where the mission's home says; refused with HOME_MISMATCH
-    when the vehicle's home is farther than ``home_limit_m``, default the geofence radius) or
-    ``"vehicle"`` (the path laid around the vehicle's home).  ``sitl_home``: (lat, lon, alt MSL)
-    where the built-in SITL's home is (default the mission's).  ``heartbeat_timeout_s``: how long
-    to wait for the vehicle (default 30 s; 60 s for the built-in SITL, which must start first).
-    """
-    duration = float(duration_s) if duration_s is not None else float(mission.sim.duration_s)
-    stop = threading.Event()
-    old_handlers = {}
-    if threading.current_thread() is threading.main_thread():
-        def _handler(signum, frame):
-            stop.set()
-        for s in (signal.SIGINT, signal.SIGTERM):
-            old_handlers[s] = signal.signal(s, _handler)
-    proc = None
-    try:
-        if connect is None:
-            sp = float(speedup) if speedup else 1.0
-            port = free_udp_port()
-            proc = start_sitl(mission, port=port, profile=profile, speedup=sp, model=sitl_model,
-                              signing_key=signing_key, duration_s=duration + 60.0, faults=sitl_faults,
-                              truth_path=sitl_truth_path, home=sitl_home)
-            connect = f"udpout:127.0.0.1:{port}"
-            take_control = True
-            if wall_timeout_s is None:
-                wall_timeout_s = 60.0 + 3.0 * duration / sp
-        comp = Companion(mission, connect=connect, profile=profile, log_dir=log_dir, take_control=take_control,
-                         signing_key=signing_key, pitch_offset_rad=pitch_offset_rad,
-                         geofence_radius_m=geofence_radius_m, geofence_alt_band_m=geofence_alt_band_m,
-                         console=console,
-                         connect_timeout_s=heartbeat_timeout_s if heartbeat_timeout_s is not None else
-                         60.0 if proc is not None else 30.0,
-                         target_system=target_system, target_component=target_component, lead=lead,
-                         home=home, home_limit_m=home_limit_m)
-        if proc is not None:
-            comp.abort_check = lambda: None if proc.poll() is None else \
-                f"the SITL vehicle process exited (code {proc.returncode})"
-        return comp.run(stop, duration_s=duration, wall_timeout_s=wall_timeout_s)
-    finally:
-        if proc is not None:
-            stop_sitl(proc)
-        for s, h in old_handlers.items():
-            signal.signal(s, h)
+        self.wall_s = time.monotonic() - self._start_wall

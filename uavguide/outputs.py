@@ -1,0 +1,48 @@
+"""What a flight leaves behind beside its log: ``summary.json`` and the plots.
+
+One function for both ways of flying: ``uavguide sim`` (a simulated flight) and ``uavguide
+fly`` (a flight over MAVLink, whose log is read back first).  The figures come from the log
+alone (:mod:`uavguide.summary`, :mod:`uavguide.metrics`), so a flight and its replay give
+the same ones.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, Callable
+
+from uavguide.log.record import FlightLog
+
+
+def write_flight_outputs(result, out_dir: str | Path, *, extra: dict[str, Any] | None = None,
+                         before_plots: Callable[[FlightLog, dict[str, Any]], None] | None = None,
+                         say: Callable[[str], None] | None = None) -> tuple[dict[str, Any], list[Path]]:
+    """Write ``summary.json`` and the plots of ``result`` (a :class:`uavguide.sim.runner.FlightResult`)
+    to ``out_dir``; returns (summary, paths written).
+
+    ``extra``: keys added to the summary (the daemon's ``link`` block, the mission file).
+    ``before_plots(log, summary)``: called once the summary is known, before anything is
+    written (``uavguide sim`` puts the summary's warnings into the log there).  ``say``: where a
+    disk error goes (the summary is still returned); None raises it."""
+    from uavguide.metrics import cross_track_by_run
+    from uavguide.plots import plot_all
+    from uavguide.summary import flight_summary
+
+    out = Path(out_dir)
+    cross_track = cross_track_by_run(result.log)
+    summary = flight_summary(result, cross_track)
+    if extra:
+        summary.update(extra)
+    if before_plots is not None:
+        before_plots(result.log, summary)
+    written: list[Path] = []
+    try:
+        written += plot_all(result.log, out, cross_track)
+        (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+        written.append(out / "summary.json")
+    except OSError as exc:             # the disk that failed the log may fail these too
+        if say is None:
+            raise
+        say(f"could not write the plots or summary.json: {exc}")
+    return summary, written
