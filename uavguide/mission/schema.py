@@ -4,7 +4,10 @@ A mission is one YAML mapping (see ``missions/*.yaml`` for examples).  All
 lengths are metres, speeds m/s, rates Hz, NED (x North, y East, z Down).  Angles
 are degrees *only* in fields whose names end in ``_deg`` (or ``_deg_s``); every
 such field has a radians property (``heading_rad``, ``roll_limit_rad``, ...) so
-the rest of the package never converts.
+the rest of the package never converts.  A point of the path may be given as
+``{lat_deg, lon_deg, alt_m}`` (``alt_m`` above home; 2-D points without it) instead of
+metres: it is converted about ``home`` before anything else is validated
+(:mod:`uavguide.mission.geopoints`), and the mission holds the metres.
 
 Every model forbids unknown fields and is frozen.  Numbers are validated
 strictly (``true`` or ``"12"`` is not a number; NaN and infinity are rejected).
@@ -35,7 +38,7 @@ import re
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import (AfterValidator, Field, StringConstraints, ValidationInfo, field_validator,
+from pydantic import (AfterValidator, Field, StringConstraints, ValidationError, ValidationInfo, field_validator,
                       model_validator)
 
 from uavguide.errors import PathError
@@ -54,6 +57,7 @@ from uavguide.mission.fields import (MAX_DESCRIPTION_CHARS, MAX_DURATION_S, MAX_
                                      MAX_RATE_HZ, MAX_SEGMENTS, MAX_SPEED_M_S, MAX_WAYPOINTS, Airspeed,
                                      FieldProblems, NonNegative, Num, Pair, Positive, Rate, Seconds, Speed)
 from uavguide.mission.fields import StrictModel as _Model
+from uavguide.mission.geopoints import has_geo_points, path_points_to_metres
 from uavguide.mission.fields import num_text as _num
 
 def _plus_minus_one(v: int) -> int:
@@ -625,6 +629,23 @@ class Mission(_Model):
     metrics: Metrics = Field(default_factory=Metrics)
     home: Home = Field(default_factory=Home)
     geofence: Geofence = Field(default_factory=Geofence)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _lat_lon_points_to_metres(cls, data: Any) -> Any:
+        """Points of ``path`` given as ``{lat_deg, lon_deg[, alt_m]}`` -> metres in the local NED
+        frame about ``home`` (:mod:`uavguide.mission.geopoints`); the mission keeps the metres."""
+        if not isinstance(data, dict) or not has_geo_points(data.get("path")):
+            return data
+        try:
+            h = Home.model_validate(data.get("home", {}))
+            home = (h.lat_deg, h.lon_deg, h.alt_msl_m)
+        except ValidationError:
+            home = None             # the points are only checked; home's problems are reported
+        path, problems = path_points_to_metres(data["path"], home)
+        if problems:
+            raise FieldProblems(problems)
+        return {**data, "path": path}
 
     # Field validators see the fields declared before them that validated, so
     # these run (and report) even when unrelated fields are wrong.
