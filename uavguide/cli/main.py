@@ -246,6 +246,52 @@ def cmd_laws(args) -> int:
     return EXIT_OK
 
 
+def _end_progress(kwargs) -> None:
+    screen = getattr(kwargs.get("progress"), "__self__", None)
+    if screen is not None:
+        screen.done()
+
+
+class _FlyConsole:
+    """Console lines and the progress line of ``fly``.  On a terminal the progress line is
+    redrawn in place (console lines clear it first); elsewhere it is a plain line every
+    ``PLAIN_EVERY`` reports (every report with ``-v``)."""
+
+    PLAIN_EVERY = 10
+
+    def __init__(self, out, err, verbose: bool = False):
+        self.out, self.err = out, err
+        self.tty = bool(getattr(err, "isatty", lambda: False)()) and not verbose
+        self.verbose = verbose
+        self._shown = False
+        self._n = 0
+
+    def _clear(self) -> None:
+        if self._shown:
+            self.err.write("\r\033[K")
+            self.err.flush()
+            self._shown = False
+
+    def say(self, line: str) -> None:
+        self._clear()
+        print(line, file=self.out, flush=True)
+
+    def progress(self, line: str) -> None:
+        self._n += 1
+        if self.tty:
+            self.err.write("\r\033[K" + line)
+            self.err.flush()
+            self._shown = True
+        elif self.verbose or self._n % self.PLAIN_EVERY == 1:
+            print(f"uavguide fly: {line}", file=self.err, flush=True)
+
+    def done(self) -> None:
+        if self._shown:
+            self.err.write("\n")
+            self.err.flush()
+            self._shown = False
+
+
 def cmd_fly(args) -> int:
     from uavguide.link.connection import load_signing_key
     from uavguide.flight import fly
@@ -267,10 +313,14 @@ def cmd_fly(args) -> int:
     kwargs["lead"] = lead_setting(args.lead)     # a bad value is bad input (exit 2) before anything starts
     kwargs["home"] = args.home
     kwargs["heartbeat_timeout_s"] = args.heartbeat_timeout
+    if args.baud <= 0:
+        raise UavguideError(f"--baud must be a positive baud rate, got {args.baud}")
+    kwargs["baud"] = args.baud
     if args.quiet:
         kwargs["console"] = None
-    elif args.json:
-        kwargs["console"] = lambda line: print(line, file=sys.stderr, flush=True)
+    else:
+        screen = _FlyConsole(sys.stderr if args.json else sys.stdout, sys.stderr, verbose=args.verbose)
+        kwargs["console"], kwargs["progress"], kwargs["verbose"] = screen.say, screen.progress, args.verbose
     report = sys.stderr if args.json else sys.stdout      # where the table and status line go
     kwargs["home_limit_m"] = args.home_limit
     if args.sitl_home is not None:
@@ -280,7 +330,7 @@ def cmd_fly(args) -> int:
     if args.sitl_fault:
         if args.connect is not None:
             raise UavguideError("--sitl-fault works only with the built-in SITL (no --connect)")
-        from uavguide.link.faults import parse_faults
+        from uavguide.sitl.faults import parse_faults
 
         parse_faults(args.sitl_fault)        # a bad spec is bad input (exit 2) before anything starts
         kwargs["sitl_faults"] = tuple(args.sitl_fault)
@@ -289,10 +339,12 @@ def cmd_fly(args) -> int:
                       take_control=args.take_control or args.connect is None, duration_s=args.duration,
                       signing_key=key, speedup=args.speedup, sitl_model=args.sitl_model,
                       target_system=args.target_system, target_component=args.target_component, **kwargs)
-    except NoVehicleError as exc:           # nothing answered: not bad input, a flight that never began
+    except NoVehicleError as exc:
+        _end_progress(kwargs)           # nothing answered: not bad input, a flight that never began
         print(f"error: {exc}", file=sys.stderr)
         print("status no_vehicle: nothing was flown", file=sys.stderr)
         return STATUS_EXIT["no_vehicle"]
+    _end_progress(kwargs)
     if summary is None:
         return EXIT_FLIGHT_FAILED
     if args.json:
@@ -312,7 +364,7 @@ def cmd_fly(args) -> int:
 
 
 def cmd_sitl(args) -> int:
-    from uavguide.link.sitl import run_sitl
+    from uavguide.sitl.server import run_sitl
 
     return run_sitl(args.mission, model=args.model, listen=args.listen, speedup=args.speedup,
                     autopilot=args.autopilot, duration_s=args.duration, signing_key_file=args.signing_key,
@@ -439,8 +491,13 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Fly MISSION through a flight controller over MAVLink. With no --connect, "
                                    "starts the built-in SITL vehicle on loopback and flies against it.")
     f.add_argument("mission", help="mission YAML file, or the name of a shipped mission")
-    f.add_argument("--connect", help="pymavlink URL of the vehicle, e.g. udpin:0.0.0.0:14550, "
-                                     "tcp:127.0.0.1:5760, /dev/ttyUSB0 (default: the built-in SITL)")
+    f.add_argument("--connect", help="the vehicle's link: a serial device (/dev/ttyAMA0 or /dev/serial0 on a "
+                                     "Raspberry Pi's UART, /dev/ttyACM0 or /dev/ttyUSB0 over USB, with --baud), "
+                                     "udpin:0.0.0.0:14550 (listen), udpout:HOST:PORT, or tcp:HOST:PORT "
+                                     "(default: the built-in SITL)")
+    f.add_argument("--baud", type=int, default=57600, metavar="RATE",
+                   help="serial links only: the baud rate (default 57600, the autopilots' telemetry-port "
+                        "default; USB links ignore it)")
     f.add_argument("--profile", choices=["ardupilot", "px4"], default="ardupilot",
                    help="flight controller: ardupilot (GUIDED) or px4 (OFFBOARD); default ardupilot")
     f.add_argument("--log", help="output folder (default runs/<mission name>-fly)")
@@ -470,7 +527,10 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--json", action="store_true",
                    help="print summary.json to stdout at the end (console lines go to stderr), for scripts")
     f.add_argument("-q", "--quiet", action="store_true",
-                   help="no console lines and no table; errors and the last status line only")
+                   help="no console lines, no progress and no table; errors and the last status line only")
+    f.add_argument("-v", "--verbose", action="store_true",
+                   help="every event on the console (streams, home, vehicle), and the progress line as a new "
+                        "line every second")
     f.add_argument("--heartbeat-timeout", type=_positive, metavar="S",
                    help="give up when no vehicle heartbeats and answers within S seconds: exit 1 "
                         "(default 30; 60 with the built-in SITL)")

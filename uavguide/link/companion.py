@@ -234,7 +234,8 @@ class Companion:
                  source_system: int = 1, console: Callable[[str], None] | None = print,
                  log_mavlink_in: bool = True,
                  target_system: int | None = None, target_component: int = P.MAV_COMP_ID_AUTOPILOT1,
-                 lead: str | float = "auto", home: str = "mission", home_limit_m: float | None = None):
+                 lead: str | float = "auto", home: str = "mission", home_limit_m: float | None = None,
+                 baud: int = 57600, progress: Callable[[str], None] | None = None, verbose: bool = False):
         from uavguide.laws import build_law
 
         if home not in ("mission", "vehicle"):
@@ -260,6 +261,10 @@ class Companion:
         self.connect_timeout_s = connect_timeout_s
         self.source_system = source_system
         self.console = console
+        self.verbose = bool(verbose)         # say every event, not only those meant for the console
+        self.baud = int(baud)
+        self.progress = progress             # gets the progress line about once a second
+        self._progress_line = None
         self.log_mavlink_in = log_mavlink_in
         self.log_dir = Path(log_dir) if log_dir is not None else None
         h = mission.home
@@ -400,7 +405,7 @@ class Companion:
 
     def _event(self, kind: str, detail: str, say: bool = True) -> None:
         self._row("event", {"t_s": self._now_t(), "kind": kind, "detail": detail})
-        if say:
+        if say or self.verbose:
             self.say(detail)
 
     def _failsafe(self, reason: Failsafe, detail: str, active: bool = True, say: bool = True) -> None:
@@ -612,7 +617,8 @@ class Companion:
         self.conn.mav.srcSystem = sysid          # a companion shares its vehicle's system id
         self.conn.target_system, self.conn.target_component = sysid, self.vehicle_component
         self._event("vehicle", f"heartbeat from system {sysid} component {self.vehicle_component} "
-                               f"(type {msg.type}, autopilot {msg.autopilot}), mode "
+                               f"({P.enum_name('MAV_AUTOPILOT', msg.autopilot)}, "
+                               f"{P.enum_name('MAV_TYPE', msg.type)}), mode "
                                f"{P.mode_name(self.profile, msg.custom_mode)}: asking it for telemetry")
         if msg.autopilot != self.facts.vehicle_autopilot:
             self._event("vehicle", f"warning: autopilot {msg.autopilot} is not the {self.profile.value} "
@@ -627,8 +633,10 @@ class Companion:
             src = self.source_filter.last_source
             self.source_filter.lock(src)
         where = f" from {src[0]}:{src[1]}" if src is not None and self.source_filter.server else ""
-        self._event("vehicle", f"vehicle system {self.decoder.vehicle_system_id} component "
-                               f"{self.vehicle_component} confirmed: telemetry arriving{where}", say=False)
+        others = sorted(s for s in self.decoder.other_autopilots if s != self.decoder.vehicle_system_id)
+        also = f" (also heard: system {', '.join(map(str, others))}; --target-system picks another)" if others else ""
+        self._event("vehicle", f"flying vehicle system {self.decoder.vehicle_system_id} component "
+                               f"{self.vehicle_component}: telemetry arriving{where}{also}")
 
     def _check_candidate(self, now: float) -> None:
         """A heartbeating system that never answers is passed over for another that heartbeats."""
@@ -759,6 +767,7 @@ class Companion:
                 self._cycles_uncommanded += 1
             link["t_s"] = self._mission_t(vt)
             self._row("link", link)
+            self._report_progress(wall_start, link["t_s"], None)
             return
         self._carry_out(d)
         if self._t0_vehicle is None:
@@ -815,6 +824,7 @@ class Companion:
                                                         "course_error_rad", "singular"), diag)),
                                   "guidance_step_us": step_us})
         self._row("link", link)
+        self._report_progress(wall_start, t, st)
         if self.cycles % 12 == 0 and self.writer is not None:
             # the map: the vehicle's own GLOBAL_POSITION_INT; without one, the state placed at home
             geo = dec.global_geodetic
@@ -826,6 +836,20 @@ class Companion:
                 h = self._frame_home()
                 lat, lon, alt = ned_to_geodetic(st.north_m, st.east_m, st.down_m, *h)
             self.writer.write_location(RUN_NAME, t, float(lat), float(lon), float(alt))
+
+    def _report_progress(self, wall: float, t: float, st) -> None:
+        """The progress line, about once a second (when someone reads it)."""
+        pl = self._progress_line
+        if pl is None or not pl.due(wall):
+            return
+        sup, dec = self.supervisor, self.decoder
+        xt = pl.cross_track_m(st.t_s, st.north_m, st.east_m, st.down_m) if st is not None else None
+        failsafe = sup.telemetry_failsafe or sup.passive_reason
+        if self.link_lost_now:
+            failsafe = Failsafe.LINK_LOST
+        self.progress(pl.line(t_s=t, duration_s=self._duration_s, mode=sup.mode_name(dec.custom_mode),
+                              cross_track_m=xt, failsafe=failsafe.value if failsafe is not None else None,
+                              sent=self.commands_sent, in_control=sup.in_control))
 
     def _idle_link_row(self, vt: float, armed: bool) -> None:
         """The ``link`` row of a cycle that ended before the telemetry was read (nothing sent)."""
@@ -847,7 +871,11 @@ class Companion:
     def _open(self) -> None:
         self.conn = open_connection(self.url, source_system=self.source_system,
                                     source_component=P.MAV_COMP_ID_ONBOARD_COMPUTER,
-                                    signing_key=self.signing_key)
+                                    signing_key=self.signing_key, baud=self.baud)
+        if self.progress is not None:
+            from uavguide.link.progress import ProgressLine
+
+            self._progress_line = ProgressLine(self.mission.path_spec(), law_geometry_ned(self.law))
         self.source_filter = install_source_filter(self.conn)
         try:
             sig = inspect.signature(self.conn.mav.set_attitude_target_encode)

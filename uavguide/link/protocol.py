@@ -1,4 +1,5 @@
-"""MAVLink facts both ends of uavguide's link share: modes, masks, quaternions, limits.
+"""MAVLink facts both ends of uavguide's link share: message ids, modes, masks, quaternions, limits,
+the enums of the mission and parameter protocols.
 
 Pure (math only, no pymavlink import): the daemon and the simulated vehicle turn these
 into messages.  Sources: the MAVLink common message set (SET_ATTITUDE_TARGET, id 82;
@@ -67,6 +68,7 @@ MSG_NAV_CONTROLLER_OUTPUT = 62
 MSG_REQUEST_DATA_STREAM = 66
 MSG_MISSION_ITEM_INT = 73
 MSG_VFR_HUD = 74
+MSG_COMMAND_INT = 75
 MSG_COMMAND_LONG = 76
 MSG_COMMAND_ACK = 77
 MSG_SET_ATTITUDE_TARGET = 82
@@ -75,16 +77,71 @@ MSG_AUTOPILOT_VERSION = 148
 MSG_WIND = 168
 MSG_STATUSTEXT = 253
 MSG_HOME_POSITION = 242
+MSG_MESSAGE_INTERVAL = 244
 
 # --- commands -----------------------------------------------------------------------------
+MAV_CMD_NAV_WAYPOINT = 16
 MAV_CMD_DO_SET_MODE = 176
+MAV_CMD_DO_SET_MISSION_CURRENT = 224
 MAV_CMD_COMPONENT_ARM_DISARM = 400
+MAV_CMD_GET_MESSAGE_INTERVAL = 510
 MAV_CMD_SET_MESSAGE_INTERVAL = 511
 MAV_CMD_REQUEST_MESSAGE = 512
+MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES = 520
 MAV_RESULT_ACCEPTED = 0
 MAV_RESULT_DENIED = 2
 MAV_RESULT_UNSUPPORTED = 3
 MAV_RESULT_FAILED = 4
+MAV_SEVERITY_EMERGENCY = 0
+
+# --- AUTOPILOT_VERSION capabilities (MAV_PROTOCOL_CAPABILITY) -----------------------------------
+MAV_PROTOCOL_CAPABILITY_MISSION_INT = 4
+MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE = 16       # PX4: integer parameters byte-wise in the float
+MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET = 128
+MAV_PROTOCOL_CAPABILITY_COMMAND_INT = 256
+MAV_PROTOCOL_CAPABILITY_MAVLINK2 = 8192
+MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST = 131072     # ArduPilot: every value cast to the float
+
+# --- the mission protocol (https://mavlink.io/en/services/mission.html) ---------------------------
+MAV_MISSION_TYPE_MISSION = 0
+MAV_MISSION_TYPE_FENCE = 1
+MAV_MISSION_TYPE_RALLY = 2
+MAV_MISSION_TYPE_ALL = 255
+MAV_MISSION_ACCEPTED = 0
+MAV_MISSION_ERROR = 1
+MAV_MISSION_UNSUPPORTED_FRAME = 2
+MAV_MISSION_UNSUPPORTED = 3
+MAV_MISSION_NO_SPACE = 4
+MAV_MISSION_INVALID = 5
+MAV_MISSION_INVALID_PARAM1 = 6           # .. PARAM4 = 9, PARAM5_X = 10, PARAM6_Y = 11, PARAM7 = 12
+MAV_MISSION_INVALID_PARAM5_X = 10
+MAV_MISSION_INVALID_PARAM6_Y = 11
+MAV_MISSION_INVALID_PARAM7 = 12
+MAV_MISSION_INVALID_SEQUENCE = 13
+MAV_MISSION_DENIED = 14
+MAV_MISSION_OPERATION_CANCELLED = 15
+MAV_MISSION_RESULT_NAMES = {
+    0: "ACCEPTED", 1: "ERROR", 2: "UNSUPPORTED_FRAME", 3: "UNSUPPORTED", 4: "NO_SPACE", 5: "INVALID",
+    6: "INVALID_PARAM1", 7: "INVALID_PARAM2", 8: "INVALID_PARAM3", 9: "INVALID_PARAM4", 10: "INVALID_PARAM5_X",
+    11: "INVALID_PARAM6_Y", 12: "INVALID_PARAM7", 13: "INVALID_SEQUENCE", 14: "DENIED", 15: "OPERATION_CANCELLED",
+}
+#: MAV_FRAME values whose x, y are latitude, longitude (degE7 in the _INT messages, degrees in MISSION_ITEM)
+MAV_FRAME_GLOBAL_FRAMES = frozenset((0, 3, 5, 6, 10, 11))
+#: MAV_FRAME values whose x, y are metres (x 1e4 in the int32 fields of MISSION_ITEM_INT)
+MAV_FRAME_LOCAL_FRAMES = frozenset((1, 4, 7, 8, 9, 12, 20, 21))
+MAV_FRAME_MISSION = 2                    # x, y are plain parameters 5 and 6
+MAV_FRAME_MAX = 21                       # MAV_FRAME_LOCAL_FLU, the highest frame of the common set
+MISSION_STATE_NO_MISSION = 1
+MISSION_STATE_NOT_STARTED = 2
+
+# --- the parameter protocol (https://mavlink.io/en/services/parameter.html) -----------------------
+MAV_PARAM_TYPE_UINT8 = 1
+MAV_PARAM_TYPE_INT8 = 2
+MAV_PARAM_TYPE_UINT16 = 3
+MAV_PARAM_TYPE_INT16 = 4
+MAV_PARAM_TYPE_UINT32 = 5
+MAV_PARAM_TYPE_INT32 = 6
+MAV_PARAM_TYPE_REAL32 = 9
 
 # --- SET_ATTITUDE_TARGET type_mask: each bit means "ignore" ------------------------------
 MASK_IGNORE_ROLL_RATE = 1
@@ -175,6 +232,18 @@ def mode_name(profile: Profile, custom_mode: int) -> str:
     if profile == Profile.PX4:
         return px4_mode_name(custom_mode)
     return ARDUPLANE_MODE_NAMES.get(custom_mode) or _PLANE_NAMES.get(custom_mode, f"MODE{custom_mode}")
+
+
+def enum_name(enum: str, value: int) -> str:
+    """The MAVLink name of ``value`` in ``enum`` without its prefix (``enum_name("MAV_TYPE", 1)``
+    is ``FIXED_WING``), from pymavlink's dialect tables; the number when it has none."""
+    from pymavlink.dialects.v20 import ardupilotmega as mav
+
+    entry = mav.enums.get(enum, {}).get(value)
+    if entry is None or not entry.name:
+        return str(value)
+    prefix = enum + "_"
+    return entry.name[len(prefix):] if entry.name.startswith(prefix) else entry.name
 
 
 # --- quaternions ------------------------------------------------------------------------------
