@@ -17,7 +17,7 @@ import pytest
 from mcap.reader import make_reader
 
 from uavguide.flight import fly
-from uavguide.log.mcap_log import LOCATION_TOPIC
+from uavguide.log.mcap_log import run_topic
 from uavguide.mission.loader import load_mission
 
 pytestmark = pytest.mark.slow          # SITL flights over MAVLink
@@ -38,7 +38,7 @@ def _fly(mission, tmp_path, duration_s, **kw):
 
 def _fixes(path):
     with open(path, "rb") as fh:
-        return [json.loads(m.data) for _, _, m in make_reader(fh).iter_messages(topics=[LOCATION_TOPIC])]
+        return [json.loads(m.data) for _, _, m in make_reader(fh).iter_messages(topics=[run_topic("main", "location")])]
 
 
 def test_a_vehicle_664_km_away_is_refused_with_home_mismatch(circle, tmp_path):

@@ -12,7 +12,7 @@ import pytest
 from mcap.reader import make_reader
 
 from uavguide.errors import LogError
-from uavguide.log.mcap_log import (LOCATION_TOPIC, META_TOPIC, McapFlightWriter, read_flight_log,
+from uavguide.log.mcap_log import (META_TOPIC, McapFlightWriter, read_flight_log, run_topic,
                                    write_flight_log)
 from uavguide.log.record import (BOOL_FIELDS, COMMAND_FIELDS, DIAGNOSTIC_FIELDS, STATE_FIELDS,
                                  FlightLog, RunRecord)
@@ -125,7 +125,8 @@ def test_incremental_writer_and_payload_encoding():
         w.write_status("r", "completed", 0.5)
     buf.seek(0)
     msgs = {ch.topic: (sch, m) for sch, ch, m in make_reader(buf).iter_messages()}
-    schema, msg = msgs["/uavguide/command"]
+    schema, msg = msgs[run_topic("r", "command")]
+    assert run_topic("r", "command") == "/uavguide/r/command"
     assert msg.log_time == msg.publish_time == 500_000_000
     text = msg.data.decode()
     assert " " not in text
@@ -183,7 +184,7 @@ def test_location_fix_near_home():
     buf.seek(0)
     reader = make_reader(buf)
     fixes = [(sch, json.loads(m.data), m) for sch, ch, m in reader.iter_messages(
-        topics=[LOCATION_TOPIC], log_time_order=False)]
+        topics=[run_topic(r.name, "location") for r in flight.runs], log_time_order=False)]
     n_state = sum(r.channels["state"]["t_s"].size for r in flight.runs)
     assert len(fixes) == n_state
     schema, first, msg = fixes[0]

@@ -130,12 +130,13 @@ import numpy as np
 from uavguide.guidance.base import GuidanceLaw, law_geometry_ned
 from uavguide.laws import guidance_meta
 from uavguide.link import protocol as P
-from uavguide.errors import UavguideError
+from uavguide.errors import LogError, UavguideError
 from uavguide.link.connection import (LinkError, install_source_filter, open_connection, refused_unsigned_source,
                                       signature_check)
 from uavguide.link.supervisor import (HOME_LIMIT_DEFAULT_M, STATUS_EXIT, Decision, Failsafe, Geofence,  # noqa: F401
                                       Supervisor)
 from uavguide.link.telemetry import TelemetryDecoder
+from uavguide.log.mavlink_fields import message_fields
 from uavguide.mission.checks import mission_warnings
 from uavguide.types import AttitudeCommand
 
@@ -179,23 +180,6 @@ class NoVehicleError(LinkError):
 
 def _pct(xs, q) -> float | None:
     return float(np.percentile(np.asarray(xs, float), q)) if len(xs) else None
-
-
-def _fields_text(msg) -> str:
-    try:
-        d = msg.to_dict()
-    except Exception:
-        return "{}"
-    d.pop("mavpackettype", None)
-    for k, v in list(d.items()):
-        if isinstance(v, (bytes, bytearray)):
-            d[k] = v.hex()
-        elif isinstance(v, float) and not math.isfinite(v):
-            d[k] = repr(v)
-    try:
-        return json.dumps(d, separators=(",", ":"), default=str)
-    except (TypeError, ValueError):
-        return "{}"
 
 
 def lead_setting(lead: str | float) -> str | float:
@@ -287,6 +271,7 @@ class Companion:
         self.fallback_thrust = float(mission.airframe.thrust_trim)
         self.conn = None
         self.writer = None
+        self.tlog = None                             # flight.tlog: every message in and out (MAVProxy format)
         self.log_failure: str | None = None         # LOG_FAILED reason, once the log broke
         self.wall_s = 0.0                           # wall time of the whole run (s), once it ended
         # counters
@@ -379,8 +364,14 @@ class Companion:
 
     # ---------------------------------------------------------------- console / log helpers
     def _log_failed(self, reason: str) -> None:
-        """LOG_FAILED: the log can no longer be written (disk full, permission); guidance goes on."""
+        """LOG_FAILED: the log can no longer be written (disk full, permission); guidance goes on.
+        Both logs (flight.mcap, flight.tlog) stop: a disk that failed one fails the other."""
+        if self.log_failure is not None:
+            return
         self.log_failure = reason
+        for w in (self.writer, self.tlog):
+            if w is not None and w.failed is None:
+                w.failed = reason
         self.say(f"LOG_FAILED: {reason}; logging stopped, guidance goes on")
 
     @property
@@ -435,13 +426,15 @@ class Companion:
     def _send(self, msg) -> None:
         self.conn.mav.send(msg)
         self._last_send_perf = time.perf_counter()
+        if self.tlog is not None:
+            self.tlog.write(msg.get_msgbuf(), time.time())    # the bytes sent, signature and all
         self.msgs_out += 1
         t = msg.get_type()
         self.msgs_out_by_type[t] = self.msgs_out_by_type.get(t, 0) + 1
         if self.writer is not None:
             self.writer.write_row(RUN_NAME, "mavlink_out", {
                 "t_s": self._now_t(), "wall_s": time.monotonic() - self._start_wall,
-                "msg_id": msg.get_msgId(), "type": t, "fields": _fields_text(msg)})
+                "msg_id": msg.get_msgId(), "type": t, "fields": message_fields(msg)})
 
     def _boot_ms(self) -> int:
         return int((time.perf_counter() - self._boot_perf) * 1000) & 0xFFFFFFFF
@@ -549,7 +542,12 @@ class Companion:
                 if not self.vehicle_found and self._candidate_wall is not None \
                         and dec.last_timed_wall is not None and dec.last_timed_wall != timed_before:
                     self._confirm_vehicle(msg)
-        if self.log_mavlink_in and self.writer is not None and self._raw_log_allowed(mtype, wall):
+        if (self.tlog is None and (not self.log_mavlink_in or self.writer is None)) \
+                or not self._raw_log_allowed(mtype, wall):
+            return
+        if self.tlog is not None and mtype != "BAD_DATA":
+            self.tlog.write(msg.get_msgbuf(), time.time())
+        if self.log_mavlink_in and self.writer is not None:
             try:
                 src_s, src_c, mid = msg.get_srcSystem(), msg.get_srcComponent(), msg.get_msgId()
             except Exception:
@@ -557,7 +555,7 @@ class Companion:
             self.writer.write_row(RUN_NAME, "mavlink_in", {
                 "t_s": self._now_t(wall), "wall_s": wall - self._start_wall, "msg_id": mid, "type": mtype,
                 "src_system": src_s, "src_component": src_c, "accepted": int(bool(accepted)),
-                "reason": reason, "fields": _fields_text(msg)})
+                "reason": reason, "fields": message_fields(msg)})
 
     def _on_statustext(self, msg) -> None:
         """Say the vehicle's warnings and worse on the console (bounded), log them as events."""
@@ -773,6 +771,7 @@ class Companion:
         if self._t0_vehicle is None:
             self._t0_vehicle = vt
             self._event("start", f"guidance started at vehicle time {vt:.3f} s")
+            self._log_path_geometry(raw)
         t = vt - self._t0_vehicle
         self._last_cycle = (wall_start, t)
         st = raw._replace(t_s=t + self.lead_s)       # the time the state is predicted for
@@ -836,6 +835,22 @@ class Companion:
                 h = self._frame_home()
                 lat, lon, alt = ned_to_geodetic(st.north_m, st.east_m, st.down_m, *h)
             self.writer.write_location(RUN_NAME, t, float(lat), float(lon), float(alt))
+            self.writer.write_pose(RUN_NAME, st.t_s, st.north_m, st.east_m, st.down_m,
+                                   st.roll_rad, st.pitch_rad, st.yaw_rad)
+
+    def _log_path_geometry(self, st) -> None:
+        """The planned path on the map and in the 3-D scene (once, at the first cycle)."""
+        if self.writer is None:
+            return
+        from uavguide.log.foxglove import path_polylines_ned
+
+        try:
+            lines = path_polylines_ned(self.mission.path_spec(), law_geometry_ned(self.law),
+                                       center_ne_m=(st.north_m, st.east_m))
+        except (UavguideError, ValueError, ArithmeticError) as exc:     # a picture, never a reason to stop
+            self._event("log", f"the planned path is not in the log's map: {exc}", say=False)
+            return
+        self.writer.write_path_geometry(RUN_NAME, lines, self._frame_home(), t_s=0.0)
 
     def _report_progress(self, wall: float, t: float, st) -> None:
         """The progress line, about once a second (when someone reads it)."""
@@ -884,13 +899,19 @@ class Companion:
             pass
         if self.log_dir is not None:
             from uavguide.log.mcap_log import GuardedWriter, McapFlightWriter
+            from uavguide.log.tlog import TlogWriter
 
             try:
                 self.log_dir.mkdir(parents=True, exist_ok=True)
             except OSError as exc:
                 raise LinkError(f"--log {self.log_dir}: cannot create the log folder: {exc}") from None
             # a failing disk never stops guidance: LOG_FAILED is said once, logging stops
-            self.writer = GuardedWriter(McapFlightWriter(self.log_dir / "flight.mcap"), self._log_failed)
+            try:
+                self.writer = GuardedWriter(McapFlightWriter(self.log_dir / "flight.mcap",
+                                                             start_unix_ns=time.time_ns()), self._log_failed)
+                self.tlog = GuardedWriter(TlogWriter(self.log_dir / "flight.tlog"), self._log_failed)
+            except (OSError, LogError) as exc:
+                raise LinkError(f"--log {self.log_dir}: cannot write the log: {exc}") from None
             self.writer.write_meta(self._meta(), self.mission.path_spec())
         self._event("waiting", f"waiting for a heartbeat on {self.url} (up to {self.connect_timeout_s:g} s)")
 
@@ -967,6 +988,8 @@ class Companion:
                     next_hb = now + 1.0
             if now >= next_flush and self.writer is not None:
                 self.writer.flush()
+                if self.tlog is not None:
+                    self.tlog.flush()
                 next_flush = now + 1.0
             if not self.vehicle_found and now >= found_deadline:
                 self.status = "no_vehicle"
@@ -1163,6 +1186,8 @@ class Companion:
                 self.writer.write_status(RUN_NAME, self.status, t_end)
             finally:
                 self.writer.close()
+        if self.tlog is not None:
+            self.tlog.close()
         if self.conn is not None:
             try:
                 self.conn.close()

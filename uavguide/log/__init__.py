@@ -1,1 +1,1 @@
-"""Flight records, the MCAP writer/reader and replay."""
+"""Flight records, the MCAP writer/reader and replay, the MAVLink .tlog writer and the Foxglove messages."""

@@ -1,24 +1,35 @@
 """MCAP flight logs: JSON messages with JSON schemas, one file per mission.
 
-File layout (every message is UTF-8 compact JSON, message encoding ``"json"``,
-schema encoding ``"jsonschema"``):
+File layout (log format version 2; every message is UTF-8 compact JSON, message encoding
+``"json"``, schema encoding ``"jsonschema"``; ``<run>`` is the run name, characters outside
+``[A-Za-z0-9_.-]`` %-escaped, :func:`run_topic`):
 
-============================  ==========================  =========================================
-topic                         schema name                 payload
-============================  ==========================  =========================================
-``/uavguide/meta``            ``uavguide.Meta``           the :attr:`FlightLog.meta` dict (once)
-``/uavguide/path``            ``uavguide.PathSpec``       the :attr:`FlightLog.path` spec (once)
-``/uavguide/<channel>``       ``uavguide.<Channel>``      ``{"run": name, <field>: value, ...}``
-``/uavguide/status``          ``uavguide.Status``         ``{"run": name, "t_s": t, "status": s}``
-``/uavguide/location``        ``foxglove.LocationFix``    geodetic position of the aircraft
-============================  ==========================  =========================================
+================================  ==========================  =====================================
+topic                             schema name                 payload
+================================  ==========================  =====================================
+``/uavguide/meta``                ``uavguide.Meta``           the :attr:`FlightLog.meta` dict (once)
+``/uavguide/path``                ``uavguide.PathSpec``       the :attr:`FlightLog.path` spec (once)
+``/uavguide/<run>/<channel>``     ``uavguide.<Channel>``      ``{"run": name, <field>: value, ...}``
+``/uavguide/<run>/status``        ``uavguide.Status``         ``{"run": name, "t_s": t, "status": s}``
+``/uavguide/<run>/location``      ``foxglove.LocationFix``    geodetic position of the aircraft
+``/uavguide/<run>/transform``     ``foxglove.FrameTransform`` the aircraft frame in ``map`` (ENU)
+``/uavguide/<run>/scene``         ``foxglove.SceneUpdate``    the path and the aircraft model
+``/uavguide/<run>/path_geojson``  ``foxglove.GeoJSON``        the planned path on the map (once)
+================================  ==========================  =====================================
 
-* Times: a row's ``log_time`` and ``publish_time`` are ``round(t_s * 1e9)``
-  integer nanoseconds of the row's own ``t_s`` (simulation/vehicle time, not
-  wall-clock time); meta and path are logged at time 0.  ``t_s`` itself is also
-  in every payload, so it round-trips exactly.
-* Several runs share one file: every row carries ``"run"``.  Runs are read back
-  in the order they first appear in the file.
+* Every run of a multi-run log has its own topics, so Foxglove never joins two runs in one
+  plot line or track.  The reader also reads logs of layout 1 (before per-run topics:
+  ``/uavguide/<channel>``, ``/uavguide/status``, ``/uavguide/location`` shared by the runs).
+* Times: a row's ``log_time`` and ``publish_time`` are ``start_unix_ns + round(t_s * 1e9)``
+  integer nanoseconds: ``t_s`` is the row's own time (simulation or mission time) and
+  ``start_unix_ns`` the UTC start of the flight, which ``meta`` records as
+  ``start_unix_ns`` (integer ns since the UNIX epoch) and ``start_utc`` (ISO-8601,
+  ``2025-01-31T12:00:00.000000000Z``), so Foxglove shows real dates.  A flight without a
+  start (``FlightLog.meta`` without ``start_unix_ns``, no ``start_unix_ns=`` to the writer)
+  is logged from 0 (1970-01-01), as layout 1 was.  Meta and path are logged at the start.
+  ``t_s`` itself is in every payload, so it round-trips exactly.
+* Several runs share one file: every row also carries ``"run"``.  Runs are read back in the
+  order they first appear in the file.
 * Floats are written with Python's shortest round-trip ``repr``, so finite
   values read back bit for bit.  JSON has no NaN or infinity, so (documented
   encoding) **NaN is written as ``null``**, **+inf as the number ``1e999``**
@@ -27,19 +38,30 @@ topic                         schema name                 payload
   The reader turns ``null`` in a numeric column back into NaN.  Booleans are
   JSON ``true``/``false``.  In meta/path dicts (which should hold no NaN) a NaN
   reads back as ``None``.
+* A field may hold a JSON object (nested dicts, lists): the raw MAVLink channels
+  ``mavlink_in``/``mavlink_out`` log the message's ``fields`` as one
+  (:func:`uavguide.log.mavlink_fields.message_fields`), so each is a plottable
+  ``fields.<name>`` in Foxglove; the reader gives such a column back as an object array of
+  dicts (NaN inside them reads back as None).
 * Standard channels (``state``, ``command``, ``diagnostics``) get schemas
   listing their fields (``number``, or ``boolean`` for
-  :data:`uavguide.log.record.BOOL_FIELDS`); any other channel gets a generic
+  :data:`uavguide.log.record.BOOL_FIELDS`); ``mavlink_in``/``mavlink_out`` get
+  ``uavguide.MavlinkIn``/``uavguide.MavlinkOut``; any other channel gets a generic
   object schema, shared between those channels.
-* ``/uavguide/location`` follows Foxglove's ``foxglove.LocationFix`` (fields
+* ``location`` follows Foxglove's ``foxglove.LocationFix`` (fields
   ``timestamp {sec, nsec}``, ``frame_id``, ``latitude``/``longitude`` in
   degrees, ``altitude`` in metres, ``position_covariance`` (9 floats, ENU, m^2,
   all zero here) and ``position_covariance_type`` 0 = UNKNOWN), so Foxglove's
   Map panel plots the flight.  ``frame_id`` holds the run name.  Fixes with a
   non-finite coordinate are not written (a map cannot place them).
+* ``transform``, ``scene`` and ``path_geojson`` are described in
+  :mod:`uavguide.log.foxglove` (frames: ``map`` is ENU about the home point, the aircraft
+  frame ``<run>/aircraft`` is FLU).  :func:`write_flight_log` and :class:`LiveFlightLog`
+  write a transform every 1/:data:`POSE_RATE_HZ` s of state rows, the aircraft entity with
+  the first, and the path (scene entity and GeoJSON) at the run's first state.
 
 The reader returns columns as float64 arrays (bool arrays for boolean fields;
-object arrays only for a column holding strings), in the order the fields were
+object arrays only for a column holding strings or objects), in the order the fields were
 first written.
 """
 
@@ -68,19 +90,64 @@ PathOrStream = Union[str, "os.PathLike[str]", IO[bytes]]
 TOPIC_PREFIX = "/uavguide/"
 META_TOPIC = "/uavguide/meta"
 PATH_TOPIC = "/uavguide/path"
+#: layout 1 (logs written before per-run topics) only: every run's status and fixes shared
+#: these two topics; a log of layout 2 has ``run_topic(run, "status")`` / ``"location"``
 STATUS_TOPIC = "/uavguide/status"
 LOCATION_TOPIC = "/uavguide/location"
 MESSAGE_ENCODING = "json"
 SCHEMA_ENCODING = "jsonschema"
-LOG_FORMAT_VERSION = "1"
+LOG_FORMAT_VERSION = "2"
 LOCATION_SCHEMA_NAME = "foxglove.LocationFix"
+#: the per-run channels of Foxglove messages (not rows: the reader skips them)
+STATUS_CHANNEL = "status"
+LOCATION_CHANNEL = "location"
+TRANSFORM_CHANNEL = "transform"
+SCENE_CHANNEL = "scene"
+PATH_GEOJSON_CHANNEL = "path_geojson"
+FOXGLOVE_CHANNELS = frozenset({LOCATION_CHANNEL, TRANSFORM_CHANNEL, SCENE_CHANNEL, PATH_GEOJSON_CHANNEL})
+#: rate of the aircraft transforms that write_flight_log and LiveFlightLog write (Hz of t_s)
+POSE_RATE_HZ = 10.0
 
 STANDARD_CHANNELS: dict[str, tuple[str, ...]] = {
     "state": STATE_FIELDS,
     "command": COMMAND_FIELDS,
     "diagnostics": DIAGNOSTIC_FIELDS,
 }
-_RESERVED_CHANNELS = frozenset({"meta", "path", "status", "location"})
+_RESERVED_CHANNELS = frozenset({"meta", "path", STATUS_CHANNEL}) | FOXGLOVE_CHANNELS
+
+
+def run_topic(run: str, channel: str) -> str:
+    """The topic of ``channel`` (a row channel such as ``state``, or ``status``,
+    ``location``, ``transform``, ``scene``, ``path_geojson``) of ``run``:
+    ``/uavguide/<run>/<channel>``, the run name %-escaped outside ``[A-Za-z0-9_.-]``."""
+    from uavguide.log.foxglove import run_segment
+
+    return TOPIC_PREFIX + run_segment(run) + "/" + channel
+
+
+def start_meta(start_unix_ns: int) -> dict[str, Any]:
+    """The meta entries of a flight's UTC start: ``start_unix_ns`` and ``start_utc``."""
+    import datetime
+
+    ns = _check_start(start_unix_ns)
+    sec, nsec = divmod(ns, 1_000_000_000)
+    day = datetime.datetime.fromtimestamp(sec, tz=datetime.timezone.utc)
+    return {"start_unix_ns": ns, "start_utc": day.strftime("%Y-%m-%dT%H:%M:%S") + f".{nsec:09d}Z"}
+
+
+def _check_start(start_unix_ns: Any) -> int:
+    if isinstance(start_unix_ns, bool) or not isinstance(start_unix_ns, (int, np.integer)) \
+            or not 0 <= int(start_unix_ns) < 2 ** 63:
+        raise LogError(f"start_unix_ns must be an integer number of ns since the UNIX epoch, "
+                       f"got {start_unix_ns!r}")
+    return int(start_unix_ns)
+
+
+def _meta_start_ns(meta: Any) -> int | None:
+    """The flight's UTC start recorded in ``meta`` (None: none)."""
+    if not isinstance(meta, dict) or meta.get("start_unix_ns") is None:
+        return None
+    return _check_start(meta["start_unix_ns"])
 _CHANNEL_NAME_RE = re.compile(r"^[A-Za-z0-9_]+$")
 _MCAP_MAGIC = b"\x89MCAP0\r\n"
 _POS_INF_JSON = "1e999"
@@ -120,15 +187,25 @@ def _encode(v: Any) -> str:
         return json.dumps(str(v))
     if isinstance(v, dict):
         items = []
+        keys = _KEY_TEXT
         for k, x in v.items():
-            if not isinstance(k, str):
-                raise LogError(f"cannot log dict key {k!r}: keys must be strings")
-            items.append(json.dumps(k) + ":" + _encode(x))
+            kt = keys.get(k) if type(k) is str else None
+            if kt is None:
+                if not isinstance(k, str):
+                    raise LogError(f"cannot log dict key {k!r}: keys must be strings")
+                kt = json.dumps(k) + ":"
+                if len(keys) < _KEY_TEXT_MAX:      # field names of MAVLink messages, meta keys
+                    keys[k] = kt
+            items.append(kt + _encode(x))
         return "{" + ",".join(items) + "}"
     if isinstance(v, (list, tuple, np.ndarray)):
         seq = v.tolist() if isinstance(v, np.ndarray) else v
         return "[" + ",".join(_encode(x) for x in seq) + "]"
     raise LogError(f"cannot log a value of type {type(v).__name__}: {v!r}")
+
+
+_KEY_TEXT: dict[str, str] = {}      # dict key -> its JSON text and ':' (bounded cache)
+_KEY_TEXT_MAX = 8192
 
 
 def _schema_bytes(schema: dict[str, Any]) -> bytes:
@@ -162,6 +239,39 @@ def _channel_schema(channel: str, fields: tuple[str, ...] | None) -> dict[str, A
         "properties": props,
         "required": ["run", *fields],
     }
+
+
+_MAVLINK_SCHEMA_NAMES = {"mavlink_in": "uavguide.MavlinkIn", "mavlink_out": "uavguide.MavlinkOut"}
+
+
+def _mavlink_schema(channel: str) -> dict[str, Any]:
+    """JSON schema of the raw MAVLink rows (``fields``: the message's fields, an object)."""
+    return {
+        "title": _MAVLINK_SCHEMA_NAMES[channel],
+        "description": ("One MAVLink message " + ("received" if channel == "mavlink_in" else "sent")
+                        + ": its id, type and fields (an object; a layout-1 log holds its JSON "
+                          "text instead), plus the run name and t_s. " + _UNITS_NOTE),
+        "type": "object",
+        "properties": {"run": {"type": "string", "description": "name of the run"},
+                       "t_s": {"type": "number", "description": "mission time, s"},
+                       "wall_s": {"type": "number", "description": "wall time since the start, s"},
+                       "msg_id": {"type": "integer"}, "type": {"type": "string"},
+                       "fields": {"type": "object", "additionalProperties": True,
+                                  "description": "the message's fields by name: bytes as hex "
+                                                 "text, arrays as lists, NaN as null"}},
+        "required": ["run", "t_s"],
+        "additionalProperties": True,
+    }
+
+
+def _row_schema(channel: str) -> tuple[str, dict[str, Any]]:
+    """(schema name, JSON schema) of a row channel."""
+    fields = STANDARD_CHANNELS.get(channel)
+    if fields is not None:
+        return f"uavguide.{channel.capitalize()}", _channel_schema(channel, fields)
+    if channel in _MAVLINK_SCHEMA_NAMES:
+        return _MAVLINK_SCHEMA_NAMES[channel], _mavlink_schema(channel)
+    return "uavguide.Channel", _channel_schema(channel, None)
 
 
 def _location_schema() -> dict[str, Any]:
@@ -241,10 +351,15 @@ class McapFlightWriter:
     compression); call :meth:`flush` to force it out, e.g. once a second from a
     live loop.  ``compression`` is ``"zstd"`` (default), ``"lz4"`` or ``"none"``.
     Until :meth:`close` the file has no footer and reads as truncated.
+
+    ``start_unix_ns`` is the UTC start of the flight (``time.time_ns()`` when it starts):
+    every message's log time is ``start_unix_ns + round(t_s * 1e9)``, and :meth:`write_meta`
+    records it in meta (``start_unix_ns``, ``start_utc``).  Without it the writer takes the
+    meta's ``start_unix_ns`` (before anything else is written), else 0.
     """
 
     def __init__(self, dest: PathOrStream, *, chunk_size_bytes: int = 256 * 1024,
-                 compression: str = "zstd"):
+                 compression: str = "zstd", start_unix_ns: int | None = None):
         from mcap.writer import CompressionType, Writer
 
         from uavguide import __version__
@@ -279,6 +394,11 @@ class McapFlightWriter:
         self._sequence: dict[int, int] = {}          # channel id -> next sequence number
         self._key_fragments: dict[str, dict[str, str]] = {}  # channel -> field -> ',"f":'
         self._run_prefixes: dict[str, str] = {}      # run -> '{"run":"name"'
+        self._row_cids: dict[tuple[str, str], int] = {}   # (run, channel) -> channel id
+        self._frames: dict[str, str] = {}            # run -> its aircraft frame, as JSON text
+        self._start_given = start_unix_ns is not None
+        self._t0_ns = _check_start(start_unix_ns) if start_unix_ns is not None else 0
+        self._messages = 0
         self._meta_written = False
         self._closed = False
 
@@ -302,19 +422,29 @@ class McapFlightWriter:
             self._sequence[cid] = 0
         return cid
 
-    def _register_row_channel(self, channel: str) -> int:
+    def _register_row_channel(self, run: str, channel: str) -> int:
         if not isinstance(channel, str) or not _CHANNEL_NAME_RE.match(channel):
             raise LogError(f"{self.name}: channel name must be letters, digits or '_', "
                            f"got {channel!r}")
         if channel in _RESERVED_CHANNELS:
             raise LogError(f"{self.name}: channel name {channel!r} is reserved")
-        fields = STANDARD_CHANNELS.get(channel)
-        if fields is None:
-            name, schema = "uavguide.Channel", _channel_schema(channel, None)
-        else:
-            name, schema = f"uavguide.{channel.capitalize()}", _channel_schema(channel, fields)
-        self._key_fragments[channel] = {}
-        return self._channel_id(TOPIC_PREFIX + channel, name, schema)
+        if not isinstance(run, str):
+            raise LogError(f"{self.name}: run name must be a string, got {run!r}")
+        name, schema = _row_schema(channel)
+        self._key_fragments.setdefault(channel, {})
+        cid = self._channel_id(run_topic(run, channel), name, schema)
+        self._row_cids[(run, channel)] = cid
+        return cid
+
+    def _run_cid(self, run: str, channel: str, schema_name: str, schema_fn: Callable[[], dict]) -> int:
+        """The channel id of one of a run's own topics (status, the Foxglove messages)."""
+        cid = self._row_cids.get((run, channel))
+        if cid is None:
+            if not isinstance(run, str):
+                raise LogError(f"{self.name}: run name must be a string, got {run!r}")
+            cid = self._channel_id(run_topic(run, channel), schema_name, schema_fn())
+            self._row_cids[(run, channel)] = cid
+        return cid
 
     def _run_prefix(self, run: str) -> str:
         prefix = self._run_prefixes.get(run)
@@ -326,10 +456,13 @@ class McapFlightWriter:
         return prefix
 
     def _add(self, cid: int, time_ns: int, text: str) -> None:
+        """A message at ``time_ns`` after the start (ns of t_s)."""
         if self._closed:
             raise LogError(f"{self.name}: writer is closed")
         seq = self._sequence[cid]
         self._sequence[cid] = seq + 1
+        self._messages += 1
+        time_ns += self._t0_ns
         self._writer.add_message(channel_id=cid, log_time=time_ns, data=text.encode(),
                                  publish_time=time_ns, sequence=seq)
 
@@ -339,16 +472,39 @@ class McapFlightWriter:
             raise LogError(f"{self.name}: writer is closed")
         seq = self._sequence[cid]
         self._sequence[cid] = seq + 1
+        self._messages += 1
+        time_ns += self._t0_ns
         self._writer.add_message(channel_id=cid, log_time=time_ns, data=data,
                                  publish_time=time_ns, sequence=seq)
 
     # ---- public API
+    @property
+    def start_unix_ns(self) -> int:
+        """The UTC start of the flight (ns since the UNIX epoch; 0: none given)."""
+        return self._t0_ns
+
     def write_meta(self, meta: dict[str, Any], path_spec: dict[str, Any]) -> None:
-        """Log the mission metadata and the path spec (once, ideally first), at time 0."""
+        """Log the mission metadata and the path spec (once, ideally first), at the start.
+
+        A writer given ``start_unix_ns`` adds ``start_unix_ns`` and ``start_utc`` to the
+        logged meta (a meta holding another start is refused); one without takes the
+        meta's own ``start_unix_ns`` if nothing was written before."""
         if self._meta_written:
             raise LogError(f"{self.name}: write_meta called twice")
         if not isinstance(meta, dict) or not isinstance(path_spec, dict):
             raise LogError(f"{self.name}: meta and path_spec must be dicts")
+        recorded = _meta_start_ns(meta)
+        if self._start_given:
+            if recorded is None:
+                meta = {**meta, **start_meta(self._t0_ns)}
+            elif recorded != self._t0_ns:
+                raise LogError(f"{self.name}: meta start_unix_ns {recorded} is not the writer's "
+                               f"start_unix_ns {self._t0_ns}")
+        elif recorded is not None:
+            if self._messages:
+                raise LogError(f"{self.name}: write_meta with a start_unix_ns after other messages")
+            self._t0_ns = recorded
+            self._start_given = True
         cid = self._channel_id(META_TOPIC, "uavguide.Meta", _META_SCHEMA,
                                {"uavguide_log_version": LOG_FORMAT_VERSION})
         self._add(cid, 0, _encode(meta))
@@ -357,15 +513,18 @@ class McapFlightWriter:
         self._meta_written = True
 
     def write_row(self, run: str, channel: str, values: dict[str, Any]) -> None:
-        """Log one row of ``channel`` for ``run`` on topic ``/uavguide/<channel>``.
+        """Log one row of ``channel`` for ``run`` on topic ``/uavguide/<run>/<channel>``.
 
-        ``values`` maps field name -> scalar (float, int, bool or None = NaN) and
-        must include ``t_s`` (s, >= 0), which sets the message time.  The field
-        name ``run`` is reserved.
+        ``values`` maps field name -> value (float, int, bool or None = NaN; a str; or a
+        JSON-able dict/list, such as the ``fields`` of a MAVLink message) and must include
+        ``t_s`` (s, >= 0), which sets the message time.  The field name ``run`` is reserved.
         """
-        cid = self._channel_ids.get(TOPIC_PREFIX + channel) if isinstance(channel, str) else None
+        try:
+            cid = self._row_cids.get((run, channel))
+        except TypeError:                     # an unhashable run or channel
+            cid = None
         if cid is None:
-            cid = self._register_row_channel(channel)
+            cid = self._register_row_channel(run, channel)
         try:
             t_s = values["t_s"]
         except KeyError:
@@ -389,7 +548,7 @@ class McapFlightWriter:
 
     def write_location(self, run: str, t_s: float, lat_deg: float, lon_deg: float,
                        alt_m: float) -> None:
-        """Log a ``foxglove.LocationFix`` (degrees, metres) on ``/uavguide/location``.
+        """Log a ``foxglove.LocationFix`` (degrees, metres MSL) on ``/uavguide/<run>/location``.
 
         ``frame_id`` is the run name; the covariance is unknown (zeros, type 0).
         A fix with a non-finite coordinate is skipped.
@@ -397,11 +556,9 @@ class McapFlightWriter:
         lat, lon, alt = float(lat_deg), float(lon_deg), float(alt_m)
         if not (math.isfinite(lat) and math.isfinite(lon) and math.isfinite(alt)):
             return
-        cid = self._channel_ids.get(LOCATION_TOPIC)
-        if cid is None:
-            cid = self._channel_id(LOCATION_TOPIC, LOCATION_SCHEMA_NAME, _location_schema())
+        cid = self._run_cid(run, LOCATION_CHANNEL, LOCATION_SCHEMA_NAME, _location_schema)
         ns = _time_ns(t_s)
-        sec, nsec = divmod(ns, 1_000_000_000)
+        sec, nsec = divmod(ns + self._t0_ns, 1_000_000_000)
         text = ('{"timestamp":{"sec":%d,"nsec":%d},"frame_id":%s,"latitude":%s,'
                 '"longitude":%s,"altitude":%s,"position_covariance":%s,'
                 '"position_covariance_type":0}'
@@ -410,13 +567,75 @@ class McapFlightWriter:
         self._add(cid, ns, text)
 
     def write_status(self, run: str, status: str, t_s: float) -> None:
-        """Log how ``run`` ended (or its state), at time ``t_s`` (s)."""
-        cid = self._channel_ids.get(STATUS_TOPIC)
-        if cid is None:
-            cid = self._channel_id(STATUS_TOPIC, "uavguide.Status", _STATUS_SCHEMA)
+        """Log how ``run`` ended (or its state), at time ``t_s`` (s), on ``/uavguide/<run>/status``."""
+        cid = self._run_cid(run, STATUS_CHANNEL, "uavguide.Status", lambda: _STATUS_SCHEMA)
         text = (self._run_prefix(run) + ',"t_s":' + _encode(float(t_s)) + ',"status":'
                 + json.dumps(str(status)) + "}")
         self._add(cid, _time_ns(t_s), text)
+
+    def write_path_geometry(self, run: str, path_points_ned, home_lat_lon_alt,
+                            t_s: float = 0.0) -> None:
+        """Log the planned path of ``run`` once: a ``foxglove.GeoJSON`` LineString per polyline
+        on ``/uavguide/<run>/path_geojson`` (placed about ``home_lat_lon_alt`` = (lat_deg,
+        lon_deg, alt_msl_m), WGS-84) and the scene entity ``path`` (line strips in the ENU
+        ``map`` frame) on ``/uavguide/<run>/scene``, at time ``t_s`` (s).
+
+        ``path_points_ned`` is one (N, 3) array of north/east/down points (m) or a list of
+        them (:func:`uavguide.log.foxglove.path_polylines_ned` samples a mission's path);
+        non-finite points are dropped and the whole is thinned to
+        :data:`uavguide.log.foxglove.PATH_MAX_POINTS`.  Nothing is logged without two
+        finite points."""
+        from uavguide.log import foxglove as fx
+
+        pts = path_points_ned
+        if isinstance(pts, np.ndarray) and pts.ndim == 2:
+            pts = [pts]
+        try:
+            polylines = fx.thin_polylines(list(pts))
+            home = None if home_lat_lon_alt is None else tuple(float(v) for v in home_lat_lon_alt)
+        except (TypeError, ValueError) as exc:
+            raise LogError(f"{self.name}: write_path_geometry: {exc}") from None
+        if home is not None and (len(home) != 3 or not all(math.isfinite(v) for v in home)):
+            raise LogError(f"{self.name}: home_lat_lon_alt must be 3 finite numbers, got {home_lat_lon_alt!r}")
+        if not polylines:
+            return
+        ns = _time_ns(t_s)
+        if home is not None:          # no home point (a shape, not a place): the scene only
+            cid = self._run_cid(run, PATH_GEOJSON_CHANNEL, fx.GEOJSON_SCHEMA_NAME, fx.geojson_schema)
+            self._add(cid, ns, fx.geojson_text(polylines, home, f"planned path ({run})"))
+        cid = self._run_cid(run, SCENE_CHANNEL, fx.SCENE_UPDATE_SCHEMA_NAME, fx.scene_update_schema)
+        self._add(cid, ns, fx.scene_path_text(ns + self._t0_ns, polylines))
+
+    def write_pose(self, run: str, t_s: float, north_m: float, east_m: float, down_m: float,
+                   roll_rad: float, pitch_rad: float, yaw_rad: float) -> None:
+        """Log the aircraft's pose at ``t_s`` (s) as a ``foxglove.FrameTransform`` from the
+        ENU ``map`` frame to the FLU frame ``<run>/aircraft`` on ``/uavguide/<run>/transform``
+        (NED position in m and Z-Y-X Euler angles in rad, as in the state; converted as
+        :mod:`uavguide.log.foxglove` says).  The run's first pose also logs the aircraft
+        model (scene entity ``aircraft``).  A pose with a non-finite value is skipped."""
+        from uavguide.log import foxglove as fx
+
+        frame = self._frames.get(run)
+        if frame is None:
+            if not isinstance(run, str):
+                raise LogError(f"{self.name}: run name must be a string, got {run!r}")
+            frame = json.dumps(fx.aircraft_frame(run))
+        ns = _time_ns(t_s)
+        try:
+            text = fx.frame_transform_text(ns + self._t0_ns, frame, float(north_m), float(east_m),
+                                           float(down_m), float(roll_rad), float(pitch_rad),
+                                           float(yaw_rad))
+        except (TypeError, ValueError) as exc:
+            raise LogError(f"{self.name}: write_pose: {exc}") from None
+        if text is None:
+            return
+        if run not in self._frames:
+            cid = self._run_cid(run, SCENE_CHANNEL, fx.SCENE_UPDATE_SCHEMA_NAME, fx.scene_update_schema)
+            self._add(cid, ns, fx.scene_aircraft_text(ns + self._t0_ns, run))
+            self._frames[run] = frame
+        cid = self._run_cid(run, TRANSFORM_CHANNEL, fx.FRAME_TRANSFORM_SCHEMA_NAME,
+                            fx.frame_transform_schema)
+        self._add(cid, ns, text)
 
     def flush(self) -> None:
         """Write the chunk in progress to ``dest`` now (no fsync)."""
@@ -445,12 +664,13 @@ class McapFlightWriter:
 # --------------------------------------------------------------------------- whole logs
 
 class GuardedWriter:
-    """A :class:`McapFlightWriter` that never stops the caller: the first OSError (disk full,
+    """A :class:`McapFlightWriter` (or a :class:`uavguide.log.tlog.TlogWriter`: ``write``,
+    ``write_us``) that never stops the caller: the first OSError (disk full,
     permission, a vanished disk) or LogError while writing is reported once through
     ``on_failure(reason)``, and from then on every write is dropped.  For a live loop, where
     guidance matters more than the log; ``failed`` holds the reason (None while healthy)."""
 
-    def __init__(self, writer: McapFlightWriter, on_failure: Callable[[str], None] | None = None):
+    def __init__(self, writer, on_failure: Callable[[str], None] | None = None):
         self.writer = writer
         self.name = writer.name
         self.on_failure = on_failure
@@ -478,6 +698,19 @@ class GuardedWriter:
     def write_status(self, *a, **k) -> None:
         self._guard("write_status", *a, **k)
 
+    def write_path_geometry(self, *a, **k) -> None:
+        self._guard("write_path_geometry", *a, **k)
+
+    def write_pose(self, *a, **k) -> None:
+        self._guard("write_pose", *a, **k)
+
+    def write(self, *a, **k) -> None:
+        """:meth:`uavguide.log.tlog.TlogWriter.write` (packet, unix_time_s), guarded."""
+        self._guard("write", *a, **k)
+
+    def write_us(self, *a, **k) -> None:
+        self._guard("write_us", *a, **k)
+
     def flush(self) -> None:
         self._guard("flush")
 
@@ -501,13 +734,58 @@ def _row_keys(t_list: list, ci: int):
 def write_flight_log(flight: FlightLog, dest: PathOrStream, **writer_options: Any) -> None:
     """Write a whole in-memory :class:`FlightLog` to ``dest`` (path or binary stream).
 
-    Writes meta and path, then per run every channel's rows (merged by ``t_s``,
-    each channel's own row order kept), a LocationFix per ``state`` row
-    (NED around ``meta["home"] = {"lat_deg", "lon_deg", "alt_msl_m"}``; none if
-    there is no home point) and finally the run's status at its last time.
+    Writes meta and path, then per run its planned path (GeoJSON and scene entity, at its
+    first state: ``meta["geometry_ned_m"][run]`` for a 3-D law, else the path spec's curve),
+    every channel's rows (merged by ``t_s``, each channel's own row order kept), a
+    LocationFix per ``state`` row (NED around ``meta["home"] = {"lat_deg", "lon_deg",
+    "alt_msl_m"}``; none if there is no home point), a transform every 1/:data:`POSE_RATE_HZ`
+    s of state rows (the aircraft entity with the first) and finally the run's status at its
+    last time.  Times count from ``meta["start_unix_ns"]`` (0 without).
     ``writer_options`` go to :class:`McapFlightWriter`.
     """
     _write_flight_log(flight, dest, None, **writer_options)
+
+
+def _home_tuple(meta: Any) -> tuple[float, float, float] | None:
+    home = meta.get("home") if isinstance(meta, dict) else None
+    if home is None:
+        return None
+    return float(home["lat_deg"]), float(home["lon_deg"]), float(home["alt_msl_m"])
+
+
+def _half_span_m(meta: Any) -> float:
+    """Half side of the square an unbounded 2-D curve is traced in: as far as the flight
+    could go (15 m/s for its duration), 300 m .. 5 km."""
+    from uavguide.log.foxglove import UNBOUNDED_HALF_SPAN_M
+
+    d = meta.get("duration_s") if isinstance(meta, dict) else None
+    if isinstance(d, (int, float)) and not isinstance(d, bool) and math.isfinite(d) and d > 0:
+        return min(5000.0, max(300.0, 15.0 * float(d)))
+    return UNBOUNDED_HALF_SPAN_M
+
+
+def _run_path(meta: Any, path_spec: Any, run: str, geometry: list | None,
+              first_ne: tuple[float, float]) -> list[np.ndarray]:
+    """The run's planned path to draw (NED polylines); [] when it cannot be drawn (the log
+    goes on without the drawing)."""
+    from uavguide.errors import UavguideError
+    from uavguide.log.foxglove import path_polylines_ned
+
+    if geometry is None and isinstance(meta, dict) and isinstance(meta.get("geometry_ned_m"), dict):
+        by_run = meta["geometry_ned_m"]
+        geometry = by_run.get(run) or next(iter(by_run.values()), None)
+    try:
+        return path_polylines_ned(path_spec, geometry, center_ne_m=first_ne, half_span_m=_half_span_m(meta))
+    except (UavguideError, ValueError, TypeError, KeyError, ArithmeticError):
+        return []
+
+
+def _pose_bin(t_s: float) -> int:
+    """Transforms are logged on the first state row of each 1/POSE_RATE_HZ s of t_s."""
+    return math.floor(t_s * POSE_RATE_HZ + 1e-6)
+
+
+_POSE_FIELDS = ("north_m", "east_m", "down_m", "roll_rad", "pitch_rad", "yaw_rad")
 
 
 def _write_flight_log(flight: FlightLog, dest: PathOrStream, live: "LiveFlightLog | None",
@@ -517,6 +795,7 @@ def _write_flight_log(flight: FlightLog, dest: PathOrStream, live: "LiveFlightLo
     from uavguide.geometry.geodesy import ned_to_geodetic
 
     home = flight.meta.get("home")
+    home3 = _home_tuple(flight.meta)
     with McapFlightWriter(dest, **writer_options) as w:
         w.write_meta(flight.meta, flight.path)
         for run in flight.runs:
@@ -553,21 +832,35 @@ def _write_flight_log(flight: FlightLog, dest: PathOrStream, live: "LiveFlightLo
                 geo = (np.atleast_1d(lat).tolist(), np.atleast_1d(lon).tolist(),
                        np.atleast_1d(alt).tolist())
             state_ci = names.index("state") if "state" in names else -1
+            pose = None
+            if state_ci >= 0 and all(f in run.channels["state"] for f in _POSE_FIELDS):
+                st = run.channels["state"]
+                pose = [np.asarray(st[f], float).tolist() for f in _POSE_FIELDS]
+                if pose[0]:               # the path, drawn from the run's first state
+                    t_first = float(np.asarray(st["t_s"], float)[0])
+                    polylines = _run_path(flight.meta, flight.path, run.name, None, (pose[0][0], pose[1][0]))
+                    if polylines and math.isfinite(t_first) and t_first >= 0.0:
+                        w.write_path_geometry(run.name, polylines, home3, t_first)
+            pose_bin = -1
             t_last = 0.0
             if texts is not None:
                 by_ci = [texts[ch][1] for ch in names]
-                cids: list[int | None] = [w._channel_ids.get(TOPIC_PREFIX + ch) for ch in names]
+                cids: list[int | None] = [w._row_cids.get((run.name, ch)) for ch in names]
             for t, ci, i in heapq.merge(*streams):
                 if texts is not None:
                     cid = cids[ci]
                     if cid is None:          # registered in the same order as write_row does
-                        cid = cids[ci] = w._register_row_channel(names[ci])
+                        cid = cids[ci] = w._register_row_channel(run.name, names[ci])
                     w._add_bytes(cid, _time_ns(t), by_ci[ci][i])
                 else:
                     keys, lists = rows_by_channel[ci]
                     w.write_row(run.name, names[ci], {k: col[i] for k, col in zip(keys, lists)})
-                if ci == state_ci and geo is not None:
-                    w.write_location(run.name, t, geo[0][i], geo[1][i], geo[2][i])
+                if ci == state_ci:
+                    if geo is not None:
+                        w.write_location(run.name, t, geo[0][i], geo[1][i], geo[2][i])
+                    if pose is not None and _pose_bin(t) > pose_bin:
+                        pose_bin = _pose_bin(t)
+                        w.write_pose(run.name, t, *(col[i] for col in pose))
                 if t > t_last:
                     t_last = t
             w.write_status(run.name, run.status, t_last)
@@ -667,15 +960,17 @@ class LiveFlightLog:
     ``recover=True`` up to its last complete chunk.
 
     A sink for :func:`uavguide.sim.runner.fly_mission` (``log_sink=``): ``begin(meta,
-    path_spec)`` once, then per run ``begin_run(run, channels)`` (channel name -> field
-    names, each with ``t_s``), ``add_step(rows)`` per guidance step (one row tuple per
+    path_spec)`` once, then per run ``begin_run(run, channels, geometry_ned_m)`` (channel
+    name -> field names, each with ``t_s``; the 3-D law's path polylines, or None),
+    ``add_step(rows)`` per guidance step (one row tuple per
     channel, in that order) and ``end_run(status, t_s)``; :meth:`close` at the end.  Every
     ``flush_interval_s`` of wall-clock time (default 0.5 s; sooner when the simulation makes
     steps faster than they are encoded) the steps so far are written as one CRC-checked MCAP
     chunk (lz4, or zstd level 1 without lz4) and the file is flushed to the OS; with
     ``fsync`` (default) a helper thread then fsyncs it, so the flight does not wait for the
     disk.  Messages are those of :func:`write_flight_log` (meta and path, each channel's rows,
-    a LocationFix per ``state`` row, the run's status), in step order.
+    a LocationFix per ``state`` row, the aircraft's transforms and scene, the drawn path, the
+    run's status), in step order; times count from ``meta["start_unix_ns"]`` (0 without).
 
     The file is created on the first step (nothing flown: no file).  It never gets a footer:
     it is a cut log by design, which the finished flight replaces with the complete one
@@ -710,6 +1005,13 @@ class LiveFlightLog:
         self._state_index = -1
         self._home: tuple[float, float, float] | None = None
         self._location: _LiveChannel | None = None
+        self._t0_ns = 0                        # the flight's UTC start (meta start_unix_ns)
+        self._meta_obj: Any = None
+        self._path_spec: Any = None
+        self._geometry: list | None = None     # the run's 3-D path polylines, if any
+        self._path_done = True                 # the run's path drawn (or not drawable)
+        self._pose_bin = -1                    # the last transform's 1/POSE_RATE_HZ bin
+        self._aircraft_done = False            # the run's aircraft entity written
         self._extra_chunks: list[bytes] = []   # encoded messages not belonging to a step
         self._next_flush = 0.0
         self._max_pending = 1024               # steps per batch, then measured
@@ -749,6 +1051,8 @@ class LiveFlightLog:
         return cid
 
     def _message(self, cid: int, time_ns: int, data: bytes) -> bytes:
+        """A message record at ``time_ns`` after the start (ns of t_s)."""
+        time_ns += self._t0_ns
         if time_ns < self._t_lo:
             self._t_lo = time_ns
         if time_ns > self._t_hi:
@@ -771,12 +1075,17 @@ class LiveFlightLog:
     def begin(self, meta: dict[str, Any], path_spec: dict[str, Any]) -> None:
         """The mission's meta and path spec: the log's first messages."""
         self._meta = (_encode(meta), _encode(path_spec))    # as they are now
-        home = meta.get("home") if isinstance(meta, dict) else None
-        if home is not None:
-            self._home = (float(home["lat_deg"]), float(home["lon_deg"]), float(home["alt_msl_m"]))
+        self._meta_obj, self._path_spec = meta, path_spec
+        self._home = _home_tuple(meta)
+        try:
+            self._t0_ns = _meta_start_ns(meta) or 0
+        except LogError as exc:        # the log never stops the flight
+            self._fail("begin", exc)
 
-    def begin_run(self, run: str, channels: dict[str, tuple[str, ...]]) -> None:
-        """A run starts; ``channels`` are the row layouts of :meth:`add_step`, in order."""
+    def begin_run(self, run: str, channels: dict[str, tuple[str, ...]],
+                  geometry_ned_m: list | None = None) -> None:
+        """A run starts; ``channels`` are the row layouts of :meth:`add_step`, in order;
+        ``geometry_ned_m`` the polylines of a 3-D law's path (None: the 2-D path spec's curve)."""
         if self.failed is not None:
             return
         try:
@@ -784,14 +1093,17 @@ class LiveFlightLog:
             self._run = run
             self._channels = []
             for ch, fields in channels.items():
-                std = STANDARD_CHANNELS.get(ch)
                 if not _CHANNEL_NAME_RE.match(ch) or ch in _RESERVED_CHANNELS:
                     raise LogError(f"bad channel name {ch!r}")
-                name = "uavguide.Channel" if std is None else f"uavguide.{ch.capitalize()}"
-                cid = self._channel_id(TOPIC_PREFIX + ch, name, _channel_schema(ch, std))
+                name, schema = _row_schema(ch)
+                cid = self._channel_id(run_topic(run, ch), name, schema)
                 self._channels.append(_LiveChannel(cid, run, ch, tuple(fields)))
             self._runs[run] = self._channels
             self._state_index = list(channels).index("state") if "state" in channels else -1
+            self._geometry = geometry_ned_m
+            self._path_done = self._state_index < 0
+            self._pose_bin = -1
+            self._aircraft_done = False
         except Exception as exc:       # the log never stops the flight
             self._fail("begin_run", exc)
 
@@ -809,7 +1121,7 @@ class LiveFlightLog:
             return
         try:
             self._encode_pending()
-            cid = self._channel_id(STATUS_TOPIC, "uavguide.Status", _STATUS_SCHEMA)
+            cid = self._channel_id(run_topic(self._run, STATUS_CHANNEL), "uavguide.Status", _STATUS_SCHEMA)
             text = ('{"run":' + json.dumps(self._run) + ',"t_s":' + _encode(float(t_s))
                     + ',"status":' + json.dumps(str(status)) + "}")
             self._extra_chunks.append(self._message(cid, _time_ns(t_s), text.encode()))
@@ -890,7 +1202,8 @@ class LiveFlightLog:
             self._extra_chunks[:0] = first
 
     def _encode_pending(self) -> None:
-        """Steps -> encoded messages (in ``_extra_chunks``), state rows with their fix."""
+        """Steps -> encoded messages (in ``_extra_chunks``), state rows with their fix and
+        (every 1/POSE_RATE_HZ s) their transform; the run's path with its first state."""
         steps, self._pending = self._pending, []
         if not steps:
             return
@@ -900,19 +1213,36 @@ class LiveFlightLog:
         chans = self._channels
         si = self._state_index
         geo = None
-        if si >= 0 and self._home is not None:
+        pose_idx = None
+        if si >= 0:
+            fi = chans[si].fields
+            if all(f in fi for f in _POSE_FIELDS):
+                pose_idx = tuple(fi.index(f) for f in _POSE_FIELDS)
+        if pose_idx is not None and not self._path_done:
+            self._path_done = True
+            self._encode_path(steps[0][si], chans[si].t_index, pose_idx)
+        if si >= 0 and self._home is not None and pose_idx is not None:
             from uavguide.geometry.geodesy import ned_to_geodetic
 
-            st = chans[si]
-            fi = st.fields
-            i_n, i_e, i_d = fi.index("north_m"), fi.index("east_m"), fi.index("down_m")
+            i_n, i_e, i_d = pose_idx[:3]
             lat, lon, alt = ned_to_geodetic([s[si][i_n] for s in steps], [s[si][i_e] for s in steps],
                                             [s[si][i_d] for s in steps], *self._home)
             geo = (np.atleast_1d(lat).tolist(), np.atleast_1d(lon).tolist(),
                    np.atleast_1d(alt).tolist())
-            loc_cid = self._channel_id(LOCATION_TOPIC, LOCATION_SCHEMA_NAME, _location_schema())
+            loc_cid = self._channel_id(run_topic(self._run, LOCATION_CHANNEL), LOCATION_SCHEMA_NAME,
+                                       _location_schema())
             frame = json.dumps(str(self._run))
             isfinite = math.isfinite
+        if pose_idx is not None:
+            from uavguide.log import foxglove as fx
+
+            tf_cid = self._channel_id(run_topic(self._run, TRANSFORM_CHANNEL), fx.FRAME_TRANSFORM_SCHEMA_NAME,
+                                      fx.frame_transform_schema())
+            tf_frame = json.dumps(fx.aircraft_frame(self._run))
+            tf_text = fx.frame_transform_text
+            pose_bin = self._pose_bin
+            p_n, p_e, p_d, p_r, p_p, p_y = pose_idx
+            floor, rate = math.floor, POSE_RATE_HZ
         keep = self._kept_bytes < self.keep_texts_bytes and all(c.texts is not None for c in chans)
         if not keep:
             self._drop_texts()
@@ -921,6 +1251,7 @@ class LiveFlightLog:
         pack = _MESSAGE_HEAD.pack
         seqs = self._sequence
         fixed = _MESSAGE_FIXED_LEN
+        t0 = self._t0_ns
         lo, hi = self._t_lo, self._t_hi
         append = out.append
         layout = [(ci, ch, ch.cid, ch.t_index, ch.encode, ch.texts if keep else None)
@@ -928,9 +1259,10 @@ class LiveFlightLog:
         for k, rows in enumerate(steps):
             for (ci, ch, cid, ti, encode, texts), row in zip(layout, rows):
                 ns = round(row[ti] * 1e9)
+                if ns < 0:
+                    raise LogError(f"t_s must be >= 0, got {row[ti]!r}")
+                ns += t0
                 if ns < lo:
-                    if ns < 0:
-                        raise LogError(f"t_s must be >= 0, got {row[ti]!r}")
                     lo = ns
                 if ns > hi:
                     hi = ns
@@ -941,16 +1273,58 @@ class LiveFlightLog:
                 seq = seqs[cid]
                 seqs[cid] = seq + 1
                 append(pack(0x05, fixed + len(data), cid, seq, ns, ns) + data)
-                if ci == si and geo is not None:
-                    la, lg, al = geo[0][k], geo[1][k], geo[2][k]
-                    if isfinite(la) and isfinite(lg) and isfinite(al):
-                        sec, nsec = divmod(ns, 1_000_000_000)
-                        data = (_LOCATION_TEMPLATE % (sec, nsec, frame, la, lg, al)).encode()
-                        seq = seqs[loc_cid]
-                        seqs[loc_cid] = seq + 1
-                        append(pack(0x05, fixed + len(data), loc_cid, seq, ns, ns) + data)
+                if ci == si:
+                    if geo is not None:
+                        la, lg, al = geo[0][k], geo[1][k], geo[2][k]
+                        if isfinite(la) and isfinite(lg) and isfinite(al):
+                            sec, nsec = divmod(ns, 1_000_000_000)
+                            data = (_LOCATION_TEMPLATE % (sec, nsec, frame, la, lg, al)).encode()
+                            seq = seqs[loc_cid]
+                            seqs[loc_cid] = seq + 1
+                            append(pack(0x05, fixed + len(data), loc_cid, seq, ns, ns) + data)
+                    if pose_idx is not None and floor(row[ti] * rate + 1e-6) > pose_bin:
+                        pose_bin = floor(row[ti] * rate + 1e-6)
+                        text = tf_text(ns, tf_frame, float(row[p_n]), float(row[p_e]), float(row[p_d]),
+                                       float(row[p_r]), float(row[p_p]), float(row[p_y]))
+                        if text is not None:
+                            if not self._aircraft_done:
+                                self._aircraft_done = True
+                                data = fx.scene_aircraft_text(ns, self._run).encode()
+                                sc_cid = self._channel_id(run_topic(self._run, SCENE_CHANNEL),
+                                                          fx.SCENE_UPDATE_SCHEMA_NAME, fx.scene_update_schema())
+                                seq = seqs[sc_cid]
+                                seqs[sc_cid] = seq + 1
+                                append(pack(0x05, fixed + len(data), sc_cid, seq, ns, ns) + data)
+                            data = text.encode()
+                            seq = seqs[tf_cid]
+                            seqs[tf_cid] = seq + 1
+                            append(pack(0x05, fixed + len(data), tf_cid, seq, ns, ns) + data)
+        if pose_idx is not None:
+            self._pose_bin = pose_bin
         self._t_lo, self._t_hi = lo, hi
         self._kept_bytes += kept
+
+    def _encode_path(self, state_row, t_index: int, pose_idx: tuple[int, ...]) -> None:
+        """The run's path (GeoJSON and scene entity), drawn from its first state."""
+        from uavguide.log import foxglove as fx
+
+        t_s = float(state_row[t_index])
+        if not (math.isfinite(t_s) and t_s >= 0.0):
+            return
+        polylines = _run_path(self._meta_obj, self._path_spec, self._run, self._geometry,
+                              (float(state_row[pose_idx[0]]), float(state_row[pose_idx[1]])))
+        if not polylines:
+            return
+        ns = _time_ns(t_s)
+        if self._home is not None:
+            cid = self._channel_id(run_topic(self._run, PATH_GEOJSON_CHANNEL), fx.GEOJSON_SCHEMA_NAME,
+                                   fx.geojson_schema())
+            text = fx.geojson_text(polylines, self._home, f"planned path ({self._run})")
+            self._extra_chunks.append(self._message(cid, ns, text.encode()))
+        cid = self._channel_id(run_topic(self._run, SCENE_CHANNEL), fx.SCENE_UPDATE_SCHEMA_NAME,
+                               fx.scene_update_schema())
+        text = fx.scene_path_text(ns + self._t0_ns, polylines)
+        self._extra_chunks.append(self._message(cid, ns, text.encode()))
 
     def _flush(self) -> None:
         from mcap.data_stream import RecordBuilder
@@ -1097,7 +1471,10 @@ def _column(values: list, field: str, channel: str, name: str) -> np.ndarray:
     try:
         return np.array([math.nan if v is None else v for v in values], dtype=np.float64)
     except (TypeError, ValueError):
-        return np.array(values, dtype=object)
+        out = np.empty(len(values), dtype=object)      # strings, dicts (MAVLink fields), lists
+        for i, v in enumerate(values):
+            out[i] = v
+        return out
 
 
 #: status of a run whose log was cut before its status record (recovered logs only)
@@ -1184,6 +1561,7 @@ def read_flight_log(src: PathOrStream, *, recover: bool = False) -> FlightLog:
         rows: dict[str, dict[str, list[dict[str, Any]]]] = {}   # run -> channel -> rows
         status: dict[str, str] = {}
         prefix_len = len(TOPIC_PREFIX)
+        channel_of: dict[str, str] = {}       # topic -> channel (the last part of the topic)
         try:
             for topic, encoding, data, log_time in messages:
                 if not topic.startswith(TOPIC_PREFIX):
@@ -1191,13 +1569,17 @@ def read_flight_log(src: PathOrStream, *, recover: bool = False) -> FlightLog:
                 if encoding != MESSAGE_ENCODING:
                     raise LogError(f"{name}: topic {topic} has message encoding "
                                    f"{encoding!r}, expected 'json'")
+                # layout 2: /uavguide/<run>/<channel>; layout 1: /uavguide/<channel>
+                channel = channel_of.get(topic)
+                if channel is None:
+                    channel = channel_of[topic] = topic[prefix_len:].rsplit("/", 1)[-1]
+                if channel in FOXGLOVE_CHANNELS and topic not in (META_TOPIC, PATH_TOPIC):
+                    continue                 # the Foxglove messages: not rows
                 try:
                     payload = json.loads(data)
                 except ValueError as exc:
                     raise LogError(f"{name}: message on {topic} at log time "
                                    f"{log_time} ns is not valid JSON: {exc}") from None
-                if topic == LOCATION_TOPIC:
-                    continue
                 if topic == META_TOPIC:
                     meta = payload
                     continue
@@ -1208,10 +1590,10 @@ def read_flight_log(src: PathOrStream, *, recover: bool = False) -> FlightLog:
                     raise LogError(f"{name}: message on {topic} has no 'run' name")
                 run = payload.pop("run")
                 by_channel = rows.setdefault(run, {})
-                if topic == STATUS_TOPIC:
+                if channel == STATUS_CHANNEL:
                     status[run] = str(payload.get("status", ""))
                     continue
-                by_channel.setdefault(topic[prefix_len:], []).append(payload)
+                by_channel.setdefault(channel, []).append(payload)
         except LogError:
             raise
         except Exception as exc:
@@ -1258,6 +1640,8 @@ def read_flight_log(src: PathOrStream, *, recover: bool = False) -> FlightLog:
 
 __all__ = [
     "McapFlightWriter", "GuardedWriter", "LiveFlightLog", "write_flight_log", "replace_flight_log",
-    "read_flight_log", "Recovery", "STATUS_LOG_CUT",
-    "META_TOPIC", "PATH_TOPIC", "STATUS_TOPIC", "LOCATION_TOPIC", "TOPIC_PREFIX",
+    "read_flight_log", "Recovery", "STATUS_LOG_CUT", "run_topic", "start_meta",
+    "META_TOPIC", "PATH_TOPIC", "STATUS_TOPIC", "LOCATION_TOPIC", "TOPIC_PREFIX", "POSE_RATE_HZ",
+    "STATUS_CHANNEL", "LOCATION_CHANNEL", "TRANSFORM_CHANNEL", "SCENE_CHANNEL", "PATH_GEOJSON_CHANNEL",
+    "FOXGLOVE_CHANNELS",
 ]

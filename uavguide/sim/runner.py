@@ -81,7 +81,8 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
     """Fly one initial state in the mission's wind; returns the record and its cost.
 
     ``log_sink`` (optional, e.g. :class:`uavguide.log.mcap_log.LiveFlightLog`) receives the
-    flight as it is flown: ``begin_run(run_name, {channel: fields})``, ``add_step(rows)`` per
+    flight as it is flown: ``begin_run(run_name, {channel: fields}, geometry_ned_m=...)`` (the
+    3-D law's path polylines, drawn in the log; None for a 2-D law), ``add_step(rows)`` per
     recorded step (one tuple per channel, in that order) and ``end_run(status, t_s)``.  It
     gets the same immutable row tuples the record keeps; the record does not depend on it."""
     aircraft = build_model(mission, initial, model, seed=(seed * 1009 + run_index) % 2147483647)
@@ -113,7 +114,8 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
         for src in sources:
             for name, fields_ in src.extra_channels.items():
                 layout[name] = ("t_s",) + tuple(fields_)
-        log_sink.begin_run(run_name, layout)
+        # the path the law flies (3-D laws; None: the 2-D spec's curve), drawn in the log
+        log_sink.begin_run(run_name, layout, geometry_ned_m=law_geometry_ned(law))
         add_step = log_sink.add_step
 
     def record(st, cmd, out, step_us):
@@ -218,6 +220,7 @@ def fly_mission(mission, opts: SimOptions = SimOptions(), progress_factory=None,
         mission = mission.model_copy(update={"wind": mission.wind.model_copy(update={"turbulence": turb})})
     steady_after = mission.steady_after_for(duration)
     from uavguide import __version__
+    from uavguide.log.mcap_log import start_meta
 
     meta = {
         "mission": mission.name, "law": mission.guidance.law, "model": model,
@@ -232,6 +235,8 @@ def fly_mission(mission, opts: SimOptions = SimOptions(), progress_factory=None,
         "mission_spec": mission.to_dict(),
         # load-time warnings (summary.json adds those the flight earns)
         "warnings": [w._asdict() for w in mission_warnings(mission)],
+        # the log's time base: the wall-clock UTC the flight started at (start_unix_ns, start_utc)
+        **start_meta(time.time_ns()),
     }
     flight = FlightLog(meta=meta, path=mission.path_spec())
     result = FlightResult(flight)
