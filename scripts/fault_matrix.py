@@ -5,7 +5,7 @@ Usage: python scripts/fault_matrix.py [--mission seed000_sinusoid] [--model jsbs
        [--speedup 4] [--duration S] [--only SUBSTRING] [--out DIR]
 
 Each row is one ``uavguide fly`` flight against the built-in SITL vehicle with the row's
-``--sitl-fault`` specs (``uavguide/link/faults.py``).  Faults start at ``--fault-at`` seconds
+``--sitl-fault`` specs (``uavguide/sitl/faults.py``).  Faults start at ``--fault-at`` seconds
 of vehicle time (default 170 s: inside the steady window of a 300 s flight, so the steady
 cross-track error shows what they cost).  Latencies are given in *vehicle* time: at
 ``--speedup N`` the SITL holds a datagram 1/N of the wall time, so a "100 ms" row is 100 ms
@@ -40,7 +40,7 @@ LOSS_LATENCY_GOAL = 1.5     # steady RMS of "20 % loss + 100 ms latency" over th
 
 def main() -> int:
     from uavguide.flight import fly
-    from uavguide.link.fault_check import KEY, bad_commands, matrix_rows, named_reasons, \
+    from uavguide.sitl.fault_check import KEY, bad_commands, matrix_rows, named_reasons, \
         truth_steady_cross_track_rms
     from uavguide.mission.loader import load_mission
 

@@ -329,7 +329,7 @@ def test_broken_law_is_not_sent(mission, fake):
 
 @pytest.fixture
 def sitl(mission):
-    from uavguide.link.sitl import SitlVehicle
+    from uavguide.sitl.server import SitlVehicle
 
     made = []
 

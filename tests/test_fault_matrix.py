@@ -14,7 +14,7 @@ from __future__ import annotations
 import pytest
 
 from uavguide.flight import fly
-from uavguide.link.fault_check import KEY, bad_commands, matrix_rows, named_reasons
+from uavguide.sitl.fault_check import KEY, bad_commands, matrix_rows, named_reasons
 from uavguide.log.mcap_log import read_flight_log
 from uavguide.mission.loader import load_mission
 

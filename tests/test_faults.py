@@ -22,9 +22,9 @@ from uavguide.cli.main import main as cli_main
 from uavguide.errors import UavguideError
 from uavguide.link import protocol as P
 from uavguide.link.connection import open_connection, signature_check
-from uavguide.link.faults import (KINDS, Fault, FaultShim, FaultSpecError, message_id, parse_fault,
+from uavguide.sitl.faults import (KINDS, Fault, FaultShim, FaultSpecError, message_id, parse_fault,
                                   parse_faults)
-from uavguide.link.sitl import SitlVehicle, run_sitl
+from uavguide.sitl.server import SitlVehicle, run_sitl
 from uavguide.mission.loader import load_mission_text
 
 CALM = ("name: calm\nmodel: reduced\n"
@@ -484,9 +484,9 @@ def test_gps_glitch_jumps_the_position_not_the_velocity(calm):
     inside = [(lp, gp) for lp, gp in both if 8000 <= lp.time_boot_ms < 12000]
     assert len(inside) >= 38                # 4 s at 10 Hz: measured 40
     for lp, gp in inside:
-        lat, lon, alt = v._geodetic(lp.x, lp.y, lp.z)
+        lat, lon, alt = v.vehicle.geodetic(lp.x, lp.y, lp.z)
         assert abs(gp.lat - lat) <= 2 and abs(gp.lon - lon) <= 2 and abs(gp.relative_alt + lp.z * 1000) <= 2
-    _, lon_true, _ = v._geodetic(inside[0][0].x, inside[0][0].y - 100.0, inside[0][0].z)
+    _, lon_true, _ = v.vehicle.geodetic(inside[0][0].x, inside[0][0].y - 100.0, inside[0][0].z)
     assert abs(inside[0][1].lon - lon_true) > 5000                   # 100 m east is ~ 1e-3 deg
     assert counts["gps_glitch@8+4"] >= 2 * len(inside)               # each altered position message
 

@@ -178,7 +178,7 @@ def test_the_daemon_flies_on_when_its_log_disk_fills(tmp_path, monkeypatch):
     import threading
 
     from uavguide.link import companion as D
-    from uavguide.link.sitl import SitlVehicle
+    from uavguide.sitl.server import SitlVehicle
     from uavguide.log import mcap_log
     from uavguide.mission.loader import load_mission_text
 

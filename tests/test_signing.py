@@ -181,7 +181,7 @@ def test_wrong_key_is_refused_and_counted():
 
 def test_every_signed_project_connection_has_the_check():
     from uavguide.link.connection import SignatureCheck, signature_check
-    from uavguide.link.sitl import SitlVehicle
+    from uavguide.sitl.server import SitlVehicle
 
     mission = load_mission_text(MISSION, "signing.yaml")
     port = free_udp_port()
@@ -206,7 +206,7 @@ def test_every_signed_project_connection_has_the_check():
 # ---------------------------------------------------------------- daemon vs SITL
 @pytest.fixture
 def sitl():
-    from uavguide.link.sitl import SitlVehicle
+    from uavguide.sitl.server import SitlVehicle
 
     mission = load_mission_text(MISSION, "signing.yaml")
     made = []

@@ -18,7 +18,7 @@ import pytest
 
 from uavguide.link import protocol as P
 from uavguide.link.connection import open_connection
-from uavguide.link.sitl import SitlVehicle, run_sitl
+from uavguide.sitl.server import SitlVehicle, run_sitl
 from uavguide.mission.loader import load_mission, load_mission_text
 
 CALM = ("name: calm\nmodel: reduced\n"
@@ -384,11 +384,11 @@ def test_jsbsim_guided_roll_and_rudder_trap(calm):
         r = roll_deg(seen)
         assert abs(r[-1] - 30.0) < 3.0, r[-10:]
         assert vehicle.stats()["status"] is None
-        trim = vehicle._rudder_trim
-        assert abs(vehicle._rudder_set - trim) < 1e-6        # yaw 0: rudder at its trim
+        trim = vehicle.vehicle._rudder_trim
+        assert abs(vehicle.vehicle._rudder_set - trim) < 1e-6        # yaw 0: rudder at its trim
         c.stream_targets(0.1, hz=50.0, roll_deg=30.0, pitch_deg=pitch, yaw_deg=18.0)
         time.sleep(0.05)
-        assert abs(vehicle._rudder_set - (trim + 0.1)) < 1e-6    # 18 deg = pi / 10: rudder + 0.1
+        assert abs(vehicle.vehicle._rudder_set - (trim + 0.1)) < 1e-6    # 18 deg = pi / 10: rudder + 0.1
 
 
 def test_run_sitl_serves_for_a_duration(capsys):

@@ -21,8 +21,8 @@ def child_main() -> None:
     stop = threading.Event()
     signal.signal(signal.SIGINT, signal.SIG_IGN)     # the parent stops us with SIGTERM
     signal.signal(signal.SIGTERM, lambda signum, frame: stop.set())
-    from uavguide.link.sitl import SitlVehicle
     from uavguide.mission.loader import mission_from_data
+    from uavguide.sitl.server import SitlVehicle
 
     mission = mission_from_data(args["mission"], "<fly>")
     key = bytes.fromhex(args["signing_key"]) if args["signing_key"] else None
@@ -45,9 +45,9 @@ def child_main() -> None:
 
 def start_sitl(mission, *, port: int, profile: str, speedup: float, model: str,
                signing_key: bytes | None, duration_s: float, faults=(), truth_path=None, home=None):
-    """Start the built-in SITL vehicle (``uavguide.link.sitl.SitlVehicle``) in its own process,
+    """Start the built-in SITL vehicle (``uavguide.sitl.server.SitlVehicle``) in its own process,
     listening on udpin:127.0.0.1:``port``, armed, in FBWA (PX4: AUTO.LOITER), with the fault
-    specs ``faults`` (:mod:`uavguide.link.faults`).  Arguments (the key too) go through stdin,
+    specs ``faults`` (:mod:`uavguide.sitl.faults`).  Arguments (the key too) go through stdin,
     not the command line.  ``truth_path``: the vehicle saves its true state there (``.npy``, one
     row per navigation tick: boot-clock s, physics s, N, E, D m, roll, pitch, yaw rad) when it
     stops.  Returns the ``subprocess.Popen``."""
