@@ -12,22 +12,26 @@ import time
 import pytest
 
 from uavguide.cli.main import _FlyConsole
-from uavguide.laws import build_law
-from uavguide.guidance.base import law_geometry_ned
+from uavguide.laws.npfg import path_query_for
 from uavguide.link.progress import ProgressLine
+from uavguide.metrics import cross_track_m
 from uavguide.mission.loader import load_mission
+from uavguide.paths.spec import path_from_spec
+
+
+def _progress(name, **kw):
+    m = load_mission(name)
+    return ProgressLine(path_query_for(m, next(iter(m.initial_states_map().values()))), **kw)
 
 
 def test_progress_cross_track_on_a_circle_is_the_distance_to_the_circle():
-    spec = load_mission("circle_wind").path_spec()       # centre (0, 0), radius 80 m
-    pl = ProgressLine(spec)
+    pl = _progress("circle_wind")                         # centre (0, 0), radius 80 m
     for n, e in ((85.0, 0.0), (0.0, -60.0), (30.0, 40.0), (300.0, 400.0)):
         assert pl.cross_track_m(0.0, n, e, -50.0) == pytest.approx(abs(math.hypot(n, e) - 80.0), abs=1e-6)
 
 
 def test_progress_cross_track_on_a_helix_is_the_3d_distance():
-    m = load_mission("hgvf_helix_jsbsim")                 # radius 60 m about (0, 0), climbing 5 deg from 40 m
-    pl = ProgressLine(m.path_spec(), law_geometry_ned(build_law(m, 0.0)))
+    pl = _progress("hgvf_helix_jsbsim")                   # radius 60 m about (0, 0), climbing 5 deg from 40 m
     # on the circle of the start point (angle 180 deg: north -60, east 0) 7 m above the helix start
     d = pl.cross_track_m(0.0, -60.0, 0.0, -47.0)
     assert 0.0 < d <= 7.0 + 1e-6
@@ -35,14 +39,26 @@ def test_progress_cross_track_on_a_helix_is_the_3d_distance():
     assert pl.cross_track_m(0.0, -70.0, 0.0, -40.0) == pytest.approx(10.0, abs=0.05)
 
 
+def test_progress_cross_track_on_a_moving_curve_agrees_with_the_summarys_metric():
+    """The progress figure (the path query, hinted) and summary.json's (metrics.cross_track_m,
+    Newton foot points) are computed independently: they agree along a track."""
+    m = load_mission("seed000_cassini_moving")
+    pl = _progress("seed000_cassini_moving")
+    path = path_from_spec(m.path_spec())
+    for k in range(12):
+        t, n, e = 1.0 * k, -30.0 + 9.0 * k, 20.0 + 4.0 * k
+        want = float(cross_track_m(path, t, n, e)[0])
+        assert pl.cross_track_m(t, n, e, -50.0) == pytest.approx(want, abs=0.05), (k, want)
+
+
 def test_progress_is_due_about_once_a_period():
-    pl = ProgressLine(load_mission("circle_wind").path_spec(), period_s=1.0)
+    pl = _progress("circle_wind", period_s=1.0)
     walls = [0.01 * k for k in range(1000)]                 # 10 s at 100 Hz
     assert sum(pl.due(w) for w in walls) == 10
 
 
 def test_the_line_names_mode_error_failsafe_and_targets():
-    pl = ProgressLine(load_mission("circle_wind").path_spec())
+    pl = _progress("circle_wind")
     line = pl.line(t_s=12.34, duration_s=60, mode="GUIDED", cross_track_m=1.234, failsafe="TELEMETRY_STALE",
                    sent=740, in_control=False)
     assert re.search(r"t +12\.3/60 s +GUIDED +xt +1\.23 m +passive +failsafe TELEMETRY_STALE +sent 740", line)

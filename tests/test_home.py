@@ -100,3 +100,68 @@ def test_the_fly_command_says_home_mismatch_and_exits_1(tmp_path):
     assert "status home_mismatch: nothing was flown" in p.stderr and "Traceback" not in p.stderr
     bad = subprocess.run(cmd[:-1] + ["95,0,0"], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "LAT,LON,ALT" not in bad.stdout and "|lat| <= 89" in bad.stderr
+
+
+def test_lat_lon_waypoints_at_the_sitls_home_are_flown_at_those_coordinates(tmp_path):
+    """A mission whose waypoints are given in lat/lon at Zurich, with a home 400 m from the SITL's
+    (so the frames differ): every waypoint is passed at its coordinates, judged on the SITL's true
+    track turned into lat/lon about the SITL's home with pymap3d."""
+    from uavguide.mission.loader import load_mission_text
+
+    lat0, lon0, alt0 = pymap3d.ned2geodetic(-400.0, 0.0, 0.0, *ZURICH)      # the mission's home
+    corners_ne = [(300.0, -100.0), (300.0, 300.0), (0.0, 300.0)]          # about the SITL's home
+    geo = [pymap3d.ned2geodetic(n, e, -60.0, *ZURICH) for n, e in corners_ne]
+    wps = "\n".join(f"    - {{lat_deg: {la:.8f}, lon_deg: {lo:.8f}, alt_m: {al - alt0:.2f}}}" for la, lo, al in geo)
+    mission = load_mission_text(f"""
+name: zurich_box
+model: reduced
+home: {{lat_deg: {lat0:.8f}, lon_deg: {lon0:.8f}, alt_msl_m: {alt0:.2f}}}
+initial_state: {{north_m: 400.0, east_m: -100.0, altitude_m: 60.0, heading_deg: 0.0}}
+path:
+  type: waypoints
+  waypoints_m:
+{wps}
+guidance: {{law: hgvf}}
+sim: {{duration_s: 120.0}}
+""", "zurich_box.yaml")
+    # the SITL puts the aircraft at the mission's planned start: (400, -100) about the mission's
+    # home is (0, -100) about its own
+    import threading
+
+    from uavguide.link.connection import free_udp_port
+    from uavguide.mission.loader import mission_from_data
+    from uavguide.sitl.server import SitlVehicle
+
+    shifted = mission.to_dict()
+    shifted["initial_state"] = {**shifted["initial_state"], "north_m": 0.0}
+    port = free_udp_port()
+    veh = SitlVehicle(mission_from_data(shifted, "sitl"), model="reduced", listen=f"udpin:127.0.0.1:{port}",
+                      speedup=SPEEDUP, initial_mode="FBWA", home=ZURICH)
+    veh.truth = []
+    stop = threading.Event()
+    th = threading.Thread(target=veh.run, args=(stop, 1000.0), daemon=True)
+    th.start()
+    try:
+        s = fly(mission, connect=f"udpout:127.0.0.1:{port}", take_control=True, log_dir=tmp_path, duration_s=110.0,
+                console=None, wall_timeout_s=60.0)
+    finally:
+        stop.set()
+        th.join(10.0)
+        veh.close()
+    assert s["status"] == "completed", s["link"].get("degraded_reasons")
+    truth = np.asarray(veh.truth, float).reshape(-1, 8)
+    lat, lon, alt = pymap3d.ned2geodetic(truth[:, 2], truth[:, 3], truth[:, 4], *ZURICH)
+    for (la, lo, al) in geo:
+        n, e, _ = pymap3d.geodetic2ned(lat, lon, alt, la, lo, al)      # the track about the waypoint
+        miss = float(np.min(np.hypot(n, e)))
+        assert miss < 15.0, (la, lo, miss)
+
+
+def test_home_vehicle_in_the_mission_file_lays_the_shape_around_the_vehicle(tmp_path):
+    from uavguide.mission.loader import mission_from_data
+
+    data = load_mission("circle_wind").to_dict()
+    data["home"] = "vehicle"
+    mission = mission_from_data(data, "circle_home_vehicle.yaml")
+    s = _fly(mission, tmp_path, 30.0, sitl_home=ZURICH)                # no --home: the file says vehicle
+    assert s["status"] == "completed" and s["link"]["commands_sent"] > 500, s.get("reason")

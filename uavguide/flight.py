@@ -14,7 +14,7 @@ import signal
 import threading
 from typing import Any, Callable
 
-from uavguide.errors import LogError
+from uavguide.errors import LogError, UavguideError
 from uavguide.link import protocol as P
 from uavguide.link.companion import DEFAULT_PITCH_OFFSET_RAD, RUN_NAME, Companion
 from uavguide.link.connection import free_udp_port
@@ -59,6 +59,57 @@ def flight_outputs(comp: Companion) -> dict[str, Any] | None:
     return summary
 
 
+def mission_from_vehicle(url: str, *, profile: str = "ardupilot", baud: int = 57600,
+                         signing_key: bytes | None = None, target_system: int | None = None,
+                         target_component: int = P.MAV_COMP_ID_AUTOPILOT1, heartbeat_timeout_s: float = 30.0,
+                         console: Callable[[str], None] | None = print):
+    """The mission the vehicle on ``url`` holds, as a uavguide mission flown by HGVF
+    (``uavguide fly --vehicle-mission``): downloaded with the mission protocol
+    (:mod:`uavguide.link.vehicle_mission`) and mapped as ``uavguide mission import`` maps a
+    WPL file (:func:`uavguide.mission.interchange.import_mission_items`), about the vehicle's
+    HOME_POSITION (ArduPilot without one: its item 0).  Items that are not flown are said on
+    ``console``.  Raises VehicleMissionError or MissionError."""
+    from uavguide.link.vehicle_mission import fetch_vehicle_mission
+    from uavguide.mission.interchange import import_mission_items
+    from uavguide.mission.loader import mission_from_data
+
+    def say(line: str) -> None:
+        if console is not None:
+            console(f"uavguide fly: {line}")
+
+    vm = fetch_vehicle_mission(url, baud=baud, signing_key=signing_key, target_system=target_system,
+                               target_component=target_component, heartbeat_timeout_s=heartbeat_timeout_s,
+                               console=say)
+    source = f"vehicle {vm.system_id} on {url}"
+    result = import_mission_items(vm.items, source=source, home=vm.home,
+                                  home_in_item0=P.Profile(profile) == P.Profile.ARDUPILOT,
+                                  name=f"vehicle{vm.system_id}_mission")
+    say(result.summary())
+    for line in result.unsupported:
+        say(f"not flown: {line}")
+    mission = mission_from_data(result.mission, source)
+    if vm.position is not None:
+        # plan the Dubins-airplane joins from where the aircraft is, not from over home
+        from uavguide.geometry.geodesy import geodetic_to_ned
+        from uavguide.laws.hgvf import primitives_for
+        from uavguide.paths.dubins_airplane import DubinsPlanError
+
+        h = mission.home
+        n, e, d = geodetic_to_ned(vm.position[0], vm.position[1], vm.position[2], h.lat_deg, h.lon_deg, h.alt_msl_m)
+        data = dict(result.mission)
+        data["initial_state"] = {"north_m": round(float(n), 2), "east_m": round(float(e), 2),
+                                 "altitude_m": round(-float(d), 2), "heading_deg": round(vm.position[3] % 360.0, 2)}
+        try:
+            here = mission_from_data(data, source)
+            primitives_for(here, here.initial_state)
+            mission = here
+            say(f"the path is planned from the aircraft's position ({float(n):.0f} m N, {float(e):.0f} m E, "
+                f"{-float(d):.0f} m up, heading {vm.position[3]:.0f} deg)")
+        except (DubinsPlanError, UavguideError) as exc:
+            say(f"the path is planned from over home: no Dubins-airplane join from the aircraft's position ({exc})")
+    return mission
+
+
 def fly(mission, *, connect: str | None = None, profile: str = "ardupilot", log_dir,
         take_control: bool = False, duration_s: float | None = None, signing_key: bytes | None = None,
         speedup: float | None = None, sitl_model: str = "jsbsim",
@@ -67,7 +118,7 @@ def fly(mission, *, connect: str | None = None, profile: str = "ardupilot", log_
         console: Callable[[str], None] | None = print, sitl_faults=(), sitl_truth_path=None,
         target_system: int | None = None,
         target_component: int = P.MAV_COMP_ID_AUTOPILOT1, lead: str | float = "auto",
-        home: str = "mission", home_limit_m: float | None = None,
+        home: str | None = None, home_limit_m: float | None = None,
         sitl_home: tuple[float, float, float] | None = None,
         heartbeat_timeout_s: float | None = None, **companion_options: Any) -> dict[str, Any] | None:
     """Fly ``mission`` over MAVLink; returns the summary dict (also in ``log_dir/summary.json``).
@@ -79,8 +130,9 @@ def fly(mission, *, connect: str | None = None, profile: str = "ardupilot", log_
     built-in SITL (``uavguide sitl --fault``); ``sitl_truth_path``: where the built-in SITL
     saves its true state (see :func:`uavguide.sitl.launcher.start_sitl`).  ``home``:
     ``"mission"`` (the path where the mission's home says; refused with HOME_MISMATCH when the
-    vehicle's home is farther than ``home_limit_m``, default the geofence radius) or
-    ``"vehicle"`` (the path laid around the vehicle's home).  ``sitl_home``: (lat, lon, alt
+    vehicle's home is farther than ``home_limit_m``, default the geofence radius),
+    ``"vehicle"`` (the path laid around the vehicle's home), or None (the mission's own
+    choice: ``home: vehicle`` in the file, else ``"mission"``).  ``sitl_home``: (lat, lon, alt
     MSL) where the built-in SITL's home is (default the mission's).  ``heartbeat_timeout_s``:
     how long to wait for the vehicle (default 30 s; 60 s for the built-in SITL, which must
     start first).  Other keyword arguments go to :class:`Companion`.

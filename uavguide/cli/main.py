@@ -299,9 +299,34 @@ def cmd_fly(args) -> int:
     from uavguide.link.supervisor import STATUS_EXIT
     from uavguide.mission.loader import load_mission
 
-    mission = load_mission(args.mission)
-    _warn_mission(mission)
     key = load_signing_key(args.signing_key) if args.signing_key else None
+    if args.baud <= 0:
+        raise UavguideError(f"--baud must be a positive baud rate, got {args.baud}")
+    if args.vehicle_mission:
+        if args.mission is not None:
+            raise UavguideError("give a MISSION or --vehicle-mission, not both")
+        if args.connect is None:
+            raise UavguideError("--vehicle-mission needs --connect: the built-in SITL starts with no mission "
+                                "(run 'uavguide sitl' and upload one, e.g. with MAVProxy's 'wp load')")
+        from uavguide.flight import mission_from_vehicle
+        from uavguide.link.vehicle_mission import VehicleMissionError
+
+        try:
+            mission = mission_from_vehicle(
+                args.connect, profile=args.profile, baud=args.baud, signing_key=key,
+                target_system=args.target_system, target_component=args.target_component,
+                heartbeat_timeout_s=args.heartbeat_timeout or 30.0,
+                console=None if args.quiet else (lambda line: print(line, file=sys.stderr if args.json else
+                                                                    sys.stdout, flush=True)))
+        except VehicleMissionError as exc:      # no vehicle or no mission: not bad input
+            print(f"error: {exc}", file=sys.stderr)
+            print("status no_vehicle_mission: nothing was flown", file=sys.stderr)
+            return EXIT_FLIGHT_FAILED
+    elif args.mission is None:
+        raise UavguideError("fly needs a MISSION (a YAML file or a shipped mission's name) or --vehicle-mission")
+    else:
+        mission = load_mission(args.mission)
+    _warn_mission(mission)
     out = Path(args.log) if args.log else Path("runs") / f"{mission.name}-fly"
     kwargs = {}
     if args.pitch_offset_deg is not None:
@@ -313,8 +338,6 @@ def cmd_fly(args) -> int:
     kwargs["lead"] = lead_setting(args.lead)     # a bad value is bad input (exit 2) before anything starts
     kwargs["home"] = args.home
     kwargs["heartbeat_timeout_s"] = args.heartbeat_timeout
-    if args.baud <= 0:
-        raise UavguideError(f"--baud must be a positive baud rate, got {args.baud}")
     kwargs["baud"] = args.baud
     if args.quiet:
         kwargs["console"] = None
@@ -490,7 +513,12 @@ def build_parser() -> argparse.ArgumentParser:
     f = sub.add_parser("fly", help="fly a mission through a flight controller over MAVLink (the companion daemon)",
                        description="Fly MISSION through a flight controller over MAVLink. With no --connect, "
                                    "starts the built-in SITL vehicle on loopback and flies against it.")
-    f.add_argument("mission", help="mission YAML file, or the name of a shipped mission")
+    f.add_argument("mission", nargs="?", help="mission YAML file, or the name of a shipped mission (none with "
+                                              "--vehicle-mission)")
+    f.add_argument("--vehicle-mission", action="store_true",
+                   help="fly the mission the vehicle holds (planned in QGroundControl, uploaded as usual): it is "
+                        "downloaded with the MAVLink mission protocol and flown by HGVF about the vehicle's home; "
+                        "needs --connect")
     f.add_argument("--connect", help="the vehicle's link: a serial device (/dev/ttyAMA0 or /dev/serial0 on a "
                                      "Raspberry Pi's UART, /dev/ttyACM0 or /dev/ttyUSB0 over USB, with --baud), "
                                      "udpin:0.0.0.0:14550 (listen), udpout:HOST:PORT, or tcp:HOST:PORT "
@@ -517,10 +545,11 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--lead", default="auto", metavar="auto|off|SECONDS",
                    help="predict each cycle's state this far ahead, for the link's delay: auto (default) "
                         "is the round trip TIMESYNC measures; at most 0.5 s")
-    f.add_argument("--home", choices=["mission", "vehicle"], default="mission",
-                   help="mission (default): fly the path where the mission's home says, and refuse "
+    f.add_argument("--home", choices=["mission", "vehicle"], default=None,
+                   help="mission: fly the path where the mission's home says, and refuse "
                         "(HOME_MISMATCH) when the vehicle's home is farther than --home-limit from it; "
-                        "vehicle: lay the path around the vehicle's own home (for shapes, not places)")
+                        "vehicle: lay the path around the vehicle's own home (for shapes, not places); "
+                        "default: the mission's 'home' (vehicle when it says 'home: vehicle', else mission)")
     f.add_argument("--home-limit", type=_positive, metavar="M",
                    help="with --home mission: the farthest the vehicle's home may be from the mission's "
                         "(default: the geofence radius, 1000 m)")
@@ -558,7 +587,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--fault", action="append", metavar="SPEC",
                    help="inject a fault, KIND[:ARGS][@START[+DURATION]] in vehicle seconds (repeatable), "
                         "e.g. --fault loss:20%%@30+10 --fault latency:150ms,jitter=50@0; "
-                        "kinds and keys: uavguide/link/faults.py")
+                        "kinds and keys: uavguide/sitl/faults.py")
     v.set_defaults(func=cmd_sitl)
 
     _add_mission_commands(sub)

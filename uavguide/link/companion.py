@@ -1,4 +1,9 @@
-"""The companion daemon: fly a mission's guidance law on a real (or simulated) autopilot over MAVLink.
+"""The companion loop: fly a mission's guidance law on a real (or simulated) autopilot over MAVLink.
+
+This module receives, propagates, commands and sends; whether to command is decided by the
+pure :class:`uavguide.link.supervisor.Supervisor` (arming, mode, geofence, home, staleness,
+the vehicle's emergency) and only carried out here.  :func:`uavguide.flight.fly` starts the
+built-in SITL when asked and writes the outputs afterwards.
 
 :class:`Companion` connects to a vehicle, identifies itself as an onboard controller
 (MAV_TYPE_ONBOARD_CONTROLLER, MAV_AUTOPILOT_INVALID, component 191, heartbeat 1 Hz),
@@ -63,11 +68,19 @@ Log (``<log_dir>/flight.mcap``, :class:`uavguide.log.mcap_log.McapFlightWriter`,
   ``custom_mode``, ``pos_age_s``, ``att_age_s``, ``cycle_to_send_us``, ``lead_s``;
 * ``mavlink_in``: one row per received message: ``wall_s`` (since start), ``msg_id``,
   ``type``, ``src_system``, ``src_component``, ``accepted`` (0/1), ``reason`` (why ignored,
-  or null) and ``fields`` (JSON text of the message's fields);
+  or null) and ``fields`` (the message's fields as a JSON object,
+  :func:`uavguide.log.mavlink_fields.message_fields`: ``fields.roll`` plots in Foxglove);
 * ``mavlink_out``: one row per sent message: ``wall_s``, ``msg_id``, ``type``, ``fields``;
 * ``failsafe``: ``reason`` (a :class:`Failsafe` name), ``active`` (1 raised / 0 cleared), ``detail``;
 * ``event``: ``kind`` (waiting, mode_request, streams, ...) and ``detail``;
-* ``location`` (foxglove.LocationFix) at 5 Hz, ``status`` at the end.
+* ``location`` (foxglove.LocationFix) and ``transform`` (foxglove.FrameTransform, the aircraft's
+  pose for the 3-D panel) at 5 Hz, ``path_geojson`` and ``scene`` (the planned path, traced
+  before the flight) at the first cycle, ``status`` at the end; topics ``/uavguide/main/<channel>``.
+
+Beside it ``<log_dir>/flight.tlog`` (:class:`uavguide.log.tlog.TlogWriter`, the format MAVProxy
+writes): every message received and sent, raw bytes (signatures included) with its UTC time in
+microseconds; MAVProxy, MAVExplorer and ``mavlogdump.py`` read it.  Both logs stop together
+on LOG_FAILED.
 
 Who speaks for the vehicle: the vehicle is the system of the first autopilot HEARTBEAT
 from component ``target_component`` (1) - or ``target_system`` when given - and it is
@@ -105,12 +118,14 @@ replace the measurement.  Measured on JSBSim (README, "Link latency"): with 20 %
 100 ms each way the seed sinusoid's steady error went from 4.1x the clean run to 0.99x-1.40x
 (four runs, mean 1.16x).
 
-Raw MAVLink in the log is rate-limited: at most ``RAW_LOG_PER_TYPE_HZ`` rows per second
-per message type (bursts of ``RAW_LOG_BURST``); the rest are counted
-(``mavlink_in_unlogged`` in the ``link`` block), so a flood cannot fill the disk.
+Raw MAVLink received is rate-limited in both logs: at most ``RAW_LOG_PER_TYPE_HZ`` messages
+per second per message type (bursts of ``RAW_LOG_BURST``; real streams are at most 50 Hz); the
+rest are counted (``mavlink_in_unlogged`` in the ``link`` block), so a flood cannot fill the disk.
 
-At the end ``summary.json`` (:func:`uavguide.summary.flight_summary` plus a ``link`` block
-with :meth:`Companion.stats`) and the plots of ``uavguide sim`` are written to ``log_dir``.
+At the end :func:`uavguide.flight.flight_outputs` writes ``summary.json``
+(:func:`uavguide.summary.flight_summary` plus a ``link`` block with :meth:`Companion.stats`)
+and the plots of ``uavguide sim`` to ``log_dir``.  ``progress`` (a callable) gets the progress
+line about once a second (:mod:`uavguide.link.progress`).
 """
 
 from __future__ import annotations
@@ -204,7 +219,7 @@ class Companion:
     """The guidance daemon for one mission on one vehicle (see the module docstring).
 
     ``law``: a :class:`uavguide.guidance.base.GuidanceLaw` (default
-    ``uavguide.laws.build_law(mission, pitch_offset_rad)``).  ``limits``: :class:`protocol.CommandLimits`
+    ``uavguide.laws.build_law(mission, pitch_offset_rad, the first initial state)``).  ``limits``: :class:`protocol.CommandLimits`
     (default: the airframe's roll limit, pitch within +-25 deg).  ``console``: where
     status lines go (default print; None for silence).
     """
@@ -218,10 +233,12 @@ class Companion:
                  source_system: int = 1, console: Callable[[str], None] | None = print,
                  log_mavlink_in: bool = True,
                  target_system: int | None = None, target_component: int = P.MAV_COMP_ID_AUTOPILOT1,
-                 lead: str | float = "auto", home: str = "mission", home_limit_m: float | None = None,
+                 lead: str | float = "auto", home: str | None = None, home_limit_m: float | None = None,
                  baud: int = 57600, progress: Callable[[str], None] | None = None, verbose: bool = False):
         from uavguide.laws import build_law
 
+        if home is None:                 # the mission's own choice (home: vehicle in the file)
+            home = "vehicle" if getattr(mission.home, "from_vehicle", False) else "mission"
         if home not in ("mission", "vehicle"):
             raise UavguideError(f"home must be 'mission' or 'vehicle', got {home!r}")
 
@@ -240,7 +257,10 @@ class Companion:
         self.geofence_radius_m = geofence_radius_m
         self.geofence_alt_band_m = tuple(geofence_alt_band_m) if geofence_alt_band_m else None
         self.limits = limits or P.CommandLimits(roll_limit_rad=mission.airframe.roll_limit_rad)
-        self.law = law if law is not None else build_law(mission, self.pitch_offset_rad)
+        # the run's planned start: a waypoints path's Dubins-airplane guidance path begins there
+        # (without it the law would start at the first waypoint's leg wherever the aircraft is)
+        self.law = law if law is not None else build_law(mission, self.pitch_offset_rad,
+                                                         next(iter(mission.initial_states_map().values())))
         self.rate_hz = float(mission.guidance.rate_hz)
         self.connect_timeout_s = connect_timeout_s
         self.source_system = source_system
@@ -272,6 +292,7 @@ class Companion:
         self.conn = None
         self.writer = None
         self.tlog = None                             # flight.tlog: every message in and out (MAVProxy format)
+        self._path_lines = None                      # the planned path for the log's map and 3-D scene
         self.log_failure: str | None = None         # LOG_FAILED reason, once the log broke
         self.wall_s = 0.0                           # wall time of the whole run (s), once it ended
         # counters
@@ -838,19 +859,23 @@ class Companion:
             self.writer.write_pose(RUN_NAME, st.t_s, st.north_m, st.east_m, st.down_m,
                                    st.roll_rad, st.pitch_rad, st.yaw_rad)
 
-    def _log_path_geometry(self, st) -> None:
-        """The planned path on the map and in the 3-D scene (once, at the first cycle)."""
-        if self.writer is None:
-            return
+    def _plan_path_geometry(self) -> None:
+        """The planned path's polylines for the map and the 3-D scene, traced before the flight
+        (tracing an implicit curve takes up to a few hundred ms: never in the 60 Hz loop)."""
         from uavguide.log.foxglove import path_polylines_ned
 
+        start = next(iter(self.mission.initial_states_map().values()))
         try:
-            lines = path_polylines_ned(self.mission.path_spec(), law_geometry_ned(self.law),
-                                       center_ne_m=(st.north_m, st.east_m))
+            self._path_lines = path_polylines_ned(self.mission.path_spec(), law_geometry_ned(self.law),
+                                                  center_ne_m=(start.north_m, start.east_m))
         except (UavguideError, ValueError, ArithmeticError) as exc:     # a picture, never a reason to stop
             self._event("log", f"the planned path is not in the log's map: {exc}", say=False)
-            return
-        self.writer.write_path_geometry(RUN_NAME, lines, self._frame_home(), t_s=0.0)
+
+    def _log_path_geometry(self, st) -> None:
+        """The planned path on the map and in the 3-D scene (once, at the first cycle, placed
+        about the frame's home as it is then)."""
+        if self.writer is not None and self._path_lines is not None:
+            self.writer.write_path_geometry(RUN_NAME, self._path_lines, self._frame_home(), t_s=0.0)
 
     def _report_progress(self, wall: float, t: float, st) -> None:
         """The progress line, about once a second (when someone reads it)."""
@@ -890,7 +915,14 @@ class Companion:
         if self.progress is not None:
             from uavguide.link.progress import ProgressLine
 
-            self._progress_line = ProgressLine(self.mission.path_spec(), law_geometry_ned(self.law))
+            from uavguide.laws.npfg import path_query_for
+
+            try:
+                query = path_query_for(self.mission, next(iter(self.mission.initial_states_map().values())))
+            except (UavguideError, ValueError, ArithmeticError) as exc:
+                self._event("progress", f"no cross-track figure on the progress line: {exc}", say=False)
+                query = None
+            self._progress_line = ProgressLine(query)
         self.source_filter = install_source_filter(self.conn)
         try:
             sig = inspect.signature(self.conn.mav.set_attitude_target_encode)
@@ -913,6 +945,7 @@ class Companion:
             except (OSError, LogError) as exc:
                 raise LinkError(f"--log {self.log_dir}: cannot write the log: {exc}") from None
             self.writer.write_meta(self._meta(), self.mission.path_spec())
+            self._plan_path_geometry()
         self._event("waiting", f"waiting for a heartbeat on {self.url} (up to {self.connect_timeout_s:g} s)")
 
     def _meta(self) -> dict[str, Any]:

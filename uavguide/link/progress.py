@@ -4,51 +4,39 @@ failsafe state, targets sent.
 :class:`ProgressLine` is fed every guidance cycle by the companion and returns a line about
 once a second (``period_s`` of wall time); the CLI decides where it goes (refreshed in place
 on a terminal, a plain line every ``--progress-every`` seconds otherwise).  The cross-track
-error is the Euclidean distance (m) to the nearest point of the path, the figure of
-``summary.json`` (:mod:`uavguide.metrics`): to the 2-D curve at the state's time, or, for 3-D
-paths, to the law's flown geometry.  It costs one nearest-point search a second, outside the
-guidance step.
+error is the distance (m) to the nearest point of the path, the figure of ``summary.json``:
+to the 2-D curve at the state's time, or, for 3-D paths, to the primitives the HGVF flies.  It
+is one nearest-point search of the path query (:mod:`uavguide.paths.query`, the laws' own, a few
+below a millisecond) once a second, outside the guidance step; a search
+that fails gives NaN, never a stall.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any
 
-import numpy as np
+from uavguide.errors import UavguideError
 
 
 class ProgressLine:
-    """``path_spec``: the mission's path spec; ``geometry_ned_m``: the law's 3-D polylines
-    (:func:`uavguide.guidance.base.law_geometry_ned`), or None for a 2-D path."""
+    """``query``: the mission's path as a :class:`uavguide.paths.query.PathQuery`
+    (:func:`uavguide.laws.npfg.path_query_for`: 3-D paths as the HGVF flies them)."""
 
-    def __init__(self, path_spec: dict[str, Any], geometry_ned_m: list | None = None, period_s: float = 1.0):
-        from uavguide.metrics import is_3d
-
+    def __init__(self, query, period_s: float = 1.0):
+        self.query = query
         self.period_s = float(period_s)
         self._next_wall = -math.inf
-        self._path2d = None
-        self._segments = None
-        if is_3d(path_spec):
-            self._segments = geometry_ned_m or None
-        else:
-            from uavguide.paths.spec import path_from_spec
-
-            self._path2d = path_from_spec(path_spec)
 
     def cross_track_m(self, t_s: float, north_m: float, east_m: float, down_m: float) -> float:
-        """Distance (m) from the position to the path (NaN when it cannot be told)."""
-        from uavguide.metrics import cross_track_3d, cross_track_m
-
+        """Distance (m) from the position to the path at time ``t_s`` (NaN when it cannot be told)."""
+        if self.query is None:
+            return math.nan
         try:
-            if self._path2d is not None:
-                return float(cross_track_m(self._path2d, t_s, north_m, east_m)[0])
-            if self._segments:
-                d = cross_track_3d(self._segments, np.array([north_m]), np.array([east_m]), np.array([down_m]))[0]
-                return float(d[0])
-        except (ValueError, ArithmeticError):
-            pass
-        return math.nan
+            # no hint: a second (or, sped up, many seconds) of flight may be beyond its window
+            p = self.query.nearest(north_m, east_m, down_m, t_s=t_s)
+        except (UavguideError, ValueError, ArithmeticError):
+            return math.nan
+        return float(p.distance_m)
 
     def due(self, wall_s: float) -> bool:
         """True about once every ``period_s`` (wall s)."""

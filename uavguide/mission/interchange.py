@@ -93,7 +93,8 @@ from uavguide.errors import MissionError, UavguideError
 from uavguide.mission.fields import MAX_DURATION_S, MAX_NAME_CHARS, MAX_SPEED_M_S, MAX_WAYPOINTS
 from uavguide.mission.geopoints import MAX_GEO_DISTANCE_M
 
-__all__ = ["FORMATS", "EXPORT_FORMATS", "ImportResult", "import_mission", "export_mission", "detect_format"]
+__all__ = ["FORMATS", "EXPORT_FORMATS", "ImportResult", "import_mission", "import_mission_items", "export_mission",
+           "detect_format"]
 
 #: Largest file imported (bytes): a plan of a thousand waypoints is well under 1 MB.
 MAX_IMPORT_BYTES = 4 << 20
@@ -116,7 +117,7 @@ MAX_EXPORT_REACH_M = 5000.0
 
 FORMATS = ("plan", "wpl", "geojson", "kml")
 EXPORT_FORMATS = ("plan", "geojson", "kml")
-FORMAT_NAMES = {"plan": "QGroundControl plan", "wpl": "QGC WPL 110 waypoint file", "geojson": "GeoJSON",
+FORMAT_NAMES = {"vehicle": "the vehicle's own mission (MAVLink mission protocol)", "plan": "QGroundControl plan", "wpl": "QGC WPL 110 waypoint file", "geojson": "GeoJSON",
                 "kml": "KML"}
 
 # MAVLink MAV_CMD and MAV_FRAME values used here (the MAVLink common message set)
@@ -126,6 +127,8 @@ DO_JUMP, DO_CHANGE_SPEED = 177, 178
 LOITERS = (NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME, NAV_LOITER_TO_ALT)
 FRAME_GLOBAL, FRAME_MISSION, FRAME_RELATIVE, FRAME_GLOBAL_INT, FRAME_RELATIVE_INT = 0, 2, 3, 5, 6
 FRAMES_AMSL = (FRAME_GLOBAL, FRAME_GLOBAL_INT)
+#: frames whose x, y are latitude, longitude: MISSION_ITEM_INT carries them in degE7
+_GLOBAL_INT_FRAMES = (0, 3, 5, 6, 10, 11)
 FRAMES_RELATIVE = (FRAME_RELATIVE, FRAME_RELATIVE_INT)
 FRAMES_TERRAIN = (10, 11)
 _COMMAND_NAMES = {
@@ -936,6 +939,51 @@ def import_mission(path: str | Path, *, fmt: str | None = None, home: tuple[floa
         raise MissionError(display, [f"{display}: {_clean(str(exc))}"]) from None
     except RecursionError:
         raise MissionError(display, [f"{display}: nested too deeply"]) from None
+    _check_flies(result, display)
+    return result
+
+
+def import_mission_items(items, *, source: str, home: tuple[float, float, float] | None = None,
+                         home_in_item0: bool = True, name: str = "vehicle_mission") -> ImportResult:
+    """A mission from MAVLink mission items as a vehicle holds them (``uavguide fly
+    --vehicle-mission``): each item has ``seq``, ``frame``, ``command``, ``param1``..``param4``,
+    ``x``, ``y`` (degE7 in the global frames, as MISSION_ITEM_INT) and ``z`` (m), like
+    :class:`uavguide.link.mission_protocol.MissionItem`.  The mapping is the WPL file's (a WPL
+    file is these items as text).  ``home_in_item0``: ArduPilot keeps its home in item 0, which
+    is then the mission's home unless ``home`` (lat_deg, lon_deg, alt_msl_m: the vehicle's
+    HOME_POSITION, say) is given; PX4 has no such item, and ``home`` is needed.  ``source``
+    names the vehicle in messages.  Raises :class:`~uavguide.errors.MissionError` as
+    :func:`import_mission` does (an empty mission too)."""
+    display = source
+    try:
+        src = _Source(None, "the vehicle's item 0 (home)" if home_in_item0 else "the vehicle's home", [])
+        rows = sorted(items, key=lambda it: int(it.seq))
+        if len(rows) > MAX_ITEMS:
+            raise _Problems(f"item {MAX_ITEMS}", f"too many items (at most {MAX_ITEMS})")
+        for k, it in enumerate(rows):
+            where = f"item {int(it.seq)}"
+            frame, cmd = int(it.frame), int(it.command)
+            scale = 1e7 if frame in _GLOBAL_INT_FRAMES else 1.0
+            vals = (float(it.param1), float(it.param2), float(it.param3), float(it.param4),
+                    float(it.x) / scale, float(it.y) / scale, float(it.z))
+            if k == 0 and home_in_item0 and int(it.seq) == 0:
+                if home is None:
+                    try:
+                        lat, lon = _lat_lon(vals[4], vals[5], f"{where} x", f"{where} y")
+                        src.home = (lat, lon, _alt(vals[6], f"{where} z"))
+                    except _Problems as exc:
+                        raise _Problems(exc.where, f"home: {exc.what}") from None
+                continue
+            labels = tuple(f"{where} {f}" for f in ("param1", "param2", "param3", "param4", "x", "y", "z"))
+            src.items.append(_Item(where, cmd, frame, vals, labels))
+        if not src.items:
+            raise _Problems("", "the vehicle holds no mission items (upload one, e.g. from QGroundControl)")
+        if home is None and src.home is None:
+            raise _Problems("", "no home: the vehicle said neither an item 0 nor a HOME_POSITION")
+        src.home_from = src.home_from if home is None else "the vehicle's HOME_POSITION"
+        result = _build(src, display, "vehicle", home=home, name=_mission_name(name))
+    except _Problems as exc:
+        raise MissionError(display, [f"{display}: {_clean(str(exc))}"]) from None
     _check_flies(result, display)
     return result
 

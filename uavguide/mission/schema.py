@@ -582,9 +582,25 @@ class Metrics(_Model):
 
 
 class Home(_Model):
+    """Where the mission's frame is: its origin (lat, lon in degrees, WGS-84; altitude in m above
+    mean sea level).  ``home: vehicle`` (``from_vehicle: true``) makes the mission a shape rather
+    than a place: ``uavguide fly`` lays it around the vehicle's own home (the simulator keeps
+    these coordinates for its map)."""
+
     lat_deg: Annotated[Num, Field(ge=-90, le=90)] = 53.2194
     lon_deg: Annotated[Num, Field(ge=-180, le=180)] = 6.5665
     alt_msl_m: Annotated[Num, Field(ge=-500, le=20000)] = 10.0
+    from_vehicle: bool = False
+
+    @model_validator(mode="before")
+    @classmethod
+    def _vehicle(cls, data: Any) -> Any:
+        if data == "vehicle":
+            return {"from_vehicle": True}
+        if isinstance(data, str):
+            raise FieldProblems([((), f"must be a mapping (lat_deg, lon_deg, alt_msl_m) or 'vehicle', "
+                                     f"got {data[:40]!r}")])
+        return data
 
     @property
     def lat_rad(self) -> float:
@@ -637,6 +653,10 @@ class Mission(_Model):
         frame about ``home`` (:mod:`uavguide.mission.geopoints`); the mission keeps the metres."""
         if not isinstance(data, dict) or not has_geo_points(data.get("path")):
             return data
+        if data.get("home") == "vehicle" or (isinstance(data.get("home"), dict)
+                                             and data["home"].get("from_vehicle") is True):
+            raise FieldProblems([(("home",), "is 'vehicle', but the path has lat/lon points: a place needs a "
+                                             "geodetic home (lat_deg, lon_deg, alt_msl_m)")])
         try:
             h = Home.model_validate(data.get("home", {}))
             home = (h.lat_deg, h.lon_deg, h.alt_msl_m)

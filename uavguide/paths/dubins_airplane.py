@@ -5,7 +5,7 @@ Conventions: NED frame (north, east, down), course clockwise from North, radians
 
 The horizontal part is a Dubins car path of one of the four CSC words RSR, RSL, LSR, LSL
 at radius ``R`` (the car length ``L_car``).  The vertical part follows the three altitude
-classes of REFERENCE.md section 3 (seed: hybrid-gradient-vector-fields-zhao-2023, section 3):
+classes of Zhao et al.'s hybrid gradient vector fields paper (section 3; docs/hgvf.md):
 
 * **low**    ``|dh| <= L_car tan(gamma_max)``: the car path is flown at the constant
   flight-path angle ``gamma = atan(dh / L_car)``; horizontal length kept, 3-D length
