@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!--
   uavguide Paparazzi-class fixed-wing (0.85 kg, 1.2 m span, nominal 11.5 m/s).
-  Written for uavguide from the figures in docs REFERENCE.md section 7, scaled as listed in
+  Written for uavguide from the published Eternity-class Paparazzi figures, scaled as listed in
   FIGURES.md next to this file. SI units throughout (unit attributes).
   Structural frame: x aft, y right, z up, origin at the propeller hub.
   Sign conventions (JSBSim): positive elevator = trailing edge down (nose down);
@@ -164,7 +164,7 @@
   </flight_control>
 
   <aerodynamics>
-    <!-- Alpha tables: the REFERENCE.md section 7 curves shifted by +0.05 rad in alpha
+    <!-- Alpha tables: the published Eternity-class curves shifted by +0.05 rad in alpha
          (wing incidence re-referenced to the body x axis, see FIGURES.md) so that the
          11.5 m/s trim sits at a positive body alpha. Values outside the published range
          are assumptions (FIGURES.md). -->

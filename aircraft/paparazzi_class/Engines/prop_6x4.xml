@@ -1,8 +1,8 @@
 <?xml version="1.0"?>
 <!-- uavguide Paparazzi-class airframe: fixed-pitch 6x4 propeller, two blades.
-     C_T: 0.078 at J = 0 falling linearly to 0 at J = 0.97 (REFERENCE.md section 7);
+     C_T: 0.078 at J = 0 falling linearly to 0 at J = 0.97 (the published Eternity-class figures, FIGURES.md);
      beyond that, windmilling values are an assumption.
-     C_P: 0.090 at J = 0 (REFERENCE.md section 7); the fall with J is an assumption
+     C_P: 0.090 at J = 0 (the published Eternity-class figures, FIGURES.md); the fall with J is an assumption
      (see ../FIGURES.md).
      ixx: polar inertia of everything that turns, propeller 1.4e-5 (a 10 g two-blade 6x4:
      8 g of tapered blades + a 2 g hub) + motor rotor 0.3e-5 (outrunner bell); derivation in
