@@ -11,7 +11,6 @@ import copy
 import math
 import random
 import time
-from pathlib import Path
 
 import pytest
 import yaml

@@ -186,7 +186,8 @@ WATCH_PERIOD_S = 0.05         # the stream checks run at most this often (wall s
 STREAM_REASKS_MAX = 5        # a stream that never comes (unsupported) is asked for this often, then left
 #: MAV_DATA_STREAM id -> rate (Hz) for the REQUEST_DATA_STREAM fallback
 #: (POSITION 6, EXTRA1 10 = ATTITUDE, EXTRA2 11 = VFR_HUD, EXTRA3 12 = WIND)
-DATA_STREAM_RATES_HZ = {6: 20, 10: 50, 11: 10, 12: 2}
+DATA_STREAM_RATES_HZ = {P.MAV_DATA_STREAM_POSITION: 20, P.MAV_DATA_STREAM_EXTRA1: 50, P.MAV_DATA_STREAM_EXTRA2: 10,
+                        P.MAV_DATA_STREAM_EXTRA3: 2}
 
 
 class NoVehicleError(LinkError):

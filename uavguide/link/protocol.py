@@ -79,6 +79,14 @@ MSG_STATUSTEXT = 253
 MSG_HOME_POSITION = 242
 MSG_MESSAGE_INTERVAL = 244
 
+# --- legacy stream groups (MAV_DATA_STREAM, for REQUEST_DATA_STREAM) ------------------------
+MAV_DATA_STREAM_ALL = 0
+MAV_DATA_STREAM_EXTENDED_STATUS = 2
+MAV_DATA_STREAM_POSITION = 6
+MAV_DATA_STREAM_EXTRA1 = 10      # ArduPilot: ATTITUDE
+MAV_DATA_STREAM_EXTRA2 = 11      # ArduPilot: VFR_HUD
+MAV_DATA_STREAM_EXTRA3 = 12      # ArduPilot: WIND, SYS_STATUS ...
+
 # --- commands -----------------------------------------------------------------------------
 MAV_CMD_NAV_WAYPOINT = 16
 MAV_CMD_DO_SET_MODE = 176
