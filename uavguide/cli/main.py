@@ -454,6 +454,80 @@ def cmd_mission_export(args) -> int:
     return EXIT_OK
 
 
+def _gain(text: str) -> tuple[str, object]:
+    """``--gain k=v``: a gain of the law (a number when it reads as one)."""
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
+    try:
+        v: object = float(value)
+    except ValueError:
+        v = value.strip()
+    return key.strip(), v
+
+
+def cmd_replay(args) -> int:
+    """``uavguide replay LOG``: see uavguide/replay/run.py."""
+    from uavguide.mission.loader import load_mission
+    from uavguide.replay import read_flight
+    from uavguide.replay.detect import detect_format
+    from uavguide.replay.run import refly, replay_open_loop, replay_uavguide_log, write_replay_outputs
+
+    gains = dict(args.gain or [])
+    mission = load_mission(args.mission) if args.mission else None
+    fmt = detect_format(args.log)
+    out = Path(args.out) if args.out else Path(args.log).resolve().parent / "replay"
+    if fmt == "mcap" and not args.open_loop:
+        result, mission = replay_uavguide_log(args.log, run=args.run, mission=mission, law=args.law, gains=gains,
+                                              t_from_s=args.from_s, t_to_s=args.to_s)
+    else:
+        flight = read_flight(args.log, run=args.run)
+        print(flight.describe(), file=sys.stderr)
+        for g in flight.gaps:
+            print(f"note: {args.log}: no position from {g.start_s:.1f} s for {g.duration_s:.1f} s", file=sys.stderr)
+        if mission is None:
+            if fmt != "mcap":
+                raise UavguideError(f"{args.log}: a {fmt} log holds no uavguide mission: give --mission M "
+                                    f"(the path is placed at the log's origin)")
+            from uavguide.log.mcap_log import read_flight_log
+            from uavguide.mission.loader import mission_from_data
+
+            mission = mission_from_data(read_flight_log(args.log, recover=True).meta["mission_spec"], args.log)
+        result, mission = replay_open_loop(flight, mission, law=args.law, gains=gains, t_from_s=args.from_s,
+                                           t_to_s=args.to_s, pitch_offset_rad=math.radians(args.pitch_offset_deg))
+    extra = {}
+    if args.refly:
+        flown, wind = refly(result, mission, model=args.model, source=str(args.log))
+        from uavguide.outputs import write_flight_outputs
+
+        s, _ = write_flight_outputs(flown, out / "refly")
+        extra = {"refly": {"model": args.model, "wind_ned_m_s": list(wind), "status": s["status"],
+                           "steady_cross_track_rms_m": s.get("steady_cross_track_rms_m"),
+                           "cross_track_rms_m": s.get("runs", {}).get("main", {}).get("cross_track_rms_m")}}
+    summary, written = write_replay_outputs(result, mission, out, source={"log": str(args.log), "format": fmt},
+                                            extra=extra)
+    for line in result.notes:
+        print(f"note: {line}", file=sys.stderr)
+
+    def deg(key):
+        v = summary.get(key)
+        return "-" if v is None else f"{math.degrees(v):.4g} deg"
+
+    print(f"{summary['kind']} replay of {args.log} with law {summary['law']}: {summary['cycles']} cycles "
+          f"({summary['t_from_s']:.1f}-{summary['t_to_s']:.1f} s) at {summary['realtime_factor']:.0f}x real time")
+    print(f"  command differences (replayed - recorded): roll RMS {deg('roll_cmd_diff_rms_rad')}, max "
+          f"{deg('roll_cmd_diff_max_rad')}; pitch max {deg('pitch_cmd_diff_max_rad')}; flight path max "
+          f"{deg('flight_path_cmd_diff_max_rad')}{'  (exact)' if summary['exact'] else ''}")
+    rs = summary.get("recorded_steady_cross_track_rms_m")
+    line = f"  recorded steady cross-track RMS {rs:.3f} m" if rs is not None else "  recorded cross-track: -"
+    if args.refly:
+        r2 = extra["refly"]["steady_cross_track_rms_m"]
+        line += f"; re-flown ({args.model}, {extra['refly']['status']}) {r2:.3f} m" if r2 is not None else ""
+    print(line)
+    print("wrote " + ", ".join(str(p) for p in written))
+    return EXIT_OK
+
+
 def _add_mission_commands(sub) -> None:
     """The ``mission`` group: ``import`` and ``export`` (uavguide/mission/interchange.py)."""
     mi = sub.add_parser("mission", help="import a mission from, or export one to, QGroundControl, MAVLink WPL, "
@@ -591,6 +665,27 @@ def build_parser() -> argparse.ArgumentParser:
     v.set_defaults(func=cmd_sitl)
 
     _add_mission_commands(sub)
+    rp = sub.add_parser("replay", help="run a recorded flight (uavguide MCAP, .tlog, .bin, .ulg) again through a law",
+                        description="Replay LOG: its recorded states through the mission's law (a uavguide log "
+                                    "with its own law and gains reproduces its commands exactly), compare the "
+                                    "commands, and with --refly fly the mission closed loop from the recorded start.")
+    rp.add_argument("log", help="a uavguide flight.mcap, a MAVLink .tlog, an ArduPilot .bin or a PX4 .ulg")
+    rp.add_argument("--mission", help="the mission whose path and law to replay against (default: the log's own; "
+                                      "required for logs from other tools)")
+    rp.add_argument("--law", help="replay with this law instead (uavguide laws lists them)")
+    rp.add_argument("--gain", action="append", type=_gain, metavar="NAME=VALUE", help="a gain of the law (repeatable)")
+    rp.add_argument("--from", dest="from_s", type=float, metavar="S", help="replay from this log time (s)")
+    rp.add_argument("--to", dest="to_s", type=float, metavar="S", help="replay up to this log time (s)")
+    rp.add_argument("--run", help="the run of a multi-run log (default: the first)")
+    rp.add_argument("--out", help="output folder (default: replay/ beside the log)")
+    rp.add_argument("--open-loop", action="store_true",
+                    help="interpolate the recorded states at the law's own rate even for a uavguide log")
+    rp.add_argument("--pitch-offset-deg", type=float, default=0.0,
+                    help="trim angle of attack the law adds to its flight-path command (logs from other tools)")
+    rp.add_argument("--refly", action="store_true",
+                    help="also fly the mission in the simulator from the recorded start, in the log's wind")
+    rp.add_argument("--model", choices=["jsbsim", "reduced"], default="reduced", help="the model --refly flies")
+    rp.set_defaults(func=cmd_replay)
 
     m = sub.add_parser("missions", help="list the shipped missions")
     m.set_defaults(func=cmd_missions)

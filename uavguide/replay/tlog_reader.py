@@ -91,6 +91,27 @@ def _read_messages(name: str):
     return out, first_t, used, bad, size
 
 
+_TIMED = ("ATTITUDE", "GLOBAL_POSITION_INT", "LOCAL_POSITION_NED")
+
+
+def _vehicle_clock(timed) -> tuple[float, float] | None:
+    """(rate, offset) with vehicle time = rate x tlog stamp + offset, fitted to the vehicle's
+    time-stamped messages; None (the tlog's stamps are used) when there are too few, or the
+    boot clock restarted or jumped (a reboot: no single line fits within 0.2 s)."""
+    if len(timed) < 20:
+        return None
+    wall = np.array([float(m._timestamp) for m in timed])
+    boot = np.array([m.time_boot_ms / 1000.0 for m in timed])
+    order = np.argsort(wall, kind="stable")
+    wall, boot = wall[order], boot[order]
+    if np.ptp(wall) < 1.0 or np.any(np.diff(boot) < -1.0):
+        return None
+    a, b = np.polyfit(wall - wall[0], boot, 1)
+    if not (0.05 < a < 100.0) or np.max(np.abs(a * (wall - wall[0]) + b - boot)) > 0.2 * max(1.0, a):
+        return None
+    return float(a), float(b - a * wall[0])
+
+
 def read_tlog(path, *, system_id: int | None = None, min_motion_m: float = MIN_MOTION_M,
               gap_threshold_s: float = GAP_THRESHOLD_S) -> RecordedFlight:
     """The flight of one vehicle in a tlog (see the module docstring for the mapping)."""
@@ -128,8 +149,20 @@ def read_tlog(path, *, system_id: int | None = None, min_motion_m: float = MIN_M
         elif vehicle(m):
             by[mtype].append(m)
 
+    # the vehicle's own clock (time_boot_ms), the one its control loops and the companion's
+    # cycles run on: a sped-up SITL or a slow link make the tlog's wall stamps another clock
+    clock = _vehicle_clock([m for k in _TIMED for m in by.get(k, [])])
+    if clock is not None:
+        rate, offset = clock
+        if abs(rate - 1.0) > 0.01:
+            notes.append(f"times are the vehicle's clock (time_boot_ms), which ran {rate:.2f}x the tlog's wall "
+                         f"clock")
+
     def ts(lst) -> np.ndarray:
-        return np.array([float(m._timestamp) for m in lst], dtype=float)
+        if clock is None:
+            return np.array([float(m._timestamp) for m in lst], dtype=float)
+        return np.array([m.time_boot_ms / 1000.0 if m.get_type() in _TIMED and vehicle(m)
+                         else rate * float(m._timestamp) + offset for m in lst], dtype=float)
 
     def col(lst, attr, scale=1.0) -> np.ndarray:
         return np.array([float(getattr(m, attr)) for m in lst], dtype=float) * scale
@@ -226,8 +259,9 @@ def read_tlog(path, *, system_id: int | None = None, min_motion_m: float = MIN_M
         nco = by["NAV_CONTROLLER_OUTPUT"]
         commands.append(CommandTrack("NAV_CONTROLLER_OUTPUT.nav_roll/nav_pitch", ts(nco),
                                      np.radians(col(nco, "nav_roll")), np.radians(col(nco, "nav_pitch"))))
+    start = first_t if clock is None else rate * first_t + offset
     return assemble_flight(
-        LogSource(name, "tlog", None, fields), log_start_s=first_t, t0_unix_s=first_t,
+        LogSource(name, "tlog", None, fields), log_start_s=start, t0_unix_s=first_t,
         position=position, origin=origin, velocity=velocity, attitude=attitude, rates=rates,
         airspeed=airspeed, wind=wind, modes=modes, commands=commands, notes=notes,
         no_position_reason=f"no GLOBAL_POSITION_INT or LOCAL_POSITION_NED from system {system_id} "

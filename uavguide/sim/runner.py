@@ -37,6 +37,7 @@ class RunResult:
     sim_s: float
     rejected_commands: int = 0
     geometry: list | None = None      # 3-D laws: per-primitive polylines [[n, e, d], ...]
+    pitch_offset_rad: float | None = None   # the aircraft's trim angle of attack the law added
 
     @property
     def realtime_factor(self) -> float:
@@ -189,6 +190,7 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
         log_sink.end_run(status.value, sim_s)
     result = RunResult(RunRecord(run_name, channels, status.value), wall_s, sim_s, rejected)
     result.geometry = law_geometry_ned(law)      # 3-D laws: the flown path, for metrics and plots
+    result.pitch_offset_rad = float(aircraft.pitch_offset_rad)
     return result
 
 
@@ -250,6 +252,8 @@ def fly_mission(mission, opts: SimOptions = SimOptions(), progress_factory=None,
         result.results.append(r)
         if r.geometry is not None:
             flight.meta.setdefault("geometry_ned_m", {})[name] = r.geometry
+        # how the run's law was built (uavguide replay rebuilds it: uavguide/replay/run.py)
+        flight.meta.setdefault("pitch_offset_rad", {})[name] = r.pitch_offset_rad
         if r.record.status == FlightStatus.STOPPED.value:    # interrupted: fly no more runs
             break
     return result
