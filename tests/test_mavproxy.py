@@ -70,6 +70,21 @@ def test_mavproxy_sees_the_vehicle_changes_mode_and_forwards_for_the_daemon(tmp_
     while (m := tlog.recv_match()) is not None:
         seen.add(m.get_type())
     assert {"HEARTBEAT", "ATTITUDE", "GLOBAL_POSITION_INT"} <= seen
+    # ... and the daemon's targets it forwarded: replayed from MAVProxy's own tlog, the law gives
+    # the commands the daemon sent (uavguide replay, open loop on the vehicle's clock)
+    import numpy as np
+
+    from uavguide.replay import read_flight
+    from uavguide.replay.run import replay_open_loop
+
+    flight = read_flight(tmp_path / "mav.tlog")
+    assert flight.commands.source == "SET_ATTITUDE_TARGET.q" and len(flight.commands) > 200
+    res, _ = replay_open_loop(flight, mission, pitch_offset_rad=math.radians(2.25))
+    t_first = float(flight.commands.t_s[0])
+    late = (res.t_s > t_first + 2.0) & np.isfinite(res.recorded_roll_rad)
+    assert late.sum() > 200
+    droll = (res.replayed_roll_rad - res.recorded_roll_rad)[late]
+    assert np.sqrt(np.mean(droll ** 2)) < math.radians(0.5), np.degrees(np.abs(droll)).max()
 
 
 class MavproxyConsole:
