@@ -122,6 +122,14 @@ def test_a_log_from_another_tool_needs_a_mission_and_says_so(tmp_path):
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 0, p.stderr
     assert "open_loop replay" in p.stdout and (tmp_path / "r" / "replay.json").exists()
+    # uavguide plot draws it too, against the mission's path; without one it says what it needs
+    p = subprocess.run(CLI + ["plot", str(path), "--mission", "line_wind", "--out", str(tmp_path / "p")],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    for name in ("track.png", "errors.png", "attitude.png"):
+        assert (tmp_path / "p" / name).stat().st_size > 10_000
+    p = subprocess.run(CLI + ["plot", str(path)], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "give --mission" in p.stderr
 
 
 @pytest.mark.skipif(not (SHARED_LOGS / "sample.ulg").exists(), reason="the shared PX4 sample logs are not here")

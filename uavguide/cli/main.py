@@ -199,8 +199,21 @@ def cmd_sim(args) -> int:
 def cmd_plot(args) -> int:
     from uavguide.log.mcap_log import read_flight_log
     from uavguide.plots import plot_all
+    from uavguide.replay.detect import detect_format
 
-    log = read_flight_log(args.log, recover=True)     # a log cut by kill -9 still plots
+    fmt = detect_format(args.log)
+    if fmt != "mcap":                  # a tlog, DataFlash or ULog: the recorded flight about a mission's path
+        from uavguide.mission.loader import load_mission
+        from uavguide.replay import read_flight
+        from uavguide.replay.run import flight_log_of
+
+        if not args.mission:
+            raise UavguideError(f"{args.log}: a {fmt} file holds no uavguide path: give --mission M to draw it against")
+        flight = read_flight(args.log)
+        print(flight.describe(), file=sys.stderr)
+        log = flight_log_of(flight, load_mission(args.mission))
+    else:
+        log = read_flight_log(args.log, recover=True)     # a log cut by kill -9 still plots
     rec = log.meta.get("recovered")
     if rec:
         from uavguide.log.mcap_log import Recovery
@@ -580,7 +593,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_sim)
 
     pl = sub.add_parser("plot", help="redraw track.png and errors.png from a flight log alone")
-    pl.add_argument("log", help="a flight.mcap written by uavguide")
+    pl.add_argument("log", help="a flight.mcap written by uavguide, or a .tlog, DataFlash .bin or PX4 .ulg")
+    pl.add_argument("--mission", help="logs from other tools: the mission whose path to draw the flight against "
+                                      "(placed at the log's origin)")
     pl.add_argument("--out", help="output folder (default: beside the log)")
     pl.set_defaults(func=cmd_plot)
 

@@ -403,3 +403,38 @@ def _plot(result: ReplayResult, xt: np.ndarray, path: Path, summary: dict[str, A
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def flight_log_of(flight, mission, *, rate_hz: float = 20.0):
+    """A :class:`uavguide.log.record.FlightLog` of a recorded flight (any format), for the plots
+    of ``uavguide plot``: the state resampled at ``rate_hz`` in the mission's frame, the log's
+    commands (the setpoint in force; flight path and the rest NaN), diagnostics NaN (the log has
+    no law's).  Cycles in a gap of the log are left out."""
+    from uavguide.log.record import BOOL_FIELDS, COMMAND_FIELDS, DIAGNOSTIC_FIELDS, FlightLog, RunRecord
+
+    t = float(flight.t_s[0]) + np.arange(int(math.floor(flight.duration_s * rate_hz)) + 1) / rate_hz
+    cols = _Shifted(flight, _to_mission_frame(flight, mission)).interpolate(t)
+    ok = np.isfinite(cols["north_m"]) & np.isfinite(cols["east_m"])
+    t = t[ok]
+    state = {f: np.asarray(cols[f], float)[ok] for f in SAMPLE_FIELDS}
+    state["t_s"] = t - t[0]
+    roll, pitch = flight.commands.at(t) if len(flight.commands) else (np.full(t.size, np.nan),) * 2
+    command = {f: (np.zeros(t.size, bool) if f in BOOL_FIELDS else np.full(t.size, np.nan)) for f in COMMAND_FIELDS}
+    command.update(t_s=state["t_s"], roll_rad=np.asarray(roll, float), pitch_rad=np.asarray(pitch, float))
+    diag = {f: (np.zeros(t.size, bool) if f in BOOL_FIELDS else np.full(t.size, np.nan)) for f in DIAGNOSTIC_FIELDS}
+    diag["t_s"] = state["t_s"]
+    h = mission.home
+    meta = {"mission": mission.name, "law": mission.guidance.law, "model": f"log:{flight.source.format}",
+            "duration_s": float(state["t_s"][-1]), "steady_after_s": mission.steady_after_for(float(state["t_s"][-1])),
+            "home": {"lat_deg": h.lat_deg, "lon_deg": h.lon_deg, "alt_msl_m": h.alt_msl_m},
+            "source": str(flight.source.path)}
+    log = FlightLog(meta=meta, path=mission.path_spec(),
+                    runs=[RunRecord("main", {"state": state, "command": command, "diagnostics": diag})])
+    if mission.path.type in ("primitives", "waypoints"):
+        from uavguide.guidance.base import law_geometry_ned
+
+        geometry = law_geometry_ned(_law(mission, 0.0, _initial_from_state(VehicleState(
+            *(float(state[f][0]) for f in SAMPLE_FIELDS)))))
+        if geometry:
+            log.meta["geometry_ned_m"] = {"main": geometry}
+    return log
