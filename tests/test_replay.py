@@ -146,3 +146,23 @@ def test_garbage_is_refused_in_one_line(tmp_path):
     p = subprocess.run(CLI + ["replay", str(bad)], capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert len([ln for ln in p.stderr.splitlines() if ln.startswith("error:")]) == 1, p.stderr
+
+
+def test_the_lead_moves_each_state_as_the_daemon_predicts():
+    """--lead: a straight, level state moves v * lead along its velocity (closed form); a turning
+    one along the circle of its yaw rate with the wind added (the daemon's propagate_state)."""
+    from uavguide.replay.run import SAMPLE_FIELDS, _propagate_rows
+
+    ix = {f: i for i, f in enumerate(SAMPLE_FIELDS)}
+    row = np.zeros((2, len(SAMPLE_FIELDS)))
+    row[:, ix["v_north_m_s"]] = 12.0
+    row[:, ix["airspeed_m_s"]] = 12.0
+    row[:, ix["down_m"]] = -50.0
+    row[1, ix["yaw_rate_rad_s"]] = 0.2                       # turning: radius 12 / 0.2 = 60 m
+    _propagate_rows(row, 0.5)
+    assert row[0, ix["north_m"]] == pytest.approx(6.0) and row[0, ix["east_m"]] == pytest.approx(0.0)
+    assert row[0, ix["t_s"]] == pytest.approx(0.5)
+    ang = 0.2 * 0.5
+    assert row[1, ix["north_m"]] == pytest.approx(60.0 * math.sin(ang), rel=1e-9)
+    assert row[1, ix["east_m"]] == pytest.approx(60.0 * (1.0 - math.cos(ang)), rel=1e-9)
+    assert row[1, ix["yaw_rad"]] == pytest.approx(ang, rel=1e-9)

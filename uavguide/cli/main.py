@@ -507,7 +507,8 @@ def cmd_replay(args) -> int:
 
             mission = mission_from_data(read_flight_log(args.log, recover=True).meta["mission_spec"], args.log)
         result, mission = replay_open_loop(flight, mission, law=args.law, gains=gains, t_from_s=args.from_s,
-                                           t_to_s=args.to_s, pitch_offset_rad=math.radians(args.pitch_offset_deg))
+                                           t_to_s=args.to_s, pitch_offset_rad=math.radians(args.pitch_offset_deg),
+                                           lead_s=args.lead)
     extra = {}
     if args.refly:
         flown, wind = refly(result, mission, model=args.model, source=str(args.log))
@@ -697,6 +698,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="interpolate the recorded states at the law's own rate even for a uavguide log")
     rp.add_argument("--pitch-offset-deg", type=float, default=0.0,
                     help="trim angle of attack the law adds to its flight-path command (logs from other tools)")
+    rp.add_argument("--lead", type=float, default=0.0, metavar="S",
+                    help="open loop: predict each state S seconds ahead as the daemon does for its link "
+                         "(uavguide fly's summary.json link.lead_s); default 0")
     rp.add_argument("--refly", action="store_true",
                     help="also fly the mission in the simulator from the recorded start, in the log's wind")
     rp.add_argument("--model", choices=["jsbsim", "reduced"], default="reduced", help="the model --refly flies")

@@ -216,9 +216,12 @@ def _to_mission_frame(flight, mission) -> dict[str, np.ndarray]:
 
 def replay_open_loop(flight, mission, *, law: str | None = None, gains: dict[str, Any] | None = None,
                      t_from_s: float | None = None, t_to_s: float | None = None,
-                     pitch_offset_rad: float = 0.0) -> tuple[ReplayResult, Any]:
+                     pitch_offset_rad: float = 0.0, lead_s: float = 0.0) -> tuple[ReplayResult, Any]:
     """Open-loop replay of a :class:`~uavguide.replay.record.RecordedFlight` (any format):
-    see the module docstring.  Returns (result, the mission flown)."""
+    see the module docstring.  ``lead_s``: each cycle's state is predicted this far ahead with
+    the daemon's own propagation (:func:`uavguide.link.telemetry.propagate_state`: a constant
+    turn, the climb rate moved by the pitch rate), as ``uavguide fly`` does for its link's
+    round trip.  Returns (result, the mission flown)."""
     mission = mission_with_law(mission, law, gains, f"{flight.source.path} (--law)")
     rate = float(mission.guidance.rate_hz)
     lo = float(flight.t_s[0]) if t_from_s is None else max(float(t_from_s), float(flight.t_s[0]))
@@ -253,6 +256,9 @@ def replay_open_loop(flight, mission, *, law: str | None = None, gains: dict[str
     rows, t = rows[ok], t[ok]
     if not len(t):
         raise LogError(f"{flight.source.path}: no cycle has a complete state to replay")
+    if lead_s > 0.0:
+        _propagate_rows(rows, float(lead_s))
+        notes.append(f"states predicted {lead_s:g} s ahead, as the daemon predicts for its link")
     law_obj = _law(mission, pitch_offset_rad, _initial_from_state(VehicleState(*rows[0])))
     cmds, wall = _step_all(law_obj, rows.tolist())
     r, p, fp = _cmd_arrays(cmds)
@@ -262,6 +268,21 @@ def replay_open_loop(flight, mission, *, law: str | None = None, gains: dict[str
     if not len(flight.commands):
         result.notes.append("the log holds no commands to compare with")
     return result, mission
+
+
+def _propagate_rows(rows: np.ndarray, lead_s: float) -> None:
+    """Each row's state moved ``lead_s`` ahead in place (the daemon's propagation); its t_s too."""
+    from uavguide.link.telemetry import propagate_state
+
+    ix = {f: SAMPLE_FIELDS.index(f) for f in SAMPLE_FIELDS}
+    pos = [ix[f] for f in ("north_m", "east_m", "down_m", "v_north_m_s", "v_east_m_s", "v_down_m_s")]
+    att = [ix[f] for f in ("roll_rad", "pitch_rad", "yaw_rad", "roll_rate_rad_s", "pitch_rate_rad_s",
+                           "yaw_rate_rad_s")]
+    wind = [ix[f] for f in ("wind_north_m_s", "wind_east_m_s", "wind_down_m_s")]
+    out = pos + [ix["roll_rad"], ix["pitch_rad"], ix["yaw_rad"]]
+    for row in rows:
+        row[out] = propagate_state(tuple(row[pos]), tuple(row[att]), tuple(row[wind]), lead_s, lead_s)
+        row[0] += lead_s
 
 
 class _Shifted:
