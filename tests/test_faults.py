@@ -17,6 +17,7 @@ import threading
 import time
 
 import pytest
+from linkkit import CALM
 
 from uavguide.cli.main import main as cli_main
 from uavguide.errors import UavguideError
@@ -27,12 +28,6 @@ from uavguide.sitl.faults import (KINDS, Fault, FaultShim, FaultSpecError, messa
 from uavguide.sitl.server import SitlVehicle, run_sitl
 from uavguide.mission.loader import load_mission_text
 
-CALM = ("name: calm\nmodel: reduced\n"
-        "initial_state: {north_m: 0, east_m: 0, altitude_m: 50, heading_deg: 90}\n"
-        "wind: {north_m_s: 0, east_m_s: 0}\n"
-        "path: {type: circle, radius_m: 80, altitude_m: 50}\n"
-        "guidance: {k_n: 0.025, k_delta: 1.0, rate_hz: 60}\n"
-        "sim: {duration_s: 60, physics_rate_hz: 60}\n")
 KEY = bytes(range(32))
 ATTITUDE, LPN, GPI = 30, 32, 33
 

@@ -9,114 +9,24 @@ from __future__ import annotations
 
 import contextlib
 import math
-import socket
 import threading
 import time
 
 import numpy as np
 import pytest
+from linkkit import CALM, Client
 
 from uavguide.link import protocol as P
-from uavguide.link.connection import open_connection
+from uavguide.link.connection import free_udp_port
 from uavguide.sitl.server import SitlVehicle, run_sitl
 from uavguide.mission.loader import load_mission, load_mission_text
 
-CALM = ("name: calm\nmodel: reduced\n"
-        "initial_state: {north_m: 0, east_m: 0, altitude_m: 50, heading_deg: 90}\n"
-        "wind: {north_m_s: 0, east_m_s: 0}\n"
-        "path: {type: circle, radius_m: 80, altitude_m: 50}\n"
-        "guidance: {k_n: 0.025, k_delta: 1.0, rate_hz: 60}\n"
-        "sim: {duration_s: 60, physics_rate_hz: 60}\n")
 G = 9.80665
-MASK_ATT_ONLY = P.MASK_IGNORE_RATES | P.MASK_IGNORE_THROTTLE     # q only, TECS keeps throttle
-
-
-def free_udp_port() -> int:
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-    finally:
-        s.close()
 
 
 @pytest.fixture(scope="module")
 def calm():
     return load_mission_text(CALM, "calm.yaml")
-
-
-class Client:
-    """A GCS/companion-like pymavlink client (udpout to the vehicle)."""
-
-    def __init__(self, port: int, key: bytes | None = None, sysid: int = 255, compid: int = 190):
-        self.conn = open_connection(f"udpout:127.0.0.1:{port}", source_system=sysid, source_component=compid,
-                                    signing_key=key)
-        self.mav = self.conn.mav
-
-    def close(self):
-        self.conn.close()
-
-    def hello(self, timeout_s: float = 5.0):
-        """Introduce ourselves (udpin answers only peers it has heard) and wait for a HEARTBEAT."""
-        end = time.monotonic() + timeout_s
-        while time.monotonic() < end:
-            self.mav.heartbeat_send(P.MAV_TYPE_GCS, P.MAV_AUTOPILOT_INVALID, 0, 0, 0)
-            hb = self.conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.2)
-            if hb is not None:
-                return hb
-        raise AssertionError("no HEARTBEAT from the vehicle")
-
-    def heartbeat(self, timeout_s: float = 3.0, condition=None):
-        end = time.monotonic() + timeout_s
-        while time.monotonic() < end:
-            hb = self.conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.1)
-            if hb is not None and (condition is None or condition(hb)):
-                return hb
-        return None
-
-    def command(self, cmd: int, *params, timeout_s: float = 2.0, target=1):
-        p = (list(params) + [0.0] * 7)[:7]
-        self.mav.command_long_send(target, 1, cmd, 0, *p)
-        end = time.monotonic() + timeout_s
-        while time.monotonic() < end:
-            ack = self.conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.1)
-            if ack is not None and ack.command == cmd:
-                return ack.result
-        return None
-
-    def collect(self, wall_s: float, types=("ATTITUDE",)) -> list:
-        out = []
-        end = time.monotonic() + wall_s
-        while time.monotonic() < end:
-            m = self.conn.recv_match(type=list(types), blocking=True, timeout=0.05)
-            if m is not None:
-                out.append(m)
-        return out
-
-    def drain(self):
-        while self.conn.recv_match(blocking=False) is not None:
-            pass
-
-    def target(self, roll_deg: float, pitch_deg: float = 0.0, yaw_deg: float = 0.0, mask: int = MASK_ATT_ONLY,
-               thrust: float = 0.0, target_system: int = 1):
-        q = P.euler_to_quaternion(math.radians(roll_deg), math.radians(pitch_deg), math.radians(yaw_deg))
-        self.mav.set_attitude_target_send(0, target_system, 1, mask, q, 0.0, 0.0, 0.0, thrust)
-
-    def stream_targets(self, wall_s: float, hz: float = 50.0, **kw) -> list:
-        """Send targets at ``hz`` (wall) for ``wall_s``; returns the ATTITUDE messages seen meanwhile."""
-        seen = []
-        end = time.monotonic() + wall_s
-        while time.monotonic() < end:
-            self.target(**kw)
-            t_next = time.monotonic() + 1.0 / hz
-            while True:
-                left = t_next - time.monotonic()
-                if left <= 0:
-                    break
-                m = self.conn.recv_match(type="ATTITUDE", blocking=True, timeout=left)
-                if m is not None:
-                    seen.append(m)
-        return seen
 
 
 @contextlib.contextmanager

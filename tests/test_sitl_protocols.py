@@ -15,6 +15,7 @@ import threading
 import time
 
 import pytest
+from linkkit import CALM, Client
 
 from uavguide.link import protocol as P
 from uavguide.link.connection import free_udp_port, open_connection
@@ -24,14 +25,7 @@ from uavguide.mission.loader import load_mission_text
 from uavguide.sitl.params import ARDUPLANE_PARAMS, PX4_PARAMS
 from uavguide.sitl.server import SitlVehicle
 
-CALM = ("name: calm\nmodel: reduced\n"
-        "initial_state: {north_m: 0, east_m: 0, altitude_m: 50, heading_deg: 90}\n"
-        "wind: {north_m_s: 0, east_m_s: 0}\n"
-        "path: {type: circle, radius_m: 80, altitude_m: 50}\n"
-        "guidance: {k_n: 0.025, k_delta: 1.0, rate_hz: 60}\n"
-        "sim: {duration_s: 60, physics_rate_hz: 60}\n")
 G = 9.80665
-MASK_ATT_ONLY = P.MASK_IGNORE_RATES | P.MASK_IGNORE_THROTTLE
 GLOBAL_REL_INT = 6
 
 
@@ -40,64 +34,18 @@ def calm():
     return load_mission_text(CALM, "calm.yaml")
 
 
-class Gcs:
-    """A ground station on udpout to the vehicle (its own system id)."""
+class Gcs(Client):
+    """A ground station on udpout to the vehicle (its own system id): the shared client, with
+    targets at 2 deg of pitch and readings of COMMAND_ACK results."""
 
     def __init__(self, port: int, sysid: int = 255, compid: int = 190):
-        self.conn = open_connection(f"udpout:127.0.0.1:{port}", source_system=sysid, source_component=compid)
-        self.mav = self.conn.mav
-
-    def hello(self, timeout_s: float = 5.0):
-        """Introduce ourselves (udpin answers peers it has heard) and wait for a HEARTBEAT."""
-        end = time.monotonic() + timeout_s
-        while time.monotonic() < end:
-            self.mav.heartbeat_send(P.MAV_TYPE_GCS, P.MAV_AUTOPILOT_INVALID, 0, 0, 0)
-            if self.conn.recv_match(type="HEARTBEAT", blocking=True, timeout=0.2) is not None:
-                return
-        raise AssertionError("no HEARTBEAT from the vehicle")
-
-    def wait(self, kind, timeout_s: float = 2.0, cond=None):
-        end = time.monotonic() + timeout_s
-        while time.monotonic() < end:
-            m = self.conn.recv_match(type=kind, blocking=True, timeout=0.05)
-            if m is not None and (cond is None or cond(m)):
-                return m
-        return None
+        super().__init__(port, sysid=sysid, compid=compid)
 
     def collect(self, wall_s: float, kinds) -> list:
-        out, end = [], time.monotonic() + wall_s
-        while time.monotonic() < end:
-            m = self.conn.recv_match(type=list(kinds), blocking=True, timeout=0.05)
-            if m is not None:
-                out.append(m)
-        return out
-
-    def drain(self):
-        while self.conn.recv_match(blocking=False) is not None:
-            pass
-
-    def param(self, name: str, timeout_s: float = 2.0):
-        """PARAM_REQUEST_READ by name; the PARAM_VALUE or None."""
-        self.mav.param_request_read_send(1, 1, name.encode(), -1)
-        return self.wait("PARAM_VALUE", timeout_s, lambda m: m.param_id == name)
-
-    def set_param(self, name: str, value: float, param_type: int = P.MAV_PARAM_TYPE_REAL32, timeout_s: float = 2.0):
-        self.drain()
-        self.mav.param_set_send(1, 1, name.encode(), value, param_type)
-        return self.wait("PARAM_VALUE", timeout_s, lambda m: m.param_id == name)
-
-    def command(self, cmd: int, *params, timeout_s: float = 2.0):
-        p = (list(params) + [0.0] * 7)[:7]
-        self.mav.command_long_send(1, 1, cmd, 0, *p)
-        ack = self.wait("COMMAND_ACK", timeout_s, lambda m: m.command == cmd)
-        return None if ack is None else ack.result
+        return super().collect(wall_s, types=kinds)
 
     def target(self, roll_deg: float, pitch_deg: float = 2.0):
-        q = P.euler_to_quaternion(math.radians(roll_deg), math.radians(pitch_deg), 0.0)
-        self.mav.set_attitude_target_send(0, 1, 1, MASK_ATT_ONLY, q, 0.0, 0.0, 0.0, 0.0)
-
-    def close(self):
-        self.conn.close()
+        super().target(roll_deg, pitch_deg)
 
 
 @contextlib.contextmanager
