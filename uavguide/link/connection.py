@@ -159,7 +159,7 @@ def open_connection(url: str, *, source_system: int, source_component: int,
                 ".mcap": "a uavguide flight log"}.get(kind, "a file")
         raise LinkError(f"--connect {url}: this is {what}, not a link to a vehicle (a serial device such as "
                         f"/dev/ttyAMA0, or a udpin:, udpout: or tcp:HOST:PORT URL). A recorded flight is replayed, not "
-                        f"flown: `uavguide replay` (to come; `uavguide plot` draws a uavguide log)")
+                        f"flown: `uavguide replay {url}` (`uavguide plot {url}` draws it)")
 
     try:
         conn = mavutil.mavlink_connection(url, source_system=source_system, source_component=source_component,
