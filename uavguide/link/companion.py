@@ -95,7 +95,7 @@ streams again, keeps mission time continuous, and resumes only in the guided mod
 a link loss.  When telemetry stops while heartbeats go on, streams are asked for again
 every ``STREAM_RETRY_S``.
 
-Status at the end (``summary.json`` ``status``; :data:`STATUS_EXIT` gives the exit code of
+Status at the end (``summary.json`` ``status``; :data:`uavguide.link.supervisor.STATUS_EXIT` gives the exit code of
 ``uavguide fly``): ``completed`` (0), ``degraded`` (1: the link was lost and came back, the
 vehicle rebooted, telemetry was unusable - stale or implausible - in more than
 ``DEGRADED_FRACTION`` of the guidance cycles and more than ``DEGRADED_MIN_S`` in all, or,
@@ -148,8 +148,7 @@ from uavguide.link import protocol as P
 from uavguide.errors import LogError, UavguideError
 from uavguide.link.connection import (LinkError, install_source_filter, open_connection, refused_unsigned_source,
                                       signature_check)
-from uavguide.link.supervisor import (HOME_LIMIT_DEFAULT_M, STATUS_EXIT, Decision, Failsafe, Geofence,  # noqa: F401
-                                      Supervisor)
+from uavguide.link.supervisor import HOME_LIMIT_DEFAULT_M, Decision, Failsafe, Geofence, Supervisor
 from uavguide.link.telemetry import TelemetryDecoder
 from uavguide.log.mavlink_fields import message_fields
 from uavguide.mission.checks import mission_warnings

@@ -127,8 +127,6 @@ DO_JUMP, DO_CHANGE_SPEED = 177, 178
 LOITERS = (NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME, NAV_LOITER_TO_ALT)
 FRAME_GLOBAL, FRAME_MISSION, FRAME_RELATIVE, FRAME_GLOBAL_INT, FRAME_RELATIVE_INT = 0, 2, 3, 5, 6
 FRAMES_AMSL = (FRAME_GLOBAL, FRAME_GLOBAL_INT)
-#: frames whose x, y are latitude, longitude: MISSION_ITEM_INT carries them in degE7
-_GLOBAL_INT_FRAMES = (0, 3, 5, 6, 10, 11)
 FRAMES_RELATIVE = (FRAME_RELATIVE, FRAME_RELATIVE_INT)
 FRAMES_TERRAIN = (10, 11)
 _COMMAND_NAMES = {
@@ -487,11 +485,7 @@ def _read_wpl(text: str) -> _Source:
             vals.append(v)
         where = f"line {n} (item {index})"
         if index == 0:
-            try:
-                lat, lon = _lat_lon(vals[4], vals[5], f"{where} X", f"{where} Y")
-                src.home = (lat, lon, _alt(vals[6], f"{where} Z"))
-            except _Problems as exc:
-                raise _Problems(exc.where, f"home: {exc.what}") from None
+            src.home = _item0_home(vals, where, ("X", "Y", "Z"))
             continue
         if frame > 255 or cmd > 65535:
             raise _Problems(f"line {n}", f"COORD_FRAME or COMMAND out of range ({frame}, {cmd})")
@@ -943,6 +937,15 @@ def import_mission(path: str | Path, *, fmt: str | None = None, home: tuple[floa
     return result
 
 
+def _item0_home(vals, where: str, names: tuple[str, str, str]) -> tuple[float, float, float]:
+    """The home an ArduPilot item 0 holds (x lat, y lon, z alt MSL), or a named problem."""
+    try:
+        lat, lon = _lat_lon(vals[4], vals[5], f"{where} {names[0]}", f"{where} {names[1]}")
+        return (lat, lon, _alt(vals[6], f"{where} {names[2]}"))
+    except _Problems as exc:
+        raise _Problems(exc.where, f"home: {exc.what}") from None
+
+
 def import_mission_items(items, *, source: str, home: tuple[float, float, float] | None = None,
                          home_in_item0: bool = True, name: str = "vehicle_mission") -> ImportResult:
     """A mission from MAVLink mission items as a vehicle holds them (``uavguide fly
@@ -954,6 +957,8 @@ def import_mission_items(items, *, source: str, home: tuple[float, float, float]
     HOME_POSITION, say) is given; PX4 has no such item, and ``home`` is needed.  ``source``
     names the vehicle in messages.  Raises :class:`~uavguide.errors.MissionError` as
     :func:`import_mission` does (an empty mission too)."""
+    from uavguide.link.mission_protocol import float_xy
+
     display = source
     try:
         src = _Source(None, "the vehicle's item 0 (home)" if home_in_item0 else "the vehicle's home", [])
@@ -963,16 +968,11 @@ def import_mission_items(items, *, source: str, home: tuple[float, float, float]
         for k, it in enumerate(rows):
             where = f"item {int(it.seq)}"
             frame, cmd = int(it.frame), int(it.command)
-            scale = 1e7 if frame in _GLOBAL_INT_FRAMES else 1.0
-            vals = (float(it.param1), float(it.param2), float(it.param3), float(it.param4),
-                    float(it.x) / scale, float(it.y) / scale, float(it.z))
+            x, y = float_xy(it)               # degrees in the global frames (MISSION_ITEM_INT: degE7)
+            vals = (float(it.param1), float(it.param2), float(it.param3), float(it.param4), x, y, float(it.z))
             if k == 0 and home_in_item0 and int(it.seq) == 0:
                 if home is None:
-                    try:
-                        lat, lon = _lat_lon(vals[4], vals[5], f"{where} x", f"{where} y")
-                        src.home = (lat, lon, _alt(vals[6], f"{where} z"))
-                    except _Problems as exc:
-                        raise _Problems(exc.where, f"home: {exc.what}") from None
+                    src.home = _item0_home(vals, where, ("x", "y", "z"))
                 continue
             labels = tuple(f"{where} {f}" for f in ("param1", "param2", "param3", "param4", "x", "y", "z"))
             src.items.append(_Item(where, cmd, frame, vals, labels))

@@ -196,22 +196,23 @@ def _pitch_offset(meta: dict, run: str) -> float:
     return 0.0
 
 
-def _to_mission_frame(flight, mission) -> dict[str, np.ndarray]:
-    """The record's positions in the mission's frame (NED about its home): the same NED when
-    the origins agree, else through WGS-84 (pymap3d)."""
-    cols = {f: np.asarray(getattr(flight, f), float) for f in SAMPLE_FIELDS}
+def _in_mission_frame(flight, mission):
+    """The record with its positions in the mission's frame (NED about its home): itself when
+    the origins agree, else moved through WGS-84 (pymap3d)."""
     o = flight.origin
     h = mission.home
     if o is None or (abs(o.lat_deg - h.lat_deg) < 1e-9 and abs(o.lon_deg - h.lon_deg) < 1e-9
                      and abs(o.alt_msl_m - h.alt_msl_m) < 1e-6):
-        return cols
+        return flight
+    from dataclasses import replace
+
     import pymap3d
 
-    lat, lon, alt = pymap3d.ned2geodetic(cols["north_m"], cols["east_m"], cols["down_m"],
+    lat, lon, alt = pymap3d.ned2geodetic(flight.north_m, flight.east_m, flight.down_m,
                                          o.lat_deg, o.lon_deg, o.alt_msl_m)
-    n, e, d = pymap3d.geodetic2ned(lat, lon, alt, h.lat_deg, h.lon_deg, h.alt_msl_m)
-    cols["north_m"], cols["east_m"], cols["down_m"] = (np.asarray(v, float) for v in (n, e, d))
-    return cols
+    n, e, d = (np.asarray(v, float) for v in pymap3d.geodetic2ned(lat, lon, alt, h.lat_deg, h.lon_deg,
+                                                                   h.alt_msl_m))
+    return replace(flight, north_m=n, east_m=e, down_m=d)
 
 
 def replay_open_loop(flight, mission, *, law: str | None = None, gains: dict[str, Any] | None = None,
@@ -230,9 +231,7 @@ def replay_open_loop(flight, mission, *, law: str | None = None, gains: dict[str
         raise LogError(f"{flight.source.path}: nothing to replay between {lo:.2f} and {hi:.2f} s "
                        f"(the log covers {flight.t_s[0]:.2f} to {flight.t_s[-1]:.2f} s)")
     t = lo + np.arange(int(math.floor((hi - lo) * rate)) + 1) / rate
-    framed = _to_mission_frame(flight, mission)
-    shifted = _Shifted(flight, framed)
-    cols = shifted.interpolate(t)
+    cols = _in_mission_frame(flight, mission).interpolate(t)
     rows = np.column_stack([cols[f] for f in SAMPLE_FIELDS])
     rows[:, 0] = t - lo                                  # the law's clock starts at the replay's start
     need = [SAMPLE_FIELDS.index(f) for f in ("north_m", "east_m", "down_m", "v_north_m_s", "v_east_m_s",
@@ -283,20 +282,6 @@ def _propagate_rows(rows: np.ndarray, lead_s: float) -> None:
     for row in rows:
         row[out] = propagate_state(tuple(row[pos]), tuple(row[att]), tuple(row[wind]), lead_s, lead_s)
         row[0] += lead_s
-
-
-class _Shifted:
-    """A RecordedFlight with its position columns replaced (the mission frame)."""
-
-    def __init__(self, flight, cols: dict[str, np.ndarray]):
-        self._flight = flight
-        self._cols = cols
-
-    def interpolate(self, t):
-        from dataclasses import replace
-
-        return replace(self._flight, north_m=self._cols["north_m"], east_m=self._cols["east_m"],
-                       down_m=self._cols["down_m"]).interpolate(t)
 
 
 def recorded_cross_track_m(result: ReplayResult, mission, law_obj=None) -> np.ndarray:
@@ -434,7 +419,7 @@ def flight_log_of(flight, mission, *, rate_hz: float = 20.0):
     from uavguide.log.record import BOOL_FIELDS, COMMAND_FIELDS, DIAGNOSTIC_FIELDS, FlightLog, RunRecord
 
     t = float(flight.t_s[0]) + np.arange(int(math.floor(flight.duration_s * rate_hz)) + 1) / rate_hz
-    cols = _Shifted(flight, _to_mission_frame(flight, mission)).interpolate(t)
+    cols = _in_mission_frame(flight, mission).interpolate(t)
     ok = np.isfinite(cols["north_m"]) & np.isfinite(cols["east_m"])
     t = t[ok]
     state = {f: np.asarray(cols[f], float)[ok] for f in SAMPLE_FIELDS}
