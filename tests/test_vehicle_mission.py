@@ -107,6 +107,16 @@ def test_a_vehicle_with_no_mission_is_one_clear_error(sitl):
             raise
 
 
+def test_the_cli_says_a_vehicle_holds_no_mission_in_one_line_exit_1(sitl, tmp_path):
+    _, port, _ = sitl
+    p = subprocess.run([sys.executable, "-m", "uavguide.cli.main", "fly", "--vehicle-mission", "--connect",
+                        f"udpout:127.0.0.1:{port}", "--log", str(tmp_path)], capture_output=True, text=True,
+                       timeout=120)
+    errors = [ln for ln in p.stderr.splitlines() if ln.startswith("error:")]
+    assert p.returncode == 1 and len(errors) == 1 and "no mission items" in errors[0], p.stderr
+    assert "nothing was flown" in p.stderr and "Traceback" not in p.stderr
+
+
 def test_the_cli_refuses_vehicle_mission_without_a_link_or_with_a_mission_file():
     for args, msg in ((["--vehicle-mission"], "needs --connect"),
                       (["circle_wind", "--vehicle-mission", "--connect", "udpout:127.0.0.1:9"], "not both"),

@@ -331,8 +331,8 @@ def cmd_fly(args) -> int:
                 heartbeat_timeout_s=args.heartbeat_timeout or 30.0,
                 console=None if args.quiet else (lambda line: print(line, file=sys.stderr if args.json else
                                                                     sys.stdout, flush=True)))
-        except VehicleMissionError as exc:      # no vehicle or no mission: not bad input
-            print(f"error: {exc}", file=sys.stderr)
+        except (VehicleMissionError, MissionError) as exc:   # no vehicle, or no flyable mission on it: not bad input
+            print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
             print("status no_vehicle_mission: nothing was flown", file=sys.stderr)
             return EXIT_FLIGHT_FAILED
     elif args.mission is None:
