@@ -4,8 +4,10 @@ between the waypoints, the HGVF's field and half-plane switching on them."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
+import yaml
 
 from uavguide.errors import MissionError
 from uavguide.laws import build_law
@@ -62,3 +64,19 @@ def test_the_planner_warning_is_for_laws_that_fly_the_planned_path():
     for law in ("gvf_waypoints", "l1"):
         assert "leg_lengthened" not in [w.code for w in mission_warnings(_mission(law=law, waypoints=steep,
                                                                                   closed=False))]
+
+
+def test_the_papers_gains_in_seconds_fly_scenario_1():
+    """hgvf_s1_line's waypoints as straight legs at 50 m/s with the paper's k_conv 0.1, k_circ 1:
+    measured steady lateral RMS 84.9 m (roll saturated 98 %) in metres, 0.22 m (max 0.91 m, no
+    saturation) in seconds, where k_conv is 1/s (docs/hgvf.md "Surface units")."""
+    data = yaml.safe_load((Path(__file__).resolve().parents[1] / "missions" / "hgvf_s1_line.yaml").read_text())
+    flown = {}
+    for units in ("metres", "seconds"):
+        data["guidance"] = {"law": "gvf_waypoints", "k_conv": 0.1, "k_circ": 1.0, "rate_hz": 10,
+                            "surface_units": units}
+        flown[units] = flight_summary(fly_mission(mission_from_data(data, "hgvf_s1_line.yaml"), SimOptions()))
+    assert build_law(mission_from_data(data, "hgvf_s1_line.yaml")).length_unit_m == 50.0
+    assert flown["metres"]["steady_lateral_rms_m"] > 20.0
+    assert flown["seconds"]["status"] == "path_complete"
+    assert flown["seconds"]["steady_lateral_rms_m"] < 1.0 and flown["seconds"]["steady_lateral_max_m"] < 3.0

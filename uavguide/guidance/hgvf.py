@@ -13,6 +13,19 @@ Field (one primitive, c = (n, e, d) NED metres):
   k_conv has the unit 1/m: at a distance 1/k_conv from the curve convergence and
   circulation have equal weight (10 m for the paper's k_conv = 0.1).
 
+Surface units (``surface_units``, docs/hgvf.md "Surface units"): the field can be built on
+the configuration space measured in a length unit L instead of metres, c~ = c / L.  The
+weighted surfaces are then e_i / L and their gradients with respect to c~ are the metre
+gradients, so
+  F_L(c; k_conv, k_circ) = -k_conv sum_i (e_i / L) grad e_i + k_circ lambda grad e1 x grad e2
+                         = F_metres(c; k_conv / L, k_circ)       (e_i = s_i a_i, exactly),
+and k_conv has the unit 1/L.  "metres": L = 1 m (the default); "seconds": L = V_a x 1 s, the
+design airspeed's metres per second of flight, so k_conv is in 1/s and is the field's own
+convergence rate (the linearised cross-track e' = -k_conv e near the curve), the same at
+every airspeed; "turn_radius": L = V_a^2 / (g tan(roll limit)); "paper": L = 1 m on the
+primitives' unweighted surfaces (s = (1, 1): lines in metres, the helix cylinder
+dimensionless, as the primitives write the paper's surfaces).
+
 Commands: chi_c = atan2(F_e, F_n); gamma_c = sat(-asin(F_d / |F|)) within
 +-outer.flight_path_limit_rad; a course loop with feed-forward
   chi_dot_c = d(chi_c)/dt along the ground velocity (central finite difference of the field
@@ -34,7 +47,7 @@ import math
 
 import numpy as np
 
-from uavguide.commands import OuterLoopConfig, attitude_command, heading_rate_for_course_rate
+from uavguide.commands import G_M_S2, OuterLoopConfig, attitude_command, heading_rate_for_course_rate
 from uavguide.geometry.angles import clamp, wrap_pi
 from uavguide.guidance.base import GuidanceLaw
 from uavguide.paths.primitives3d import Helix3D
@@ -45,31 +58,64 @@ MIN_SPEED_M_S = 1e-3       # ground speed below this: course undefined, use the 
 MIN_DENOMINATOR_M_S = 1e-3  # V_a cos(chi - psi) below this: no wind correction of the rate
 FD_DT_S = 0.01             # finite-difference time step of the course-rate feed-forward
 PROGRESS_MARGIN_RAD = math.pi / 2  # progress check: theta >= theta_halfplane - margin
+#: the ``surface_units`` a law can build its field in (see the module docstring)
+SURFACE_UNITS = ("metres", "seconds", "turn_radius", "paper")
 
 
-def hgvf_field_raw(primitive, c, k_conv: float = 0.1, k_circ: float = 1.0, lam: int = +1):
+def surface_normalisation(units: str, airspeed_m_s: float, roll_limit_rad: float) -> tuple[float, bool]:
+    """(length unit L in metres, weighted) of ``units`` for an airframe flying at the design
+    airspeed ``airspeed_m_s`` (m/s) with bank limit ``roll_limit_rad``: the field is built on
+    e_i / L (weighted: e_i = s_i a_i with the primitive's ``surface_scales_m``; not weighted:
+    the raw a_i).  The design airspeed, not the measured one, so that the field is a fixed
+    function of position (the course feed-forward differentiates it along the motion)."""
+    if units == "metres":
+        return 1.0, True
+    if units == "paper":
+        return 1.0, False
+    if not (math.isfinite(airspeed_m_s) and airspeed_m_s > 0.0):
+        raise ValueError(f"surface_units {units!r} needs an airspeed > 0 m/s, got {airspeed_m_s}")
+    if units == "seconds":
+        return float(airspeed_m_s) * 1.0, True          # metres flown in 1 s
+    if units == "turn_radius":
+        if not 0.0 < roll_limit_rad < math.pi / 2.0:
+            raise ValueError(f"surface_units 'turn_radius' needs a roll limit in (0, 90) deg, got {roll_limit_rad} rad")
+        return float(airspeed_m_s) ** 2 / (G_M_S2 * math.tan(roll_limit_rad)), True
+    raise ValueError(f"unknown surface_units {units!r} (expected one of {', '.join(SURFACE_UNITS)})")
+
+
+def hgvf_field_raw(primitive, c, k_conv: float = 0.1, k_circ: float = 1.0, lam: int = +1, *,
+                   length_unit_m: float = 1.0, weighted: bool = True):
     """Un-normalised field and error: (F (3,), error_m, a1_scaled, a2_scaled).
 
     ``error_m`` = sqrt((s1 a1)^2 + (s2 a2)^2): metres for lines (the distance to the line),
-    approximately metres near a helix (radial offset and vertical offset from the coil).
+    approximately metres near a helix (radial offset and vertical offset from the coil);
+    a1_scaled, a2_scaled are s_i a_i (metres), whatever the units of the field.
+    ``length_unit_m`` L and ``weighted``: the surface units (``surface_normalisation``): the
+    field uses (s_i a_i) / L, with s = (1, 1) when not ``weighted``.
     """
     a1, a2, g1, g2 = primitive.surfaces(c)
     s1, s2 = primitive.surface_scales_m
     a1s, a2s = s1 * a1, s2 * a2
+    err = math.hypot(a1s, a2s)
+    if not weighted:
+        s1 = s2 = 1.0
+    u1, u2 = s1 * a1 / length_unit_m, s2 * a2 / length_unit_m
     # written out on floats: np.cross and array arithmetic on 3-vectors cost ~40 us a step
     x1, y1, z1 = s1 * float(g1[0]), s1 * float(g1[1]), s1 * float(g1[2])
     x2, y2, z2 = s2 * float(g2[0]), s2 * float(g2[1]), s2 * float(g2[2])
     kc = k_circ * lam * primitive.circulation_sign
-    f = np.array((-k_conv * (a1s * x1 + a2s * x2) + kc * (y1 * z2 - z1 * y2),
-                  -k_conv * (a1s * y1 + a2s * y2) + kc * (z1 * x2 - x1 * z2),
-                  -k_conv * (a1s * z1 + a2s * z2) + kc * (x1 * y2 - y1 * x2)))
-    return f, math.hypot(a1s, a2s), a1s, a2s
+    f = np.array((-k_conv * (u1 * x1 + u2 * x2) + kc * (y1 * z2 - z1 * y2),
+                  -k_conv * (u1 * y1 + u2 * y2) + kc * (z1 * x2 - x1 * z2),
+                  -k_conv * (u1 * z1 + u2 * z2) + kc * (x1 * y2 - y1 * x2)))
+    return f, err, a1s, a2s
 
 
-def hgvf_field(primitive, c, k_conv: float = 0.1, k_circ: float = 1.0, lam: int = +1) -> np.ndarray:
+def hgvf_field(primitive, c, k_conv: float = 0.1, k_circ: float = 1.0, lam: int = +1, *,
+               length_unit_m: float = 1.0, weighted: bool = True) -> np.ndarray:
     """Unit guiding direction F / |F| (3,) NED at c; lam = +1 circulates along the primitive's
-    travel direction.  At a singular point (|F| < SINGULAR_F) returns the start tangent."""
-    f = hgvf_field_raw(primitive, c, k_conv, k_circ, lam)[0]
+    travel direction; ``length_unit_m``, ``weighted``: the surface units (``hgvf_field_raw``).
+    At a singular point (|F| < SINGULAR_F) returns the start tangent."""
+    f = hgvf_field_raw(primitive, c, k_conv, k_circ, lam, length_unit_m=length_unit_m, weighted=weighted)[0]
     norm = float(np.linalg.norm(f))
     if not norm >= SINGULAR_F:
         return primitive.tangent_at(0.0)
@@ -185,9 +231,11 @@ class HgvfLaw(GuidanceLaw):
     """The HGVF path-following law over a sequence of primitives (see the module docstring).
 
     ``airspeed_m_s``: the airspeed used in the turn conversions (None: the measured
-    ``state.airspeed_m_s``).  ``course_gain`` in 1/s.  The law is a pure function of the state
-    apart from the path manager's switching state and the last course command (held where the
-    horizontal field vanishes).
+    ``state.airspeed_m_s``).  ``course_gain`` in 1/s.  ``surface_units`` names the units of
+    the field's surfaces (recorded, not used); ``length_unit_m`` and ``weighted_surfaces`` are
+    what ``surface_normalisation`` makes of them (defaults: metres).  The law is a pure
+    function of the state apart from the path manager's switching state and the last course
+    command (held where the horizontal field vanishes).
     """
 
     name = "hgvf"
@@ -195,7 +243,12 @@ class HgvfLaw(GuidanceLaw):
 
     def __init__(self, primitives: list, *, closed: bool, outer: OuterLoopConfig,
                  k_conv: float = 0.1, k_circ: float = 1.0, course_gain: float = 1.0,
-                 airspeed_m_s: float | None = None, virtual_waypoints: bool = True, loop_start: int = 0):
+                 airspeed_m_s: float | None = None, virtual_waypoints: bool = True, loop_start: int = 0,
+                 surface_units: str = "metres", length_unit_m: float = 1.0, weighted_surfaces: bool = True):
+        if surface_units not in SURFACE_UNITS:
+            raise ValueError(f"unknown surface_units {surface_units!r} (expected one of {', '.join(SURFACE_UNITS)})")
+        if not (math.isfinite(length_unit_m) and length_unit_m > 0.0):
+            raise ValueError(f"length_unit_m must be a finite length > 0 m, got {length_unit_m}")
         self.primitives = list(primitives)
         self.manager = PathManager(self.primitives, closed, virtual_waypoints=virtual_waypoints,
                                    loop_start=loop_start)
@@ -204,6 +257,9 @@ class HgvfLaw(GuidanceLaw):
         self.k_circ = float(k_circ)
         self.course_gain = float(course_gain)
         self.airspeed_m_s = airspeed_m_s
+        self.surface_units = surface_units
+        self.length_unit_m = float(length_unit_m)
+        self.weighted_surfaces = bool(weighted_surfaces)
         self._last_course = self.primitives[0].start_course_rad
         self._last_extra = (0.0, self._last_course, 0.0, 0.0)
 
@@ -220,7 +276,8 @@ class HgvfLaw(GuidanceLaw):
         return self.manager.active_index
 
     def _course(self, prim, c) -> float | None:
-        f = hgvf_field_raw(prim, c, self.k_conv, self.k_circ)[0]
+        f = hgvf_field_raw(prim, c, self.k_conv, self.k_circ, length_unit_m=self.length_unit_m,
+                           weighted=self.weighted_surfaces)[0]
         if math.hypot(f[0], f[1]) < SINGULAR_F:
             return None
         return math.atan2(f[1], f[0])
@@ -231,7 +288,8 @@ class HgvfLaw(GuidanceLaw):
         mgr.update(c)
         prim = mgr.active
         out = self.outer
-        f, err, _, _ = hgvf_field_raw(prim, c, self.k_conv, self.k_circ)
+        f, err, _, _ = hgvf_field_raw(prim, c, self.k_conv, self.k_circ, length_unit_m=self.length_unit_m,
+                                      weighted=self.weighted_surfaces)
         fnorm = float(np.linalg.norm(f))
         singular = not fnorm >= SINGULAR_F
         if singular:

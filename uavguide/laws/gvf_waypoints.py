@@ -3,7 +3,9 @@ vector fields between consecutive waypoints (the line surfaces of its eq. 30, th
 ``Line3D`` primitive), switched at each waypoint's half-plane by the same path manager as the
 HGVF (``uavguide.guidance.hgvf.PathManager``).  See docs/gvf_waypoints.md.
 
-Gains are the paper's for its comparison: k_conv 0.1, k_circ 1, and the HGVF's course gain.
+Gains are the paper's for its comparison: k_conv 0.1, k_circ 1, and the HGVF's course gain;
+``surface_units`` as for the HGVF (docs/hgvf.md, "Surface units"; the legs are lines, whose
+surfaces are metres, so "paper" is "metres" here).
 No Dubins-airplane arcs are planned: each leg is the straight 3-D segment between two
 waypoints, so the heading changes at once at each waypoint (the paper's point: the roll
 saturates there).  A leg steeper than the airframe's flight-path limit is refused at load.
@@ -15,12 +17,14 @@ import math
 from typing import Any, Literal
 
 from uavguide.laws.base import LawConfig, register
+from uavguide.laws.hgvf import SurfaceUnits, normalisation_for
 from uavguide.mission.fields import FieldProblems, Positive
 
 
 @register
 class GvfWaypointsConfig(LawConfig):
-    """gvf_waypoints (the GVFSG of Zhao et al.): k_conv (0.1), k_circ (1), course_gain 1/s (1)."""
+    """gvf_waypoints (the GVFSG of Zhao et al.): k_conv (0.1), k_circ (1), course_gain 1/s (1),
+    surface_units (metres; seconds: k_conv in 1/s)."""
 
     path_types = ("waypoints",)
     summary = "straight-line GVFs between waypoints with half-plane switching (the GVFSG of Zhao et al.)"
@@ -30,6 +34,7 @@ class GvfWaypointsConfig(LawConfig):
     k_conv: Positive = 0.1
     k_circ: Positive = 1.0
     course_gain: Positive = 1.0
+    surface_units: SurfaceUnits = "metres"
 
     def resolve(self, mission: Any) -> "GvfWaypointsConfig":
         limit = mission.airframe.flight_path_limit_rad
@@ -54,8 +59,10 @@ class GvfWaypointsConfig(LawConfig):
             horizontal = math.hypot(dn, de)
             legs.append(Line3D((a[0], a[1], -a[2]), math.atan2(de, dn), math.atan2(dh, horizontal),
                                math.hypot(horizontal, dh)))
+        length_m, weighted = normalisation_for(self.surface_units, mission)
         law = HgvfLaw(legs, closed=mission.path.closed, outer=outer, k_conv=self.k_conv, k_circ=self.k_circ,
-                      course_gain=self.course_gain)
+                      course_gain=self.course_gain, surface_units=self.surface_units, length_unit_m=length_m,
+                      weighted_surfaces=weighted)
         law.name = "gvf_waypoints"       # the HGVF's field and manager, on straight legs only
         return law
 

@@ -3,6 +3,13 @@ gains, and the primitives a mission's path becomes.
 
 Defaults are the paper's k_conv 0.1, k_circ 1 and a 1/s course gain.  Altitudes in the mission
 are above home; the primitives work in NED (down = -altitude).
+
+``surface_units`` (docs/hgvf.md, "Surface units") is the length unit of the field's surfaces,
+and so of 1/k_conv: "metres" (the default; k_conv in 1/m), "seconds" (metres / the airframe's
+airspeed: k_conv in 1/s, the field's convergence rate at any airspeed), "turn_radius" (the
+airframe's minimum turn radius) or "paper" (the unweighted surfaces: lines in metres, the
+helix cylinder dimensionless).  The paper's k_conv 0.1 converges on its four 50 m/s scenarios
+in "seconds"; in "metres" it limit-cycles there.
 """
 
 from __future__ import annotations
@@ -16,7 +23,8 @@ from uavguide.mission.fields import Positive
 
 @register
 class HgvfConfig(LawConfig):
-    """hgvf (Zhao et al.): k_conv, k_circ (paper 0.1, 1), course_gain (1/s)."""
+    """hgvf (Zhao et al.): k_conv, k_circ (paper 0.1, 1), course_gain (1/s), surface_units (metres:
+    k_conv in 1/m; seconds: in 1/s; turn_radius; paper)."""
 
     path_types = ("primitives", "waypoints")
     summary = "3-D hybrid GVF on lines, arcs, helices and Dubins-airplane paths (Zhao et al.)"
@@ -25,13 +33,29 @@ class HgvfConfig(LawConfig):
     k_conv: Positive = 0.1
     k_circ: Positive = 1.0
     course_gain: Positive = 1.0
+    surface_units: SurfaceUnits = "metres"
 
     def build(self, mission: Any, outer: Any, initial: Any = None):
         from uavguide.guidance.hgvf import HgvfLaw
 
         primitives, closed, loop_start = primitives_for(mission, initial)
+        length_m, weighted = normalisation_for(self.surface_units, mission)
         return HgvfLaw(primitives, closed=closed, outer=outer, k_conv=self.k_conv, k_circ=self.k_circ,
-                       course_gain=self.course_gain, loop_start=loop_start)
+                       course_gain=self.course_gain, loop_start=loop_start, surface_units=self.surface_units,
+                       length_unit_m=length_m, weighted_surfaces=weighted)
+
+
+#: the units of the HGVF's surfaces (``uavguide.guidance.hgvf.SURFACE_UNITS``)
+SurfaceUnits = Literal["metres", "seconds", "turn_radius", "paper"]
+
+
+def normalisation_for(units: str, mission: Any) -> tuple[float, bool]:
+    """(length unit L in metres, weighted surfaces) of ``units`` for the mission's airframe: its
+    design airspeed ``airframe.airspeed_m_s`` and bank limit (``surface_normalisation``)."""
+    from uavguide.guidance.hgvf import surface_normalisation
+
+    af = mission.airframe
+    return surface_normalisation(units, af.airspeed_m_s, af.roll_limit_rad)
 
 
 def primitives_for(mission: Any, initial: Any = None):

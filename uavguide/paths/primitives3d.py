@@ -15,7 +15,9 @@ Conventions
   ``surface_scales_m = (s1, s2)`` are weights such that ``s_i * a_i`` is approximately a
   signed distance in metres near the curve (lines: (1, 1); helices: (R/2, 1), since the
   cylinder alpha1 = (r/R)^2 - 1 ~ 2 (r - R) / R).  The guidance field uses the scaled
-  surfaces (a weighted V), so that k_conv has the unit 1/m for every primitive.
+  surfaces (a weighted V), so that k_conv has the unit 1/m for every primitive.  The field
+  can also use them in another length unit, or unweighted (``surface_units``, see
+  ``uavguide.guidance.hgvf.surface_normalisation``); the primitives themselves are always metres.
 * ``circulation_sign`` (+1 or -1) is the sign of (grad a1 x grad a2) . tangent on the curve,
   evaluated at construction: lambda = circulation_sign makes the circulation term point
   along the travel direction (it is continuous and non-zero along the curve, so one point
