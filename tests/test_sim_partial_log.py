@@ -1,7 +1,8 @@
 """`uavguide sim` streams its log while flying: a run killed with SIGKILL (or a power loss)
 leaves a flight.mcap that the strict reader refuses and ``recover=True`` / ``uavguide plot``
-read up to the last complete chunk; a run that ends (or is stopped) replaces it with the
-complete log, the same bytes as ``write_flight_log`` of the flight."""
+read up to the last complete chunk; a run that ends (or is stopped) finishes it in place as the
+complete log (read back: the flight ``write_flight_log`` writes), or, when the live log failed,
+replaces it with ``write_flight_log``'s bytes."""
 
 from __future__ import annotations
 
@@ -111,7 +112,7 @@ def test_sim_killed_with_sigkill_leaves_a_log_that_recover_and_plot_read(tmp_pat
     assert (tmp_path / "plots" / "track.png").stat().st_size > 10_000
 
 
-def test_a_finished_sim_replaces_the_live_log_with_the_complete_one(tmp_path, capsys):
+def test_a_finished_sim_completes_the_live_log(tmp_path, capsys):
     from uavguide.cli.main import main
 
     out = tmp_path / "out"
@@ -121,12 +122,22 @@ def test_a_finished_sim_replaces_the_live_log_with_the_complete_one(tmp_path, ca
     names = sorted(os.listdir(out))
     assert names == sorted(["flight.mcap", "track.png", "errors.png", "attitude.png", "wind.png",
                             "summary.json"]), names      # no temporary file left behind
-    data = (out / "flight.mcap").read_bytes()
     log = read_flight_log(out / "flight.mcap")               # complete: the strict reader reads it
     assert log.runs[0].status == "completed" and "recovered" not in log.meta
+    assert "warnings" in log.meta                            # the final meta, summary's warnings in
+    # the live log finished in place: it reads back as the log write_flight_log writes
     buf = io.BytesIO()
     write_flight_log(log, buf)
-    assert buf.getvalue() == data                            # exactly what write_flight_log writes
+    buf.seek(0)
+    again = read_flight_log(buf)
+    assert again.meta == log.meta and again.path == log.path
+    assert [(r.name, r.status) for r in again.runs] == [(r.name, r.status) for r in log.runs]
+    for ra, rb in zip(log.runs, again.runs):
+        assert list(ra.channels) == list(rb.channels)
+        for ch, cols in ra.channels.items():
+            assert list(cols) == list(rb.channels[ch])
+            for k, col in cols.items():
+                assert np.array_equal(col, rb.channels[ch][k], equal_nan=True), (ch, k)
 
 
 def _fly_live(tmp_path, mission, opts, **live_options):

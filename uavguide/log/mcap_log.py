@@ -7,7 +7,7 @@ File layout (log format version 2; every message is UTF-8 compact JSON, message 
 ================================  ==========================  =====================================
 topic                             schema name                 payload
 ================================  ==========================  =====================================
-``/uavguide/meta``                ``uavguide.Meta``           the :attr:`FlightLog.meta` dict (once)
+``/uavguide/meta``                ``uavguide.Meta``           the :attr:`FlightLog.meta` dict (see below)
 ``/uavguide/path``                ``uavguide.PathSpec``       the :attr:`FlightLog.path` spec (once)
 ``/uavguide/<run>/<channel>``     ``uavguide.<Channel>``      ``{"run": name, <field>: value, ...}``
 ``/uavguide/<run>/status``        ``uavguide.Status``         ``{"run": name, "t_s": t, "status": s}``
@@ -27,6 +27,11 @@ topic                             schema name                 payload
   ``2025-01-31T12:00:00.000000000Z``), so Foxglove shows real dates.  A flight without a
   start (``FlightLog.meta`` without ``start_unix_ns``, no ``start_unix_ns=`` to the writer)
   is logged from 0 (1970-01-01), as layout 1 was.  Meta and path are logged at the start.
+  A live log (:class:`LiveFlightLog`, finished in place) logs the meta twice: as it was at the
+  start, and the final meta (with what the flight and its summary added: warnings, the runs'
+  pitch offsets) at the log's last time, after every row.  **The log's meta is the last
+  message on ``/uavguide/meta``** (and its path spec the last on ``/uavguide/path``); a live
+  log cut before its end has only the first.
   ``t_s`` itself is in every payload, so it round-trips exactly.
 * Several runs share one file: every row also carries ``"run"``.  Runs are read back in the
   order they first appear in the file.
@@ -71,12 +76,14 @@ import heapq
 import io
 import json
 import math
+import operator
 import os
 import re
 import struct
 import time
 import zlib
 from dataclasses import asdict, dataclass
+from itertools import repeat
 from typing import IO, Any, Callable, Iterable, Union
 
 import numpy as np
@@ -869,8 +876,8 @@ def _write_flight_log(flight: FlightLog, dest: PathOrStream, live: "LiveFlightLo
 
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")     # opcode, record length, channel, sequence, 2 times
 _MESSAGE_FIXED_LEN = 2 + 4 + 8 + 8
+_MESSAGE_INDEX_HEAD = struct.Struct("<BQHI")  # opcode, record length, channel, entries' byte length
 _NO_TIME = 2 ** 64 - 1
-_FIELD_NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _LOCATION_TEMPLATE = ('{"timestamp":{"sec":%d,"nsec":%d},"frame_id":%s,"latitude":%r,'
                       '"longitude":%r,"altitude":%r,"position_covariance":'
                       + _ZERO_COVARIANCE_JSON + ',"position_covariance_type":0}')
@@ -894,19 +901,38 @@ def _live_compressor() -> tuple[str, Callable[[bytes], bytes]]:
 _LIVE_COMPRESSOR: tuple[str, Callable[[bytes], bytes]] | None = None
 
 
-def _fix_values(body: str) -> str:
-    """``%r`` text of a row -> JSON: nan/None -> null, +/-inf -> +/-1e999, True -> true."""
-    if ":nan" in body:
-        body = body.replace(":nan", ":null")
-    if "inf" in body:
-        body = body.replace(":inf", ":" + _POS_INF_JSON).replace(":-inf", ":" + _NEG_INF_JSON)
-    if ":None" in body:
-        body = body.replace(":None", ":null")
-    if ":True" in body:
-        body = body.replace(":True", ":true")
-    if ":False" in body:
-        body = body.replace(":False", ":false")
-    return body
+_BOOL_TEXT = {True: "true", False: "false"}
+
+
+def _float_texts(col: tuple, n: int):
+    """JSON texts of one float column of a batch (``n`` values), as :func:`_encode` writes
+    each value read back from a float64 array: NaN/None -> null, +/-inf -> +/-1e999, other
+    types through ``float()``.
+
+    The cost of a live log is Python's shortest round-trip ``repr`` of each float (about a
+    microsecond apiece), so a column is formatted in one C-level ``map`` and a column
+    constant over the batch (the wind of a steady-wind flight, a held airspeed command) is
+    formatted once.  A constant zero is formatted once only when every value has the same
+    sign (``-0.0 == 0.0`` but their texts differ)."""
+    if set(map(type, col)) == {float}:
+        total = sum(col)
+        if total - total == 0.0:                   # all finite (a NaN or inf makes it NaN)
+            c0 = col[0]
+            if col.count(c0) == n and (c0 != 0.0 or abs(sum(map(math.copysign, repeat(1.0, n), col))) == n):
+                return repeat(float.__repr__(c0), n)
+            return list(map(float.__repr__, col))
+    nan = math.nan
+    return [_encode(nan if v is None else float(v)) for v in col]
+
+
+def _bool_texts(col: tuple, n: int):
+    """JSON texts of one boolean column of a batch (``bool(v)`` of each value)."""
+    if set(map(type, col)) == {bool}:
+        trues = col.count(True)
+        if trues == n or trues == 0:
+            return repeat("true" if trues else "false", n)
+        return list(map(_BOOL_TEXT.__getitem__, col))
+    return ["true" if v else "false" for v in col]
 
 
 class _LiveChannel:
@@ -914,50 +940,57 @@ class _LiveChannel:
 
     A row's text is exactly what :meth:`McapFlightWriter.write_row` writes for the same row
     read back from the run's arrays (non-boolean fields as float64, None as NaN, boolean
-    fields as bool), so the complete log can reuse it byte for byte."""
+    fields as bool), so the two logs hold the same rows byte for byte.  Rows are encoded a
+    batch at a time, a column at a time (:meth:`encode_rows`)."""
 
-    __slots__ = ("cid", "name", "fields", "t_index", "prefix", "template", "exact_types",
-                 "bools", "has_bools", "texts")
+    __slots__ = ("cid", "name", "fields", "t_index", "bools", "frags", "texts", "n_rows")
 
     def __init__(self, cid: int, run: str, name: str, fields: tuple[str, ...]):
         self.cid = cid
         self.name = name
         self.fields = fields
         self.t_index = fields.index("t_s")
-        self.prefix = '{"run":' + json.dumps(run)
         self.bools = tuple(f in BOOL_FIELDS for f in fields)
-        self.exact_types = tuple(bool if b else float for b in self.bools)
-        self.has_bools = any(self.bools)
-        if all(_FIELD_NAME_RE.match(f) for f in fields):
-            self.template = "".join(',"%s":%%r' % f for f in fields) + "}"
-        else:
-            self.template = None
+        # the text before each value: '{"run":"<run>","<first field>":', then ',"<field>":'
+        frags = ["," + json.dumps(f) + ":" for f in fields]
+        frags[0] = '{"run":' + json.dumps(run) + frags[0]
+        self.frags = tuple(frags)
         self.texts: list[bytes] | None = []   # every row's text so far (None: not kept)
+        self.n_rows = 0                        # rows encoded so far
 
-    def encode(self, row) -> str:
-        if tuple(map(type, row)) != self.exact_types:
-            if len(row) != len(self.fields):
-                raise LogError(f"channel {self.name!r}: a row of {len(row)} values for "
-                               f"{len(self.fields)} fields")
-            nan = math.nan
-            row = tuple(bool(v) if b else (nan if v is None else float(v))
-                        for v, b in zip(row, self.bools))
-        if self.template is not None:
-            body = self.template % tuple(row)
-            total = sum(row)
-            if total - total != 0.0:            # a NaN or an infinity in the row
-                return self.prefix + _fix_values(body)
-            if self.has_bools:
-                body = body.replace(":True", ":true").replace(":False", ":false")
-            return self.prefix + body
-        return self.prefix + "".join("," + json.dumps(k) + ":" + _encode(v)
-                                     for k, v in zip(self.fields, row)) + "}"
+    def encode_rows(self, rows: tuple, t_shared: tuple | None = None) -> tuple[list[str], tuple]:
+        """(row texts, t_s column) of a batch of rows (tuples in the order of ``fields``).
+
+        ``t_shared`` = (t_s column, its texts) of another channel of the same steps: when
+        this channel's t_s values are the very same objects (the runner passes one t_s to
+        the state, diagnostics and extra rows of a step), its texts are reused."""
+        n = len(rows)
+        width = len(self.fields)
+        if set(map(len, rows)) != {width}:
+            bad = next(len(r) for r in rows if len(r) != width)
+            raise LogError(f"channel {self.name!r}: a row of {bad} values for {width} fields")
+        cols = list(zip(*rows))
+        pieces: list = []
+        for fi, (frag, col, is_bool) in enumerate(zip(self.frags, cols, self.bools)):
+            pieces.append(repeat(frag, n))
+            if fi == self.t_index and t_shared is not None and all(map(operator.is_, col, t_shared[0])):
+                pieces.append(t_shared[1])
+            elif is_bool:
+                pieces.append(_bool_texts(col, n))
+            else:
+                texts = _float_texts(col, n)
+                if fi == self.t_index and not isinstance(texts, list):
+                    texts = list(texts)             # a reusable sequence for t_shared
+                pieces.append(texts)
+        pieces.append(repeat("}", n))
+        return list(map("".join, zip(*pieces))), (cols[self.t_index], pieces[2 * self.t_index + 1])
 
 
 class LiveFlightLog:
     """The log of a flight in progress, streamed to ``path`` so that a flight killed with
     kill -9 (or a power loss) still leaves a log that :func:`read_flight_log` reads with
-    ``recover=True`` up to its last complete chunk.
+    ``recover=True`` up to its last complete chunk, and finished in place when the flight
+    ends (:meth:`finish`).
 
     A sink for :func:`uavguide.sim.runner.fly_mission` (``log_sink=``): ``begin(meta,
     path_spec)`` once, then per run ``begin_run(run, channels, geometry_ned_m)`` (channel
@@ -966,20 +999,25 @@ class LiveFlightLog:
     channel, in that order) and ``end_run(status, t_s)``; :meth:`close` at the end.  Every
     ``flush_interval_s`` of wall-clock time (default 0.5 s; sooner when the simulation makes
     steps faster than they are encoded) the steps so far are written as one CRC-checked MCAP
-    chunk (lz4, or zstd level 1 without lz4) and the file is flushed to the OS; with
-    ``fsync`` (default) a helper thread then fsyncs it, so the flight does not wait for the
-    disk.  Messages are those of :func:`write_flight_log` (meta and path, each channel's rows,
-    a LocationFix per ``state`` row, the aircraft's transforms and scene, the drawn path, the
-    run's status), in step order; times count from ``meta["start_unix_ns"]`` (0 without).
+    chunk (lz4, or zstd level 1 without lz4), followed by its message indexes, and the file
+    is flushed to the OS; with ``fsync`` (default) a helper thread then fsyncs it, so the
+    flight does not wait for the disk.  Messages are those of :func:`write_flight_log` (meta
+    and path, each channel's rows, a LocationFix per ``state`` row, the aircraft's transforms
+    and scene, the drawn path, the run's status), a chunk holding whole steps (a channel's
+    messages in order, the channels one after the other); times count from
+    ``meta["start_unix_ns"]`` (0 without).
 
-    The file is created on the first step (nothing flown: no file).  It never gets a footer:
-    it is a cut log by design, which the finished flight replaces with the complete one
-    (see :func:`replace_flight_log`).  A failing disk is reported once through
-    ``on_failure(reason)`` and logging stops; the flight is never stopped by it.
+    The file is created on the first step (nothing flown: no file).  Until :meth:`finish` it
+    has no footer: it is a cut log by design.  :meth:`finish` appends the flight's final meta
+    (the meta gains keys after ``begin``: the summary's warnings, the runs' pitch offsets),
+    the summary section (schemas, channels, statistics, chunk indexes) and the footer, so
+    the file becomes a complete, indexed MCAP without being written again.  A failing disk
+    is reported once through ``on_failure(reason)`` and logging stops; the flight is never
+    stopped by it (the caller then writes the complete log whole: :func:`replace_flight_log`).
 
     The row texts are kept (up to ``keep_texts_bytes`` in all) so that
-    :func:`replace_flight_log` writes the complete log without encoding the rows again:
-    streaming then costs little more than the final write alone.
+    :func:`replace_flight_log` (the fallback when the live log cannot be finished) writes the
+    complete log without encoding the rows again.
     """
 
     def __init__(self, path: Union[str, "os.PathLike[str]"], *, flush_interval_s: float = 0.5,
@@ -994,17 +1032,22 @@ class LiveFlightLog:
         self.on_failure = on_failure
         self.failed: str | None = None
         self._file: IO[bytes] | None = None
+        self._file_id: tuple[int, int] | None = None   # (st_dev, st_ino) of the file written
+        self._pos = 0                          # bytes written to the file so far
         self._head: list[bytes] = []          # records not yet on disk, outside chunks
         self._pending: list[tuple] = []        # steps not yet on disk
         self._meta: tuple[str, str] | None = None
         self._schema_ids: dict[str, int] = {}
+        self._schemas: list = []               # the Schema records, for the summary
         self._channel_ids: dict[str, int] = {}
-        self._sequence: dict[int, int] = {}
+        self._channel_records: list = []       # the Channel records, for the summary
+        self._sequence: dict[int, int] = {}    # channel id -> messages so far
+        self._chunk_indexes: list = []         # a ChunkIndex record per chunk on disk
+        self._statuses: dict[str, str] = {}    # run -> the status logged by end_run
         self._run: str | None = None
         self._channels: list[_LiveChannel] = []
         self._state_index = -1
         self._home: tuple[float, float, float] | None = None
-        self._location: _LiveChannel | None = None
         self._t0_ns = 0                        # the flight's UTC start (meta start_unix_ns)
         self._meta_obj: Any = None
         self._path_spec: Any = None
@@ -1012,10 +1055,12 @@ class LiveFlightLog:
         self._path_done = True                 # the run's path drawn (or not drawable)
         self._pose_bin = -1                    # the last transform's 1/POSE_RATE_HZ bin
         self._aircraft_done = False            # the run's aircraft entity written
-        self._extra_chunks: list[bytes] = []   # encoded messages not belonging to a step
+        self._extra_chunks: list[bytes] = []   # encoded message records of the chunk to come
         self._next_flush = 0.0
         self._max_pending = 1024               # steps per batch, then measured
         self._closed = False
+        self._torn = False                     # an interrupt landed inside a write
+        self._finished = False
         self._t_lo, self._t_hi = _NO_TIME, 0      # log times of the chunk in progress
         self._sync_thread = None
         self._sync_stop = False
@@ -1029,9 +1074,11 @@ class LiveFlightLog:
         sid = self._schema_ids.get(name)
         if sid is None:
             sid = self._schema_ids[name] = len(self._schema_ids) + 1
+            record = Schema(id=sid, name=name, encoding=SCHEMA_ENCODING, data=_schema_bytes(schema))
             b = RecordBuilder()
-            Schema(id=sid, name=name, encoding=SCHEMA_ENCODING, data=_schema_bytes(schema)).write(b)
+            record.write(b)
             self._head.append(b.end())
+            self._schemas.append(record)
         return sid
 
     def _channel_id(self, topic: str, schema_name: str, schema: dict[str, Any],
@@ -1044,10 +1091,12 @@ class LiveFlightLog:
             sid = self._schema_id(schema_name, schema)
             cid = self._channel_ids[topic] = len(self._channel_ids)
             self._sequence[cid] = 0
+            record = Channel(id=cid, schema_id=sid, topic=topic, message_encoding=MESSAGE_ENCODING,
+                             metadata=metadata or {})
             b = RecordBuilder()
-            Channel(id=cid, schema_id=sid, topic=topic, message_encoding=MESSAGE_ENCODING,
-                    metadata=metadata or {}).write(b)
+            record.write(b)
             self._head.append(b.end())
+            self._channel_records.append(record)
         return cid
 
     def _message(self, cid: int, time_ns: int, data: bytes) -> bytes:
@@ -1106,6 +1155,9 @@ class LiveFlightLog:
             self._aircraft_done = False
         except Exception as exc:       # the log never stops the flight
             self._fail("begin_run", exc)
+        except BaseException:          # Ctrl-C inside: the file may be half-written
+            self._torn = True
+            raise
 
     def add_step(self, rows: tuple) -> None:
         """One guidance step: a row tuple per channel of :meth:`begin_run`."""
@@ -1125,10 +1177,14 @@ class LiveFlightLog:
             text = ('{"run":' + json.dumps(self._run) + ',"t_s":' + _encode(float(t_s))
                     + ',"status":' + json.dumps(str(status)) + "}")
             self._extra_chunks.append(self._message(cid, _time_ns(t_s), text.encode()))
+            self._statuses[self._run] = str(status)
             self._run = None
         except Exception as exc:       # the log never stops the flight
             self._fail("end_run", exc)
             return
+        except BaseException:
+            self._torn = True
+            raise
         self.flush()
 
     def flush(self) -> None:
@@ -1145,12 +1201,16 @@ class LiveFlightLog:
             self._flush()
         except Exception as exc:       # the log never stops the flight
             self._fail("flush", exc)
+        except BaseException:          # Ctrl-C (or SIGTERM) inside a write: not finishable
+            self._torn = True
+            raise
         if n >= 64:
             per_step = (time.perf_counter() - start) / n
             self._max_pending = max(64, int(0.5 * self.flush_interval_s / per_step))
 
     def close(self) -> None:
-        """Write what is pending and close the file (still without a footer)."""
+        """Write what is pending and close the file (still without a footer: :meth:`finish`
+        may follow)."""
         if self._closed:
             return
         self.flush()
@@ -1178,6 +1238,127 @@ class LiveFlightLog:
             return None
         return {ch.name: (ch.fields, ch.texts) for ch in chans}
 
+    # ---- the end of the flight
+    def finishable(self, flight: FlightLog) -> str | None:
+        """Why this live log cannot be finished as the complete log of ``flight`` (None: it
+        can): it failed, an interrupt landed inside a write, or it does not hold exactly
+        ``flight``'s runs (names, order, statuses), channels, fields and row counts."""
+        if self.failed is not None:
+            return self.failed
+        if self._torn:
+            return "an interrupt landed inside a write"
+        if self._finished:
+            return "already finished"
+        if self._file is None:
+            return "nothing was written"
+        if META_TOPIC not in self._channel_ids:
+            return "no meta was logged (begin was not called)"
+        if self._pending or self._run is not None:
+            return "a run is still open"
+        if list(self._runs) != [r.name for r in flight.runs]:
+            return f"runs {list(self._runs)} logged, the flight has {[r.name for r in flight.runs]}"
+        for run in flight.runs:
+            if self._statuses.get(run.name) != run.status:
+                return f"run {run.name!r}: status {self._statuses.get(run.name)!r} logged, {run.status!r} flown"
+            chans = self._runs[run.name]
+            if [ch.name for ch in chans] != list(run.channels):
+                return f"run {run.name!r}: channels {[ch.name for ch in chans]} logged, {list(run.channels)} flown"
+            for ch in chans:
+                cols = run.channels[ch.name]
+                if ch.fields != tuple(cols) or any(len(c) != ch.n_rows for c in cols.values()):
+                    return f"run {run.name!r} channel {ch.name!r}: not the rows logged"
+        return None
+
+    def finish(self, flight: FlightLog) -> bool:
+        """Finish the live log in place as the complete log of ``flight`` (the FlightLog the
+        flight returned, with its final meta): after :meth:`close` (or instead of it).
+
+        Appends a chunk holding the final meta (and the path spec, if it changed), at the
+        log's last time, then the data end, the summary section (schemas, channels,
+        statistics, chunk indexes, summary offsets) and the footer, and fsyncs.  The
+        messages before stay as they were flushed, so a kill during the finish still leaves a
+        log that ``recover=True`` reads.  :func:`read_flight_log` then reads the same
+        FlightLog as from ``write_flight_log(flight)``: a reader takes the last meta.
+
+        Returns False, and changes nothing, when the log cannot be finished
+        (:meth:`finishable` says why; the caller writes the complete log whole with
+        :func:`replace_flight_log`), and on a disk error (reported through ``on_failure``)."""
+        if self.finishable(flight) is not None:
+            return False
+        try:
+            meta_text = _encode(flight.meta).encode()
+            path_text = _encode(flight.path)
+        except LogError:
+            return False               # the caller's whole write says what is wrong
+        try:
+            self.close()               # the rows so far on disk, the fsync thread stopped
+            if self.failed is not None:
+                return False
+            with open(self.path, "r+b") as f:
+                st = os.fstat(f.fileno())
+                if (st.st_dev, st.st_ino) != self._file_id or st.st_size != self._pos:
+                    return False       # not the file this log wrote (replaced, cut, appended to)
+                f.seek(self._pos)
+                t_end = max((ci.message_end_time for ci in self._chunk_indexes), default=self._t0_ns)
+                self._t_lo = self._t_hi = t_end
+                t_rel = t_end - self._t0_ns
+                self._extra_chunks.append(self._message(self._channel_ids[META_TOPIC], t_rel, meta_text))
+                if self._meta is not None and path_text != self._meta[1]:
+                    self._extra_chunks.append(self._message(self._channel_ids[PATH_TOPIC], t_rel,
+                                                            path_text.encode()))
+                data = self._chunk_bytes()
+                data += self._summary_bytes(self._pos + len(data))
+                f.write(data)
+                f.flush()
+                if self.fsync:
+                    os.fsync(f.fileno())
+            self._pos += len(data)
+        except Exception as exc:       # a disk error: reported, and the caller writes the log whole
+            self._fail("finish", exc)
+            return False
+        self._finished = True
+        return True
+
+    def _summary_bytes(self, start: int) -> bytes:
+        """DataEnd, the summary section and the footer (with the closing magic) of a file
+        whose data section ends at byte ``start``."""
+        from mcap.data_stream import RecordBuilder
+        from mcap.opcode import Opcode
+        from mcap.records import DataEnd, Footer, Statistics, SummaryOffset
+
+        b = RecordBuilder()
+        DataEnd(data_section_crc=0).write(b)          # 0: no data-section CRC (as mcap's Writer)
+        head = b.end()
+        summary_start = start + len(head)
+        b = RecordBuilder()
+        offsets = []
+        indexes = self._chunk_indexes
+        counts = {cid: n for cid, n in self._sequence.items() if n}
+        stats = Statistics(
+            message_count=sum(counts.values()), schema_count=len(self._schemas),
+            channel_count=len(self._channel_records), attachment_count=0, metadata_count=0,
+            chunk_count=len(indexes),
+            message_start_time=min((ci.message_start_time for ci in indexes), default=0),
+            message_end_time=max((ci.message_end_time for ci in indexes), default=0),
+            channel_message_counts=counts)
+        for opcode, records in ((Opcode.SCHEMA, self._schemas), (Opcode.CHANNEL, self._channel_records),
+                                (Opcode.STATISTICS, [stats]), (Opcode.CHUNK_INDEX, indexes)):
+            group_start = b.count
+            for r in records:
+                r.write(b)
+            offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + group_start,
+                                         group_length=b.count - group_start))
+        summary_offset_start = summary_start + b.count
+        for o in offsets:
+            o.write(b)
+        summary = b.end()
+        # the footer's CRC covers the summary and the footer's fields before it
+        crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 8 + 8 + 4, summary_start, summary_offset_start),
+                         zlib.crc32(summary))
+        b = RecordBuilder()
+        Footer(summary_start=summary_start, summary_offset_start=summary_offset_start, summary_crc=crc).write(b)
+        return head + summary + b.end() + _MCAP_MAGIC
+
     # ---- the work
     def _open(self) -> None:
         from mcap.data_stream import RecordBuilder
@@ -1189,9 +1370,13 @@ class LiveFlightLog:
             self._file = open(self.path, "wb")
         except OSError as exc:
             raise LogError(f"cannot open for writing: {exc}") from None
+        st = os.fstat(self._file.fileno())
+        self._file_id = (st.st_dev, st.st_ino)
         b = RecordBuilder()
         Header(profile="", library=f"uavguide {__version__}").write(b)
-        self._file.write(_MCAP_MAGIC + b.end())
+        first_bytes = _MCAP_MAGIC + b.end()
+        self._file.write(first_bytes)
+        self._pos = len(first_bytes)
         if self._meta is not None:
             meta_text, path_text = self._meta
             cid = self._channel_id(META_TOPIC, "uavguide.Meta", _META_SCHEMA,
@@ -1203,16 +1388,20 @@ class LiveFlightLog:
 
     def _encode_pending(self) -> None:
         """Steps -> encoded messages (in ``_extra_chunks``), state rows with their fix and
-        (every 1/POSE_RATE_HZ s) their transform; the run's path with its first state."""
+        (every 1/POSE_RATE_HZ s) their transform; the run's path with its first state.
+
+        The rows are encoded a channel and a column at a time (:meth:`_LiveChannel.encode_rows`),
+        and laid out a channel at a time: the batch's state rows, their fixes and transforms,
+        then each other channel's rows.  A chunk holds whole steps, each channel's rows in
+        order; readers that want log-time order across channels sort (the message indexes)."""
         steps, self._pending = self._pending, []
         if not steps:
             return
         if self._file is None:
             self._open()
-        out = self._extra_chunks
         chans = self._channels
         si = self._state_index
-        geo = None
+        n = len(steps)
         pose_idx = None
         if si >= 0:
             fi = chans[si].fields
@@ -1221,88 +1410,106 @@ class LiveFlightLog:
         if pose_idx is not None and not self._path_done:
             self._path_done = True
             self._encode_path(steps[0][si], chans[si].t_index, pose_idx)
-        if si >= 0 and self._home is not None and pose_idx is not None:
-            from uavguide.geometry.geodesy import ned_to_geodetic
-
-            i_n, i_e, i_d = pose_idx[:3]
-            lat, lon, alt = ned_to_geodetic([s[si][i_n] for s in steps], [s[si][i_e] for s in steps],
-                                            [s[si][i_d] for s in steps], *self._home)
-            geo = (np.atleast_1d(lat).tolist(), np.atleast_1d(lon).tolist(),
-                   np.atleast_1d(alt).tolist())
-            loc_cid = self._channel_id(run_topic(self._run, LOCATION_CHANNEL), LOCATION_SCHEMA_NAME,
-                                       _location_schema())
-            frame = json.dumps(str(self._run))
-            isfinite = math.isfinite
-        if pose_idx is not None:
-            from uavguide.log import foxglove as fx
-
-            tf_cid = self._channel_id(run_topic(self._run, TRANSFORM_CHANNEL), fx.FRAME_TRANSFORM_SCHEMA_NAME,
-                                      fx.frame_transform_schema())
-            tf_frame = json.dumps(fx.aircraft_frame(self._run))
-            tf_text = fx.frame_transform_text
-            pose_bin = self._pose_bin
-            p_n, p_e, p_d, p_r, p_p, p_y = pose_idx
-            floor, rate = math.floor, POSE_RATE_HZ
+        # every channel's rows as texts and its t_s as log times (ns since the start)
+        by_channel = list(zip(*steps))
+        if len(by_channel) != len(chans):
+            raise LogError(f"a step of {len(by_channel)} rows for {len(chans)} channels")
+        texts: list[list[str]] = []
+        times: list[list[int]] = []
+        shared = None                     # (t_s column, its texts, its log times) of channel 0
+        t0 = self._t0_ns
+        scale = (1e9).__rmul__            # t_s * 1e9, as _time_ns
+        for ch, rows in zip(chans, by_channel):
+            row_texts, (t_col, t_texts) = ch.encode_rows(rows, shared[:2] if shared else None)
+            if shared is not None and t_texts is shared[1]:
+                ns = shared[2]
+            else:
+                ns = list(map(round, map(scale, t_col)))
+                if min(ns) < 0:
+                    raise LogError(f"t_s must be >= 0, got {t_col[ns.index(min(ns))]!r}")
+                if t0:
+                    ns = list(map(t0.__add__, ns))
+                if shared is None:
+                    shared = (t_col, t_texts, ns)
+            self._t_lo = min(self._t_lo, min(ns))
+            self._t_hi = max(self._t_hi, max(ns))
+            texts.append(row_texts)
+            times.append(ns)
         keep = self._kept_bytes < self.keep_texts_bytes and all(c.texts is not None for c in chans)
         if not keep:
             self._drop_texts()
-        kept = 0
-        # the hot loop: a message record per row (as _message builds it), inlined
-        pack = _MESSAGE_HEAD.pack
-        seqs = self._sequence
-        fixed = _MESSAGE_FIXED_LEN
-        t0 = self._t0_ns
-        lo, hi = self._t_lo, self._t_hi
-        append = out.append
-        layout = [(ci, ch, ch.cid, ch.t_index, ch.encode, ch.texts if keep else None)
-                  for ci, ch in enumerate(chans)]
-        for k, rows in enumerate(steps):
-            for (ci, ch, cid, ti, encode, texts), row in zip(layout, rows):
-                ns = round(row[ti] * 1e9)
-                if ns < 0:
-                    raise LogError(f"t_s must be >= 0, got {row[ti]!r}")
-                ns += t0
-                if ns < lo:
-                    lo = ns
-                if ns > hi:
-                    hi = ns
-                data = encode(row).encode()
-                if texts is not None:
-                    texts.append(data)
-                    kept += len(data)
-                seq = seqs[cid]
-                seqs[cid] = seq + 1
-                append(pack(0x05, fixed + len(data), cid, seq, ns, ns) + data)
-                if ci == si:
-                    if geo is not None:
-                        la, lg, al = geo[0][k], geo[1][k], geo[2][k]
-                        if isfinite(la) and isfinite(lg) and isfinite(al):
-                            sec, nsec = divmod(ns, 1_000_000_000)
-                            data = (_LOCATION_TEMPLATE % (sec, nsec, frame, la, lg, al)).encode()
-                            seq = seqs[loc_cid]
-                            seqs[loc_cid] = seq + 1
-                            append(pack(0x05, fixed + len(data), loc_cid, seq, ns, ns) + data)
-                    if pose_idx is not None and floor(row[ti] * rate + 1e-6) > pose_bin:
-                        pose_bin = floor(row[ti] * rate + 1e-6)
-                        text = tf_text(ns, tf_frame, float(row[p_n]), float(row[p_e]), float(row[p_d]),
-                                       float(row[p_r]), float(row[p_p]), float(row[p_y]))
-                        if text is not None:
-                            if not self._aircraft_done:
-                                self._aircraft_done = True
-                                data = fx.scene_aircraft_text(ns, self._run).encode()
-                                sc_cid = self._channel_id(run_topic(self._run, SCENE_CHANNEL),
-                                                          fx.SCENE_UPDATE_SCHEMA_NAME, fx.scene_update_schema())
-                                seq = seqs[sc_cid]
-                                seqs[sc_cid] = seq + 1
-                                append(pack(0x05, fixed + len(data), sc_cid, seq, ns, ns) + data)
-                            data = text.encode()
-                            seq = seqs[tf_cid]
-                            seqs[tf_cid] = seq + 1
-                            append(pack(0x05, fixed + len(data), tf_cid, seq, ns, ns) + data)
-        if pose_idx is not None:
-            self._pose_bin = pose_bin
-        self._t_lo, self._t_hi = lo, hi
-        self._kept_bytes += kept
+        # the records, a channel at a time (a message record per row, as _message builds it);
+        # the state rows are followed by their fixes, the aircraft entity and the transforms
+        for ci, ch in enumerate(chans):
+            data = [t.encode() for t in texts[ci]]
+            if keep:
+                ch.texts.extend(data)
+                self._kept_bytes += sum(map(len, data))
+            ch.n_rows += n
+            self._add_records(ch.cid, times[ci], data)
+            if ci == si and pose_idx is not None:
+                self._encode_state_extras(by_channel[si], times[si], chans[si].t_index, pose_idx)
+
+    def _add_records(self, cid: int, times_ns: list[int], data: list[bytes]) -> None:
+        """Message records of channel ``cid`` (absolute log times in ns, payloads) appended
+        to the chunk to come, sequence numbers following on; one C-level ``map`` each."""
+        n = len(data)
+        seq = self._sequence[cid]
+        self._sequence[cid] = seq + n
+        heads = map(_MESSAGE_HEAD.pack, repeat(0x05, n), map(_MESSAGE_FIXED_LEN.__add__, map(len, data)),
+                    repeat(cid, n), range(seq, seq + n), times_ns, times_ns)
+        self._extra_chunks.extend(map(bytes.__add__, heads, data))
+
+    def _encode_state_extras(self, rows: tuple, times_ns: list[int], t_index: int,
+                             pose_idx: tuple[int, ...]) -> None:
+        """The Foxglove messages of a batch of state rows: a LocationFix per row (with a home
+        point and finite coordinates), the aircraft entity with the run's first transform, and
+        a transform on the first row of each 1/POSE_RATE_HZ s."""
+        from uavguide.log import foxglove as fx
+
+        i_n, i_e, i_d, i_r, i_p, i_y = pose_idx
+        if self._home is not None:
+            from uavguide.geometry.geodesy import ned_to_geodetic
+
+            lat, lon, alt = ned_to_geodetic([r[i_n] for r in rows], [r[i_e] for r in rows],
+                                            [r[i_d] for r in rows], *self._home)
+            cid = self._channel_id(run_topic(self._run, LOCATION_CHANNEL), LOCATION_SCHEMA_NAME,
+                                   _location_schema())
+            frame = json.dumps(str(self._run))
+            isfinite = math.isfinite
+            fix_ns, fix_data = [], []
+            for ns, la, lg, al in zip(times_ns, np.atleast_1d(lat).tolist(), np.atleast_1d(lon).tolist(),
+                                      np.atleast_1d(alt).tolist()):
+                if isfinite(la) and isfinite(lg) and isfinite(al):
+                    sec, nsec = divmod(ns, 1_000_000_000)
+                    fix_ns.append(ns)
+                    fix_data.append((_LOCATION_TEMPLATE % (sec, nsec, frame, la, lg, al)).encode())
+            self._add_records(cid, fix_ns, fix_data)
+        tf_cid = self._channel_id(run_topic(self._run, TRANSFORM_CHANNEL), fx.FRAME_TRANSFORM_SCHEMA_NAME,
+                                  fx.frame_transform_schema())
+        tf_frame = json.dumps(fx.aircraft_frame(self._run))
+        tf_text = fx.frame_transform_text
+        pose_bin = self._pose_bin
+        floor, rate = math.floor, POSE_RATE_HZ
+        tf_ns, tf_data = [], []
+        for row, ns in zip(rows, times_ns):
+            b = floor(row[t_index] * rate + 1e-6)
+            if b <= pose_bin:
+                continue
+            pose_bin = b
+            text = tf_text(ns, tf_frame, float(row[i_n]), float(row[i_e]), float(row[i_d]),
+                           float(row[i_r]), float(row[i_p]), float(row[i_y]))
+            if text is None:
+                continue
+            if not self._aircraft_done:
+                self._aircraft_done = True
+                sc_cid = self._channel_id(run_topic(self._run, SCENE_CHANNEL), fx.SCENE_UPDATE_SCHEMA_NAME,
+                                          fx.scene_update_schema())
+                self._add_records(sc_cid, [ns], [fx.scene_aircraft_text(ns, self._run).encode()])
+            tf_ns.append(ns)
+            tf_data.append(text.encode())
+        self._add_records(tf_cid, tf_ns, tf_data)
+        self._pose_bin = pose_bin
 
     def _encode_path(self, state_row, t_index: int, pose_idx: tuple[int, ...]) -> None:
         """The run's path (GeoJSON and scene entity), drawn from its first state."""
@@ -1326,32 +1533,72 @@ class LiveFlightLog:
         text = fx.scene_path_text(ns + self._t0_ns, polylines)
         self._extra_chunks.append(self._message(cid, ns, text.encode()))
 
-    def _flush(self) -> None:
+    def _chunk_bytes(self) -> bytes:
+        """The records not on disk yet, to be written at byte ``self._pos``: schemas and
+        channels, then the pending messages as one chunk followed by its message indexes
+        (its chunk index is kept for the summary)."""
         from mcap.data_stream import RecordBuilder
-        from mcap.records import Chunk
+        from mcap.records import Chunk, ChunkIndex
 
+        head = b"".join(self._head)
+        self._head = []
+        records_list, self._extra_chunks = self._extra_chunks, []
+        if not records_list:
+            return head
+        records = b"".join(records_list)
+        name, compress = _live_compressor()
+        compressed = compress(records)
+        b = RecordBuilder()
+        Chunk(message_start_time=self._t_lo, message_end_time=self._t_hi,
+              uncompressed_size=len(records), uncompressed_crc=zlib.crc32(records),
+              compression=name, data=compressed).write(b)
+        chunk = b.end()
+        chunk_start = self._pos + len(head)
+        # a message index per channel: (log time, offset in the chunk's records) per message,
+        # which readers that seek (Foxglove) use to find the chunk's messages; the channel and
+        # log time are read back from the records' headers (bytes 9-10 and 15-22), vectorised
+        count = len(records_list)
+        offsets = np.zeros(count, dtype=np.int64)
+        np.cumsum(np.fromiter(map(len, records_list[:-1]), dtype=np.int64, count=count - 1), out=offsets[1:])
+        raw = np.frombuffer(records, dtype=np.uint8)
+        cids = raw[offsets + 9].astype(np.int64) | (raw[offsets + 10].astype(np.int64) << 8)
+        log_times = raw[(offsets + 15)[:, None] + np.arange(8)].view("<u8").ravel()
+        order = np.argsort(cids, kind="stable")          # by channel, each in record order
+        groups = np.split(order, np.flatnonzero(np.diff(cids[order])) + 1)
+        index_records = []
+        index_offsets = {}
+        pos = chunk_start + len(chunk)
+        for g in groups:
+            entries = np.empty((len(g), 2), dtype="<u8")
+            entries[:, 0] = log_times[g]
+            entries[:, 1] = offsets[g]
+            body = entries.tobytes()
+            cid = int(cids[g[0]])
+            rec = _MESSAGE_INDEX_HEAD.pack(0x07, 2 + 4 + len(body), cid, len(body)) + body
+            index_offsets[cid] = pos
+            pos += len(rec)
+            index_records.append(rec)
+        indexes = b"".join(index_records)
+        self._chunk_indexes.append(ChunkIndex(
+            message_start_time=self._t_lo, message_end_time=self._t_hi, chunk_start_offset=chunk_start,
+            chunk_length=len(chunk), message_index_offsets=index_offsets, message_index_length=len(indexes),
+            compression=name, compressed_size=len(compressed), uncompressed_size=len(records)))
+        self._t_lo, self._t_hi = _NO_TIME, 0
+        return head + chunk + indexes
+
+    def _flush(self) -> None:
         self._encode_pending()
         if self._file is None:
             return
-        parts = self._head
         if self._sync_error is not None:
             raise self._sync_error
-        if self._extra_chunks:
-            records = b"".join(self._extra_chunks)
-            name, compress = _live_compressor()
-            b = RecordBuilder()
-            Chunk(message_start_time=self._t_lo, message_end_time=self._t_hi,
-                  uncompressed_size=len(records), uncompressed_crc=zlib.crc32(records),
-                  compression=name, data=compress(records)).write(b)
-            parts.append(b.end())
-            self._t_lo, self._t_hi = _NO_TIME, 0
-        if parts:
-            self._file.write(b"".join(parts))
+        data = self._chunk_bytes()
+        if data:
+            self._file.write(data)
+            self._pos += len(data)
             self._file.flush()
             if self.fsync:
                 self._request_sync()
-        self._head = []
-        self._extra_chunks = []
 
     # ---- fsync off the flight's thread (it waits for the disk, not for the interpreter)
     def _request_sync(self) -> None:
@@ -1390,7 +1637,11 @@ def replace_flight_log(flight: FlightLog, dest: Union[str, "os.PathLike[str]"],
     :func:`os.replace` it over ``dest``: a live log there is replaced by the complete log
     in one step, so there is never a moment without a log.  The same bytes as
     ``write_flight_log(flight, dest)``; on an error the temporary file is removed.  With
-    ``live`` (the flight's :class:`LiveFlightLog`) the rows it encoded are not encoded again."""
+    ``live`` (the flight's :class:`LiveFlightLog`) the rows it encoded are not encoded again.
+
+    ``uavguide sim`` finishes its live log in place (:meth:`LiveFlightLog.finish`, which
+    writes nothing twice); this is its fallback for a live log that failed (a full disk) or
+    that an interrupt caught inside a write."""
     dest = os.fspath(dest)
     folder, base = os.path.split(os.path.abspath(dest))
     tmp = os.path.join(folder, f".{base}.{os.getpid()}.tmp")
@@ -1543,6 +1794,10 @@ def read_flight_log(src: PathOrStream, *, recover: bool = False) -> FlightLog:
     log's ``meta["recovered"]`` then says how much (:class:`Recovery`, as a dict) and a run
     without its status record gets the status ``log_cut``.  A complete log reads the same
     either way.
+
+    Messages are read in file order (not log-time order), and the log's meta and path spec
+    are the last messages on their topics: a finished live log holds the meta of the start
+    and, after every row, the final one.
     """
     stream, name, owned = _open_source(src)
     try:
@@ -1581,10 +1836,10 @@ def read_flight_log(src: PathOrStream, *, recover: bool = False) -> FlightLog:
                     raise LogError(f"{name}: message on {topic} at log time "
                                    f"{log_time} ns is not valid JSON: {exc}") from None
                 if topic == META_TOPIC:
-                    meta = payload
+                    meta = payload           # the last one wins: a live log's final meta
                     continue
                 if topic == PATH_TOPIC:
-                    path = payload
+                    path = payload           # the last one wins too
                     continue
                 if not isinstance(payload, dict) or not isinstance(payload.get("run"), str):
                     raise LogError(f"{name}: message on {topic} has no 'run' name")
