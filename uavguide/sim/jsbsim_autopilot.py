@@ -112,6 +112,43 @@ def set_attitude_target(fdm, roll_rad: float, pitch_rad: float, thrust_norm_or_N
         fdm[THRUST_CMD] = min(max(float(thrust_norm_or_None), 0.0), 1.0)
 
 
+def attitude_target_writer(fdm):
+    """``set_attitude_target`` bound to ``fdm`` through cached property nodes.
+
+    Returns ``write(roll_rad, pitch_rad, thrust_norm_or_None, airspeed_cmd_m_s,
+    flight_path_cmd_rad)``, which writes the same values to the same properties as
+    :func:`set_attitude_target` (same units and clipping), so a flight is bit for bit the same.
+    Why: a node write is about 0.3 us, against about 1.7 us for ``fdm[name] = value``, which
+    looks the name up in the property tree on every call; the simulator writes a command
+    every guidance step. Raises KeyError naming a property the model's autopilot lacks."""
+    pm = fdm.get_property_manager()
+
+    def setter(name):
+        node = pm.get_node(name)
+        if node is None:
+            raise KeyError(f"the JSBSim model has no autopilot property {name!r} (aircraft/<model>/Systems/"
+                           "autopilot.xml)")
+        return node.set_double_value
+
+    alt_hold, roll, pitch, airspeed, gamma, mode, thrust = (setter(n) for n in (
+        ALTITUDE_HOLD, ROLL_CMD, PITCH_CMD, AIRSPEED_CMD, FLIGHT_PATH_CMD, THROTTLE_MODE, THRUST_CMD))
+
+    def write(roll_rad: float, pitch_rad: float, thrust_norm_or_None, airspeed_cmd_m_s: float,
+              flight_path_cmd_rad: float) -> None:
+        alt_hold(0.0)
+        roll(float(roll_rad))
+        pitch(float(pitch_rad))
+        airspeed(float(airspeed_cmd_m_s))
+        gamma(float(flight_path_cmd_rad))
+        if thrust_norm_or_None is None:
+            mode(1.0)
+        else:
+            mode(0.0)
+            thrust(min(max(float(thrust_norm_or_None), 0.0), 1.0))
+
+    return write
+
+
 def set_altitude_hold(fdm, altitude_m_or_None, airspeed_cmd_m_s: float,
                       roll_rad: float | None = None) -> None:
     """Altitude hold towards ``altitude_m_or_None`` (m above sea level), or None to leave it.

@@ -20,17 +20,21 @@ trimmed attitude.  Turbulence starts after trim.  The trim angle of attack is ex
 Wind during flight: the mission's :class:`~uavguide.sim.wind.WindModel` without its
 turbulence (mean, shear with altitude, turning direction, gusts) is written to
 ``atmosphere/wind-*-fps`` every FDM step when it varies (through cached property nodes,
-about 60 ns a write); JSBSim adds its own MIL-F-8785C turbulence on top.  The wind the
+about 0.3 us a write); JSBSim adds its own MIL-F-8785C turbulence on top.  The wind the
 aircraft feels is checked from the outside in the tests (ground velocity minus air
 velocity).  The wind handed to guidance is the mission's estimate model
 (:class:`~uavguide.sim.wind.WindEstimator`: the true steady wind by default).
+
+Cost: every property the loop reads or writes goes through a property node looked up once
+(``_property_reader``, ``jsbsim_autopilot.attitude_target_writer``): the same doubles as
+``fdm[name]``, at a fifth of the cost, so the flights are bit for bit those of the plain path
+(tests/test_jsbsim_fast_path.py).
 """
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
-
 
 from uavguide.errors import UavguideError
 from uavguide.sim import jsbsim_airframe as airframe
@@ -103,7 +107,24 @@ class JsbsimModel:
             fdm["atmosphere/turb-type"] = TURB_TYPE[turbulence.type]
             fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = turbulence.w20_m_s / FT
             fdm["atmosphere/turbulence/milspec/severity"] = TURB_SEVERITY[turbulence.intensity]
-        self._g = _property_reader(fdm)
+        self._g = g = _property_reader(fdm)
+        # every property read in the loop, as the bound getter of its cached node (g.node)
+        n = g.node
+        self._lat_deg, self._lon_deg, self._h_sl_m = (n("position/lat-geod-deg"), n("position/long-gc-deg"),
+                                                      n("position/h-sl-meters"))
+        self._h_agl_ft, self._alpha_rad, self._vt_fps = (n("position/h-agl-ft"), n("aero/alpha-rad"),
+                                                         n("velocities/vt-fps"))
+        self._beta_rad = n("aero/beta-rad")
+        self._attitude_rad = (n("attitude/phi-rad"), n("attitude/theta-rad"), n("attitude/psi-rad"))
+        self._v_ned_fps = (n("velocities/v-north-fps"), n("velocities/v-east-fps"), n("velocities/v-down-fps"))
+        self._pqr_rad_s = (n("velocities/p-rad_sec"), n("velocities/q-rad_sec"), n("velocities/r-rad_sec"))
+        self._uvw_aero_fps = (n("velocities/u-aero-fps"), n("velocities/v-aero-fps"), n("velocities/w-aero-fps"))
+        self._total_wind_fps = tuple(n(f"atmosphere/total-wind-{axis}-fps") for axis in ("north", "east", "down"))
+        self._surfaces = tuple(n(name) for name in ("fcs/left-aileron-pos-rad", "fcs/elevator-pos-rad",
+                                                      "fcs/rudder-pos-rad", "fcs/throttle-pos-norm",
+                                                      "propulsion/engine/propeller-rpm"))
+        self._set_target = ap.attitude_target_writer(fdm)
+        self._run = fdm.run
         pm = fdm.get_property_manager()
         self._wind_nodes = tuple(pm.get_node(f"atmosphere/wind-{axis}-fps") for axis in ("north", "east", "down"))
         self._set_wind(0.0)          # the vertical part (the IC carries only the horizontal one)
@@ -133,7 +154,7 @@ class JsbsimModel:
 
     def _set_wind(self, t_s: float) -> None:
         """Write the wind without turbulence at the aircraft to JSBSim (ft/s, NED)."""
-        alt = self._g("position/h-sl-meters") - self._home_alt
+        alt = self._h_sl_m() - self._home_alt
         for node, v in zip(self._wind_nodes, self.wind_model.deterministic_ned(t_s, alt)):
             node.set_double_value(v / FT)
 
@@ -146,23 +167,21 @@ class JsbsimModel:
     def step(self, cmd: AttitudeCommand, dt_s: float) -> None:
         if abs(dt_s - self._dt) > 1e-9:
             raise UavguideError(f"JSBSim runs at a fixed step of {self._dt} s, asked for {dt_s} s")
-        fdm = self.fdm
         if cmd is not self._last_cmd:          # the loop holds one command over several steps
-            ap.set_attitude_target(fdm, cmd.roll_rad, cmd.pitch_rad, cmd.thrust, cmd.airspeed_cmd_m_s,
-                                   cmd.flight_path_rad)
+            self._set_target(cmd.roll_rad, cmd.pitch_rad, cmd.thrust, cmd.airspeed_cmd_m_s, cmd.flight_path_rad)
             self._last_cmd = cmd
         if not self.wind_model.is_constant:
             self._set_wind(self.t_s)
-        fdm.run()
+        self._run()
         self.t_s += dt_s
         self._check(dt_s)
 
     def _check(self, dt_s: float) -> None:
-        g = self._g
-        h = g("position/h-agl-ft") * FT
-        alpha = g("aero/alpha-rad")
-        va = g("velocities/vt-fps") * FT
-        phi, theta = g("attitude/phi-rad"), g("attitude/theta-rad")
+        """The run-time envelope after each FDM step: sets ``status`` when the flight must end."""
+        h = self._h_agl_ft() * FT
+        alpha = self._alpha_rad()
+        va = self._vt_fps() * FT
+        phi, theta = self._attitude_rad[0](), self._attitude_rad[1]()
         if not math.isfinite(h + alpha + va + phi + theta):
             self._status = FlightStatus.NON_FINITE_STATE
         elif h < 0.0:
@@ -179,60 +198,70 @@ class JsbsimModel:
                 self._status = FlightStatus.STALL
 
     def state(self) -> VehicleState:
-        g = self._g
-        north = math.radians(g("position/lat-geod-deg") - self._home_lat) * self._r_north
-        east = math.radians(g("position/long-gc-deg") - self._home_lon) * self._r_east
-        alt = g("position/h-sl-meters") - self._home_alt
+        north = math.radians(self._lat_deg() - self._home_lat) * self._r_north
+        east = math.radians(self._lon_deg() - self._home_lon) * self._r_east
+        alt = self._h_sl_m() - self._home_alt
         steady = self.wind_model.steady_ned(self.t_s, alt)
-        w = steady if self.estimator is None else self.estimator.estimate(self.t_s, steady, self.true_wind_ned())
+        est = self.estimator
+        # the estimator reads the total wind only when it low-passes it (lag_s > 0)
+        w = steady if est is None else est.estimate(self.t_s, steady,
+                                                    self.true_wind_ned() if est.lag_s > 0.0 else None)
+        vn, ve, vd = self._v_ned_fps
+        phi, theta, psi = self._attitude_rad
+        p, q, r = self._pqr_rad_s
         return VehicleState(
-            self.t_s, north, east, -(g("position/h-sl-meters") - self._home_alt),
-            g("velocities/v-north-fps") * FT, g("velocities/v-east-fps") * FT,
-            g("velocities/v-down-fps") * FT,
-            g("attitude/phi-rad"), g("attitude/theta-rad"), g("attitude/psi-rad"),
-            g("velocities/p-rad_sec"), g("velocities/q-rad_sec"), g("velocities/r-rad_sec"),
-            g("velocities/vt-fps") * FT, w[0], w[1], w[2])
+            self.t_s, north, east, -alt, vn() * FT, ve() * FT, vd() * FT, phi(), theta(), psi(), p(), q(), r(),
+            self._vt_fps() * FT, w[0], w[1], w[2])
 
     def true_wind_ned(self) -> tuple[float, float, float]:
         """JSBSim's total wind at the aircraft (turbulence included), NED, m/s."""
-        g = self._g
-        return (g("atmosphere/total-wind-north-fps") * FT, g("atmosphere/total-wind-east-fps") * FT,
-                g("atmosphere/total-wind-down-fps") * FT)
+        n, e, d = self._total_wind_fps
+        return n() * FT, e() * FT, d() * FT
 
     def air_velocity_ned(self) -> tuple[float, float, float]:
         """Velocity relative to the air, NED, m/s: JSBSim's body-axis air velocity
         (u, v, w-aero) rotated by the attitude (independent of JSBSim's wind figures)."""
-        g = self._g
-        u, v, w = g("velocities/u-aero-fps") * FT, g("velocities/v-aero-fps") * FT, g("velocities/w-aero-fps") * FT
+        gu, gv, gw = self._uvw_aero_fps
+        u, v, w = gu() * FT, gv() * FT, gw() * FT
         va = math.sqrt(u * u + v * v + w * w)
         if va <= 0.0:
             return 0.0, 0.0, 0.0
+        phi, theta, psi = self._attitude_rad
         return air_velocity_ned(va, math.atan2(w, u), math.asin(max(-1.0, min(1.0, v / va))),
-                                g("attitude/phi-rad"), g("attitude/theta-rad"), g("attitude/psi-rad"))
+                                phi(), theta(), psi())
 
     def extra_values(self) -> dict[str, tuple[float, ...]]:
-        g = self._g
+        ail, elev, rud, thr, rpm = self._surfaces
         return {
-            "surfaces": (g("fcs/left-aileron-pos-rad"), g("fcs/elevator-pos-rad"), g("fcs/rudder-pos-rad"),
-                         g("fcs/throttle-pos-norm"), g("propulsion/engine/propeller-rpm")),
-            "air": (g("aero/alpha-rad"), g("aero/beta-rad")) + self.air_velocity_ned() + self.true_wind_ned(),
+            "surfaces": (ail(), elev(), rud(), thr(), rpm()),
+            "air": (self._alpha_rad(), self._beta_rad()) + self.air_velocity_ned() + self.true_wind_ned(),
         }
 
 
 def _property_reader(fdm):
-    """``g(name)`` -> the property's value through a cached property node (about 0.15 us a
-    read, against 0.35-0.6 us for ``fdm.get_property_value``; this runs every FDM step)."""
+    """``g(name)`` -> the property's value through a cached property node; ``g.node(name)`` ->
+    that node's bound getter, for the loop to call directly.
+
+    Why: a node read is about 0.2 us, against about 1.5 us for ``fdm[name]`` or
+    ``fdm.get_property_value(name)`` (which look the name up in the property tree on every
+    call), and the loop reads about 40 properties a guidance step.  The value is the same
+    double either way (both read the same node)."""
     pm = fdm.get_property_manager()
     cache: dict = {}
 
-    def g(name: str) -> float:
+    def node(name: str):
         f = cache.get(name)
         if f is None:
-            node = pm.get_node(name)
-            if node is None:
+            nd = pm.get_node(name)
+            if nd is None:
                 raise UavguideError(f"JSBSim has no property {name!r}")
-            f = cache[name] = node.get_double_value
-        return f()
+            f = cache[name] = nd.get_double_value
+        return f
+
+    def g(name: str) -> float:
+        return node(name)()
+
+    g.node = node
     return g
 
 

@@ -54,14 +54,12 @@ class SimOptions:
 
 
 def _columns(rows: list[tuple], names: tuple[str, ...]) -> dict[str, np.ndarray]:
-    out = {}
-    for i, n in enumerate(names):
-        col = [r[i] for r in rows]
-        if n in BOOL_FIELDS:
-            out[n] = np.array(col, dtype=bool)
-        else:
-            out[n] = np.array([np.nan if v is None else v for v in col], dtype=float)
-    return out
+    """The recorded rows as one array per field: bool for BOOL_FIELDS, else float with None
+    (a field a step did not have) as NaN.  The rows are transposed once (``zip``) and numpy
+    converts None to NaN itself in a float array: the same values as a per-element
+    ``nan if v is None else v``, at a fraction of the cost for a 300 s flight's 18000 rows."""
+    cols = list(zip(*rows)) if rows else [()] * len(names)
+    return {n: np.array(col, dtype=bool if n in BOOL_FIELDS else float) for n, col in zip(names, cols)}
 
 
 def _noisy(state: VehicleState, rng: np.random.Generator, pos_m: float, vel_m_s: float,

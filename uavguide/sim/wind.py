@@ -30,6 +30,7 @@ Pure numpy/math: no clock, no I/O; time is an argument; randomness is seeded.
 
 from __future__ import annotations
 
+import functools
 import math
 from array import array
 from dataclasses import dataclass
@@ -162,8 +163,10 @@ class DrydenTurbulence:
         return sigma_w / k ** 0.4, sigma_w, h / k ** 1.2 * FT, h * FT
 
     @staticmethod
+    @functools.lru_cache(maxsize=256)
     def _second_order_gain(a: float) -> float:
-        """1 / std of sqrt(3) F + (1 - sqrt(3)) F^2 driven by unit white noise."""
+        """1 / std of sqrt(3) F + (1 - sqrt(3)) F^2 driven by unit white noise (a pure function of
+        ``a``, cached: a campaign builds this filter for thousands of aircraft alike)."""
         n = int(60.0 / max(1.0 - a, 1e-9)) + 10
         k = np.arange(n, dtype=float)
         h1 = (1.0 - a) * a ** k                                   # impulse response of F
@@ -325,6 +328,10 @@ class WindEstimator:
         self.is_truth = self.noise_m_s == 0.0 and self.lag_s == 0.0 and not any(self.bias_ned_m_s)
 
     def estimate(self, t_s: float, steady_ned, total_ned) -> tuple[float, float, float]:
+        """The estimate at ``t_s`` (NED, m/s) from the true steady and total winds there.
+
+        ``total_ned`` is read only with a lag (``lag_s`` > 0): a model may pass None otherwise,
+        and skip reading its total wind (the JSBSim model does: three property reads a step)."""
         if self.lag_s > 0.0:
             if self._lp is None:
                 self._lp = tuple(total_ned)
