@@ -17,19 +17,29 @@ from uavguide.log.record import FlightLog
 
 def write_flight_outputs(result, out_dir: str | Path, *, extra: dict[str, Any] | None = None,
                          before_plots: Callable[[FlightLog, dict[str, Any]], None] | None = None,
-                         say: Callable[[str], None] | None = None) -> tuple[dict[str, Any], list[Path]]:
+                         say: Callable[[str], None] | None = None,
+                         pool: Any = None) -> tuple[dict[str, Any], list[Path]]:
     """Write ``summary.json`` and the plots of ``result`` (a :class:`uavguide.sim.runner.FlightResult`)
     to ``out_dir``; returns (summary, paths written).
 
     ``extra``: keys added to the summary (the daemon's ``link`` block, the mission file).
     ``before_plots(log, summary)``: called once the summary is known, before anything is
     written (``uavguide sim`` puts the summary's warnings into the log there).  ``say``: where a
-    disk error goes (the summary is still returned); None raises it."""
+    disk error goes (the summary is still returned); None raises it.  ``pool``: a
+    :class:`uavguide.plot_pool.PlotPool`, whose renderers draw the figures that need no
+    cross-track error while the summary is computed here (None: every figure drawn here,
+    after the summary)."""
     from uavguide.metrics import cross_track_by_run
-    from uavguide.plots import plot_all
+    from uavguide.plots import start_plots
     from uavguide.summary import flight_summary
 
     out = Path(out_dir)
+    plots = None
+    if pool is not None:
+        try:
+            plots = start_plots(result.log, out, pool)
+        except OSError:
+            plots = None               # drawn (and the error said) below, like any disk error
     cross_track = cross_track_by_run(result.log)
     summary = flight_summary(result, cross_track)
     if extra:
@@ -38,7 +48,7 @@ def write_flight_outputs(result, out_dir: str | Path, *, extra: dict[str, Any] |
         before_plots(result.log, summary)
     written: list[Path] = []
     try:
-        written += plot_all(result.log, out, cross_track)
+        written += (plots or start_plots(result.log, out))(cross_track)
         (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
         written.append(out / "summary.json")
     except OSError as exc:             # the disk that failed the log may fail these too

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -31,6 +31,62 @@ def _pyplot():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def _save(fig, out_png) -> None:
+    """Lay the figure out (``tight_layout``) and write it as a PNG at ``DPI``.
+
+    The pixels are matplotlib's own (Agg renders them, through ``savefig``); two costs are
+    cut around them.  ``tight_layout`` leaves a placeholder layout engine on the figure, and
+    ``savefig`` draws a figure that has one twice (first with rendering disabled, for layouts
+    computed at draw time): with no engine left it draws once.  And the PNG is encoded here
+    (:func:`_png_bytes`) instead of by Pillow, whose adaptive row filters made the encoding
+    the largest single cost of the plots (about 0.3 s for a 1080 x 1368 figure, against
+    0.07 s here; flat-coloured plots compress as well unfiltered: the files come out up to
+    20 % smaller, or up to 15 % larger for a nearly empty figure)."""
+    import io
+
+    import matplotlib
+
+    fig.tight_layout()
+    if not (matplotlib.rcParams["figure.autolayout"] or matplotlib.rcParams["figure.constrained_layout.use"]):
+        fig.set_layout_engine(None)    # None (not the placeholder): savefig's pre-draw is skipped
+    buf = io.BytesIO()
+    fig.savefig(buf, format="rgba", dpi=DPI)          # Agg's RGBA buffer, row by row from the top
+    raw = buf.getbuffer()
+    # Agg sizes its canvas as int(size in inches x dpi); anything else: matplotlib writes it
+    width, height = int(fig.get_figwidth() * DPI), int(fig.get_figheight() * DPI)
+    if width <= 0 or height <= 0 or width * height * 4 != len(raw):
+        fig.savefig(out_png, dpi=DPI)
+        return
+    rgba = np.frombuffer(raw, np.uint8).reshape(height, width, 4)
+    Path(out_png).write_bytes(_png_bytes(rgba, DPI, f"Matplotlib version{matplotlib.__version__}, "
+                                                    "https://matplotlib.org/"))
+
+
+def _png_bytes(rgba: np.ndarray, dpi: float, software: str) -> bytes:
+    """An 8-bit RGBA PNG (ISO/IEC 15948) of ``rgba`` (rows from the top): every row unfiltered
+    (filter type 0), zlib's default level 6, with its resolution (``pHYs``, pixels per metre from
+    ``dpi``) and a ``Software`` text chunk, as matplotlib writes them."""
+    import struct
+    import zlib
+
+    height, width, _ = rgba.shape
+    rows = np.zeros((height, 1 + 4 * width), np.uint8)    # each row: filter byte 0, then its pixels
+    rows[:, 1:] = rgba.reshape(height, 4 * width)
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    per_metre = int(dpi / 0.0254 + 0.5)
+    return b"".join((
+        b"\x89PNG\r\n\x1a\n",
+        chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 6, 0, 0, 0)),   # 8 bits, RGBA
+        chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1)),           # unit: metre
+        chunk(b"tEXt", b"Software\0" + software.encode("latin-1", "replace")),
+        chunk(b"IDAT", zlib.compress(rows, 6)),               # the array itself: no copy to bytes
+        chunk(b"IEND", b""),
+    ))
 
 
 def _text(value: Any) -> str | None:
@@ -184,8 +240,7 @@ def plot_track(flight: FlightLog, out_png) -> Path:
         ax.set_title(f"{mission}: law {law}, model {model}")
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8, framealpha=0.85)
-        fig.tight_layout()
-        fig.savefig(out_png, dpi=DPI)
+        _save(fig, out_png)
     finally:
         plt.close(fig)
     return out_png
@@ -264,8 +319,7 @@ def plot_errors(flight: FlightLog, out_png, cross_track: dict | None = None) -> 
         for ax in (ax_e, ax_r):
             if ax.get_legend_handles_labels()[0]:
                 ax.legend(loc="upper right", fontsize=8)
-        fig.tight_layout()
-        fig.savefig(out_png, dpi=DPI)
+        _save(fig, out_png)
     finally:
         plt.close(fig)
     return out_png
@@ -307,8 +361,7 @@ def plot_attitude(flight: FlightLog, out_png) -> Path:
             ax.grid(True, alpha=0.3)
             if ax.get_legend_handles_labels()[0]:
                 ax.legend(loc="upper right", fontsize=7, ncol=2)
-        fig.tight_layout()
-        fig.savefig(out_png, dpi=DPI)
+        _save(fig, out_png)
     finally:
         plt.close(fig)
     return out_png
@@ -353,8 +406,7 @@ def plot_track3d(flight: FlightLog, out_top_png, out_3d_png) -> list[Path]:
         ax.set_title(f"{mission}: top view, law {law}, model {model}\n(trajectory coloured by the active primitive)")
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=7)
-        fig.tight_layout()
-        fig.savefig(out_top_png, dpi=DPI)
+        _save(fig, out_top_png)
     finally:
         plt.close(fig)
     fig = plt.figure(figsize=(8.5, 7.0))
@@ -369,8 +421,7 @@ def plot_track3d(flight: FlightLog, out_top_png, out_3d_png) -> list[Path]:
         ax3.set_ylabel("North [m]")
         ax3.set_zlabel("altitude [m]")
         ax3.set_title(f"{mission}: 3-D trajectory (black) and path (colours)")
-        fig.tight_layout()
-        fig.savefig(out_3d_png, dpi=DPI)
+        _save(fig, out_3d_png)
     finally:
         plt.close(fig)
     return [out_top_png, out_3d_png]
@@ -418,8 +469,7 @@ def plot_errors3d(flight: FlightLog, out_png, components: dict | None = None) ->
         axes[3].set_ylabel("flight-path cmd [deg]")
         axes[3].set_xlabel("t [s]")
         axes[0].set_title(f"{mission}: law {law}, model {model}")
-        fig.tight_layout()
-        fig.savefig(out_png, dpi=DPI)
+        _save(fig, out_png)
     finally:
         plt.close(fig)
     return out_png
@@ -455,8 +505,7 @@ def plot_wind(flight: FlightLog, out_png) -> Path | None:
             ax.legend(loc="upper right", fontsize=7, ncol=3)
         axes[-1].set_xlabel("t [s]")
         axes[0].set_title(f"{mission}: wind, law {law}, model {model}")
-        fig.tight_layout()
-        fig.savefig(out_png, dpi=DPI)
+        _save(fig, out_png)
     finally:
         plt.close(fig)
     return out_png
@@ -466,18 +515,36 @@ def plot_all(flight: FlightLog, out_dir, cross_track: dict | None = None) -> lis
     """Write the figures into ``out_dir`` (created if needed): ``track.png``, ``errors.png`` and
     ``attitude.png``, and ``wind.png`` for simulated flights; for 3-D paths ``track.png`` is the
     top view and ``track3d.png`` is added."""
+    return start_plots(flight, out_dir)(cross_track)
+
+
+def start_plots(flight: FlightLog, out_dir, pool=None) -> Callable[[dict | None], list[Path]]:
+    """:func:`plot_all` in two steps, so that the figures can be drawn while the caller works:
+    the figures that need no cross-track error start now in ``pool`` (a
+    :class:`uavguide.plot_pool.PlotPool`; None: nothing starts now), and the returned call
+    ``finish(cross_track)`` draws the rest and returns the paths, in :func:`plot_all`'s order."""
     from uavguide.metrics import is_3d
+    from uavguide.plot_pool import draw
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    if is_3d(flight.path):
-        out = plot_track3d(flight, out_dir / "track.png", out_dir / "track3d.png") + [
-            plot_errors3d(flight, out_dir / "errors.png"), plot_attitude(flight, out_dir / "attitude.png")]
-    else:
-        out = [plot_track(flight, out_dir / "track.png"), plot_errors(flight, out_dir / "errors.png", cross_track),
-               plot_attitude(flight, out_dir / "attitude.png")]
-    wind = plot_wind(flight, out_dir / "wind.png")
-    return out + ([wind] if wind is not None else [])
+    three_d = is_3d(flight.path)
+    early: list[tuple] = [("plot_track3d", flight, out_dir / "track.png", out_dir / "track3d.png"),
+                          ("plot_errors3d", flight, out_dir / "errors.png")] if three_d else [
+        ("plot_track", flight, out_dir / "track.png")]
+    early += [("plot_attitude", flight, out_dir / "attitude.png"), ("plot_wind", flight, out_dir / "wind.png")]
+    started = [draw(pool, *job) for job in early] if pool is not None else None
+
+    def finish(cross_track: dict | None = None) -> list[Path]:
+        pending = started if started is not None else [draw(None, *job) for job in early]
+        if not three_d:          # the errors figure, with the caller's cross-track error
+            pending.insert(1, draw(pool, "plot_errors", flight, out_dir / "errors.png", cross_track))
+        track, errors, attitude, wind = (p() for p in pending)
+        out = (track if three_d else [track]) + [errors, attitude]
+        return out + ([wind] if wind is not None else [])
+
+    return finish
 
 
-__all__ = ["plot_track", "plot_errors", "plot_attitude", "plot_track3d", "plot_errors3d", "plot_wind", "plot_all"]
+__all__ = ["plot_track", "plot_errors", "plot_attitude", "plot_track3d", "plot_errors3d", "plot_wind", "plot_all",
+           "start_plots"]

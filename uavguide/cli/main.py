@@ -66,6 +66,16 @@ def _seed(text: str) -> int:
     return v
 
 
+def _non_negative_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
+    if not 0 <= v <= 64:
+        raise argparse.ArgumentTypeError(f"expected a whole number from 0 to 64, got {text!r}")
+    return v
+
+
 def _progress_factory(enabled: bool):
     if not enabled:
         return None
@@ -147,15 +157,28 @@ def _restore_sigterm(previous) -> None:
 
 
 def cmd_sim(args) -> int:
-    from uavguide.log.mcap_log import LiveFlightLog, replace_flight_log
     from uavguide.mission.loader import load_mission
-    from uavguide.outputs import write_flight_outputs
-    from uavguide.sim.runner import SimOptions, fly_mission
 
     mission = load_mission(args.mission)
     _warn_mission(mission)
     out = Path(args.out) if args.out else Path("runs") / mission.name
     out.mkdir(parents=True, exist_ok=True)
+    workers = args.plot_workers if args.plot_workers is not None else (2 if (os.cpu_count() or 1) > 1 else 0)
+    if workers <= 0:
+        return _sim(args, mission, out, None)
+    from uavguide.plot_pool import PlotPool
+
+    # forked now, before the live log's thread exists: the renderers import matplotlib while
+    # the aircraft flies, then draw the figures beside the summary (uavguide/plot_pool.py)
+    with PlotPool(workers) as pool:
+        return _sim(args, mission, out, pool)
+
+
+def _sim(args, mission, out: Path, pool) -> int:
+    from uavguide.log.mcap_log import LiveFlightLog, replace_flight_log
+    from uavguide.outputs import write_flight_outputs
+    from uavguide.sim.runner import SimOptions, fly_mission
+
     opts = SimOptions(model=args.model, duration_s=args.duration, wind_ned_m_s=args.wind, seed=args.seed,
                       turbulence=args.turbulence)
     show = args.progress if args.progress is not None else sys.stderr.isatty()
@@ -187,10 +210,14 @@ def cmd_sim(args) -> int:
     def complete_log(log, summary):
         log.meta["warnings"] = summary["warnings"]      # every warning is in the log too
         _warn_flight(summary)
-        replace_flight_log(log, out / "flight.mcap", live)    # the complete log, in one step
+        # the live log becomes the complete log in place: the final meta, the index and the
+        # footer appended.  Only a live log that failed, or that an interrupt caught inside a
+        # write, is written again whole (in one step: never a moment without a log)
+        if not live.finish(log):
+            replace_flight_log(log, out / "flight.mcap", live)
 
     summary, written = write_flight_outputs(result, out, extra={"mission_file": str(args.mission)},
-                                            before_plots=complete_log)
+                                            before_plots=complete_log, pool=pool)
     _print_table(summary)
     print("wrote " + ", ".join(str(p) for p in [out / "flight.mcap", *written]))
     return EXIT_OK if summary["status"] in ("completed", "path_complete") else EXIT_FLIGHT_FAILED
@@ -578,7 +605,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("sim", help="fly a mission against a simulated aircraft",
                        description="Fly MISSION (a file path or a shipped mission name) and write "
-                                   "flight.mcap, track.png, errors.png and summary.json to --out.")
+                                   "flight.mcap, summary.json and the plots (track.png, errors.png, "
+                                   "attitude.png, wind.png; track3d.png for 3-D paths) to --out.")
     s.add_argument("mission", help="mission YAML file, or the name of a shipped mission (see 'uavguide missions')")
     s.add_argument("--out", help="output folder (default runs/<mission name>)")
     s.add_argument("--model", choices=["jsbsim", "reduced", "unicycle"],
@@ -591,6 +619,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--progress", dest="progress", action="store_true", default=None,
                    help="show a progress bar (default: when stderr is a terminal)")
     s.add_argument("--no-progress", dest="progress", action="store_false")
+    s.add_argument("--plot-workers", type=_non_negative_int, default=None, metavar="N",
+                   help="processes that draw the plots beside the summary, started before the flight so "
+                        "that they import matplotlib while it flies (default 2 on a multi-core machine; "
+                        "0 draws them in this process)")
     s.set_defaults(func=cmd_sim)
 
     pl = sub.add_parser("plot", help="redraw track.png and errors.png from a flight log alone")
@@ -681,6 +713,9 @@ def build_parser() -> argparse.ArgumentParser:
     v.set_defaults(func=cmd_sitl)
 
     _add_mission_commands(sub)
+    from uavguide.cli.campaign import add_parser as _add_campaign
+
+    _add_campaign(sub)
     rp = sub.add_parser("replay", help="run a recorded flight (uavguide MCAP, .tlog, .bin, .ulg) again through a law",
                         description="Replay LOG: its recorded states through the mission's law (a uavguide log "
                                     "with its own law and gains reproduces its commands exactly), compare the "

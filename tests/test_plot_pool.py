@@ -1,0 +1,115 @@
+"""The plot renderers of ``uavguide sim`` (uavguide/plot_pool.py): the same files as drawn in
+the caller, a renderer that dies or hangs costs nothing but time, a disk error reaches the
+caller, and no renderer outlives its parent (not even a parent killed with SIGKILL)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+from uavguide.mission.loader import load_mission
+from uavguide.plot_pool import PlotPool
+from uavguide.plots import start_plots
+from uavguide.sim.runner import SimOptions, fly_mission
+
+pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="the renderers are forked (no os.fork here)")
+
+FIGURES = ("track.png", "errors.png", "attitude.png", "wind.png")
+
+
+@pytest.fixture(scope="module")
+def flight():
+    return fly_mission(load_mission("circle_wind"), SimOptions(model="reduced", duration_s=20.0)).log
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    # a zombie (exited, not yet reaped by its parent) counts as gone
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split(")")[-1].split()[0] != "Z"
+    except OSError:
+        return True
+
+
+def test_the_pool_draws_the_same_files_as_the_caller(flight, tmp_path):
+    here = start_plots(flight, tmp_path / "here")(None)
+    with PlotPool(2) as pool:
+        assert pool.workers == 2
+        there = start_plots(flight, tmp_path / "pool", pool)(None)
+    assert [p.name for p in here] == [p.name for p in there] == list(FIGURES)
+    for a, b in zip(here, there):
+        assert a.read_bytes() == b.read_bytes(), a.name
+
+
+def test_a_renderer_that_dies_leaves_its_figures_to_the_caller(flight, tmp_path):
+    with PlotPool(2, timeout_s=30.0) as pool:
+        victim = pool._renderers[0].pid
+        os.kill(victim, signal.SIGKILL)
+        written = start_plots(flight, tmp_path, pool)(None)
+        assert pool.workers == 1                      # the dead one was dropped
+    assert [p.name for p in written] == list(FIGURES)
+    assert all(p.stat().st_size > 10_000 for p in written)
+    assert not _alive(victim)
+
+
+def test_a_silent_renderer_is_given_up_after_the_timeout(flight, tmp_path):
+    with PlotPool(1, timeout_s=1.0) as pool:
+        stuck = pool._renderers[0].pid
+        os.kill(stuck, signal.SIGSTOP)                # alive, never answers
+        t0 = time.monotonic()
+        written = start_plots(flight, tmp_path, pool)(None)
+        assert time.monotonic() - t0 < 60.0
+        assert pool.workers == 0
+    assert [p.name for p in written] == list(FIGURES)
+    assert not _alive(stuck)                          # killed and reaped, not left stopped
+
+
+def test_a_disk_error_in_a_renderer_is_raised_in_the_caller(flight, tmp_path):
+    out = tmp_path / "out"
+    (out / "track.png").mkdir(parents=True)           # a folder where the file should go
+    with PlotPool(2) as pool:
+        finish = start_plots(flight, out, pool)
+        with pytest.raises(OSError):
+            finish(None)
+        assert pool.workers == 2                      # the renderer said so and lives on
+
+
+def test_renderers_end_with_a_parent_killed_by_sigkill(tmp_path):
+    code = textwrap.dedent("""
+        import sys, time
+        from uavguide.plot_pool import PlotPool
+        pool = PlotPool(2)
+        print(" ".join(str(r.pid) for r in pool._renderers), flush=True)
+        time.sleep(60)
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    try:
+        pids = [int(p) for p in proc.stdout.readline().split()]
+        assert len(pids) == 2 and all(_alive(p) for p in pids)
+    finally:
+        proc.kill()
+        proc.wait(timeout=10)
+    deadline = time.monotonic() + 20.0
+    while any(_alive(p) for p in pids) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not any(_alive(p) for p in pids), "a renderer outlived its parent"
+
+
+def test_sim_with_and_without_renderers_writes_the_same_plots(tmp_path):
+    from uavguide.cli.main import main
+
+    for workers in ("2", "0"):
+        assert main(["sim", "circle_wind", "--model", "reduced", "--duration", "15", "--no-progress",
+                     "--plot-workers", workers, "--out", str(tmp_path / workers)]) == 0
+    for name in FIGURES:
+        assert (tmp_path / "2" / name).read_bytes() == (tmp_path / "0" / name).read_bytes(), name

@@ -1,0 +1,258 @@
+"""Draw a flight's figures in forked processes beside the caller (``uavguide sim``).
+
+The plots are the largest cost of ``uavguide sim`` after the flight itself: importing
+matplotlib (about 1 s on a slow machine) and drawing four figures (about 3 s), one after
+the other, while the second core sits idle.  A :class:`PlotPool` made before the flight forks
+``workers`` renderer processes that import matplotlib while the aircraft flies; after the
+flight, :func:`uavguide.outputs.write_flight_outputs` hands them the figures that need no
+cross-track error (track, attitude, wind) while it computes the errors itself, then the
+errors figure.  The figures are drawn by the same functions (:mod:`uavguide.plots`) on the
+same data, so the files are the same as when drawn in the caller.
+
+Why processes made by hand (``os.fork`` and two pipes each) rather than a process pool: a
+renderer must end when its parent does, however the parent ends (a ``kill -9`` included).
+Each renderer holds only the read end of its job pipe, so the parent's death closes it, the
+renderer reads end-of-file and exits.  A renderer ignores SIGINT (Ctrl-C stops the flight in
+the parent, which then still wants its plots drawn).
+
+Anything that goes wrong in a renderer (no ``os.fork`` on this system, a renderer that died
+or has not answered within ``timeout_s``) makes the figure be drawn in the caller instead:
+the pool makes plotting faster, never less reliable.  An ``OSError`` of the renderer (a full
+disk) is raised in the caller as it would have been there.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import select
+import signal
+import struct
+import time
+from collections import deque
+from pathlib import Path
+from typing import Any, Callable
+
+_HEADER = struct.Struct(">Q")      # the length of a pickled message, then the message
+
+
+def _write_msg(fd: int, obj: Any, timeout_s: float | None = None) -> None:
+    """Write one message; with ``timeout_s`` (the fd non-blocking), TimeoutError when the
+    reader has not taken it all by then (a renderer that hangs never blocks its parent)."""
+    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+    view = memoryview(_HEADER.pack(len(data)) + data)
+    deadline = None if timeout_s is None else time.monotonic() + timeout_s
+    while view:
+        try:
+            n = os.write(fd, view)
+        except BlockingIOError:
+            left = deadline - time.monotonic() if deadline is not None else None
+            if left is not None and left <= 0:
+                raise TimeoutError("the renderer took no more of its job") from None
+            select.select([], [fd], [], left)
+            continue
+        view = view[n:]
+
+
+def _read_exact(fd: int, n: int) -> bytes | None:
+    parts, got = [], 0
+    while got < n:
+        chunk = os.read(fd, min(n - got, 1 << 20))
+        if not chunk:
+            return None                       # end of file: the other side has gone
+        parts.append(chunk)
+        got += len(chunk)
+    return b"".join(parts)
+
+
+def _read_msg(fd: int) -> Any:
+    head = _read_exact(fd, _HEADER.size)
+    if head is None:
+        raise EOFError
+    body = _read_exact(fd, _HEADER.unpack(head)[0])
+    if body is None:
+        raise EOFError
+    return pickle.loads(body)
+
+
+def _serve(job_fd: int, result_fd: int) -> None:     # pragma: no cover - runs in the child
+    """A renderer's life: import the plots, then draw each job until end of file."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    from uavguide import plots
+
+    plots._pyplot()                           # the import that the flight hides
+    while True:
+        try:
+            name, args = _read_msg(job_fd)
+        except EOFError:
+            return
+        try:
+            reply = ("ok", getattr(plots, name)(*args))
+        except BaseException as exc:          # handed back: the caller decides
+            reply = ("error", exc)
+        try:
+            _write_msg(result_fd, reply)
+        except (BrokenPipeError, pickle.PicklingError, TypeError):
+            return
+
+
+class _Renderer:
+    def __init__(self, pid: int, job_fd: int, result_fd: int):
+        self.pid, self.job_fd, self.result_fd = pid, job_fd, result_fd
+        self.owed: deque[int] = deque()      # tickets sent, not yet answered, oldest first
+
+
+class PlotPool:
+    """``workers`` renderer processes (none where ``os.fork`` is missing); a context manager.
+
+    ``submit(name, *args)`` queues ``uavguide.plots.<name>(*args)`` and returns a ticket;
+    ``result(ticket)`` its return value.  Jobs go to renderers in turn, each renderer answers
+    its jobs in order; a job whose renderer fails is drawn in the caller."""
+
+    def __init__(self, workers: int = 2, timeout_s: float = 120.0):
+        self.timeout_s = timeout_s
+        self._renderers: list[_Renderer] = []
+        self._jobs: list[tuple[str, tuple, _Renderer | None]] = []
+        self._done: dict[int, tuple[str, Any]] = {}
+        self._next = 0
+        if not hasattr(os, "fork") or workers < 1:
+            return
+        inherited: list[int] = []
+        for _ in range(workers):
+            job_r, job_w = os.pipe()
+            res_r, res_w = os.pipe()
+            try:
+                pid = os.fork()
+            except OSError:
+                for fd in (job_r, job_w, res_r, res_w):
+                    os.close(fd)
+                break
+            if pid == 0:                                  # pragma: no cover - the child
+                code = 0
+                try:
+                    for fd in inherited + [job_w, res_r]:
+                        os.close(fd)
+                    _serve(job_r, res_w)
+                except BaseException:
+                    code = 1
+                finally:
+                    os._exit(code)
+            os.close(job_r)
+            os.close(res_w)
+            os.set_blocking(job_w, False)     # jobs are written with a deadline (_write_msg)
+            inherited += [job_w, res_r]
+            self._renderers.append(_Renderer(pid, job_w, res_r))
+
+    @property
+    def workers(self) -> int:
+        """Renderers alive (0: every figure is drawn in the caller)."""
+        return len(self._renderers)
+
+    def __enter__(self) -> "PlotPool":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def submit(self, name: str, *args: Any) -> int:
+        ticket = len(self._jobs)
+        renderer = None
+        if self._renderers:
+            renderer = self._renderers[self._next % len(self._renderers)]
+            self._next += 1
+            try:
+                _write_msg(renderer.job_fd, (name, args), self.timeout_s)
+                renderer.owed.append(ticket)
+            except (OSError, TimeoutError, pickle.PicklingError, TypeError):
+                self._drop(renderer)
+                renderer = None
+        self._jobs.append((name, args, renderer))
+        return ticket
+
+    def result(self, ticket: int) -> Any:
+        """The job's return value (its exception raised here)."""
+        while ticket not in self._done:
+            name, args, renderer = self._jobs[ticket]
+            if renderer is None:
+                self._done[ticket] = self._run_here(name, args)
+                break
+            reply = self._receive(renderer)
+            if reply is None:                       # died or silent: its jobs are drawn here
+                self._drop(renderer)
+                continue
+            self._done[renderer.owed.popleft()] = reply
+        status, value = self._done.pop(ticket)
+        if status == "error":
+            raise value
+        return value
+
+    def _receive(self, renderer: _Renderer) -> tuple[str, Any] | None:
+        deadline = time.monotonic() + self.timeout_s
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return None
+            ready, _, _ = select.select([renderer.result_fd], [], [], left)
+            if ready:
+                try:
+                    return _read_msg(renderer.result_fd)
+                except (EOFError, OSError, pickle.UnpicklingError):
+                    return None
+
+    @staticmethod
+    def _run_here(name: str, args: tuple) -> tuple[str, Any]:
+        from uavguide import plots
+
+        try:
+            return "ok", getattr(plots, name)(*args)
+        except Exception as exc:
+            return "error", exc
+
+    def _drop(self, renderer: _Renderer) -> None:
+        """Stop one renderer; its unanswered jobs are drawn in the caller."""
+        if renderer in self._renderers:
+            self._renderers.remove(renderer)
+        self._end(renderer, wait_s=0.0)
+        for i in renderer.owed:
+            name, args, _ = self._jobs[i]
+            self._jobs[i] = (name, args, None)
+        renderer.owed.clear()
+
+    @staticmethod
+    def _end(renderer: _Renderer, wait_s: float) -> None:
+        """Close its pipes (it exits at end of file), wait up to ``wait_s``, then kill; reap."""
+        for fd in (renderer.job_fd, renderer.result_fd):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        try:
+            deadline = time.monotonic() + wait_s
+            pid, _ = os.waitpid(renderer.pid, os.WNOHANG)
+            while pid == 0 and time.monotonic() < deadline:
+                time.sleep(0.01)
+                pid, _ = os.waitpid(renderer.pid, os.WNOHANG)
+            if pid == 0:
+                os.kill(renderer.pid, signal.SIGKILL)
+                os.waitpid(renderer.pid, 0)
+        except OSError:
+            pass
+
+    def close(self) -> None:
+        """End every renderer and reap it."""
+        for r in self._renderers:
+            self._end(r, wait_s=5.0)
+        self._renderers.clear()
+
+
+def draw(pool: PlotPool | None, name: str, *args: Any) -> Callable[[], Path | list[Path] | None]:
+    """Start ``uavguide.plots.<name>(*args)`` in ``pool`` (None: here, now); returns a call
+    that gives its result."""
+    if pool is None:
+        from uavguide import plots
+
+        value = getattr(plots, name)(*args)
+        return lambda: value
+    ticket = pool.submit(name, *args)
+    return lambda: pool.result(ticket)
