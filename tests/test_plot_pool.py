@@ -110,6 +110,6 @@ def test_sim_with_and_without_renderers_writes_the_same_plots(tmp_path):
 
     for workers in ("2", "0"):
         assert main(["sim", "circle_wind", "--model", "reduced", "--duration", "15", "--no-progress",
-                     "--plot-workers", workers, "--out", str(tmp_path / workers)]) == 0
+                     "--helpers", workers, "--out", str(tmp_path / workers)]) == 0
     for name in FIGURES:
         assert (tmp_path / "2" / name).read_bytes() == (tmp_path / "0" / name).read_bytes(), name

@@ -163,13 +163,14 @@ def cmd_sim(args) -> int:
     _warn_mission(mission)
     out = Path(args.out) if args.out else Path("runs") / mission.name
     out.mkdir(parents=True, exist_ok=True)
-    workers = args.plot_workers if args.plot_workers is not None else (2 if (os.cpu_count() or 1) > 1 else 0)
+    workers = args.helpers if args.helpers is not None else (2 if (os.cpu_count() or 1) > 1 else 0)
     if workers <= 0:
         return _sim(args, mission, out, None)
     from uavguide.plot_pool import PlotPool
 
-    # forked now, before the live log's thread exists: the renderers import matplotlib while
-    # the aircraft flies, then draw the figures beside the summary (uavguide/plot_pool.py)
+    # forked now, before any thread exists: the renderers import matplotlib while the aircraft
+    # flies, then draw the figures beside the summary (uavguide/plot_pool.py); the live log's
+    # writer process is forked in _sim (uavguide/log/live_process.py)
     with PlotPool(workers) as pool:
         return _sim(args, mission, out, pool)
 
@@ -185,8 +186,17 @@ def _sim(args, mission, out: Path, pool) -> int:
     # the flight is streamed to flight.mcap as it flies (flushed twice a second), so that a
     # kill -9 or a power loss leaves a log that read_flight_log(recover=True) and plot read;
     # a failing disk is said once and the flight goes on
-    live = LiveFlightLog(out / "flight.mcap", on_failure=lambda reason: print(
-        f"LOG_FAILED: {reason}; flying on without the live log", file=sys.stderr))
+    # (written by a forked process beside the flight where the machine has more than one core:
+    # uavguide/log/live_process.py; the same file)
+    def log_failed(reason: str) -> None:
+        print(f"LOG_FAILED: {reason}; flying on without the live log", file=sys.stderr)
+
+    if pool is not None:
+        from uavguide.log.live_process import ForkedLiveLog
+
+        live = ForkedLiveLog.create(out / "flight.mcap", on_failure=log_failed)
+    else:
+        live = LiveFlightLog(out / "flight.mcap", on_failure=log_failed)
     previous = _sigterm_interrupts()     # SIGTERM stops the flight like Ctrl-C: status "stopped"
     try:
         result = fly_mission(mission, opts, progress_factory=_progress_factory(show), log_sink=live)
@@ -619,10 +629,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--progress", dest="progress", action="store_true", default=None,
                    help="show a progress bar (default: when stderr is a terminal)")
     s.add_argument("--no-progress", dest="progress", action="store_false")
-    s.add_argument("--plot-workers", type=_non_negative_int, default=None, metavar="N",
-                   help="processes that draw the plots beside the summary, started before the flight so "
-                        "that they import matplotlib while it flies (default 2 on a multi-core machine; "
-                        "0 draws them in this process)")
+    s.add_argument("--helpers", type=_non_negative_int, default=None, metavar="N",
+                   help="helper processes beside the flight: N plot renderers (they import matplotlib while "
+                        "it flies) and a process that writes the live log (default 2 on a multi-core machine; "
+                        "0: the log and the plots are written by this process alone). The files are the same")
     s.set_defaults(func=cmd_sim)
 
     pl = sub.add_parser("plot", help="redraw track.png and errors.png from a flight log alone")

@@ -1,0 +1,108 @@
+"""The live log written by a forked process (uavguide/log/live_process.py): the same log as
+written in the flight's own process, a writer that dies or whose disk fails is said once and
+the flight goes on (the complete log then written whole), and no writer outlives its parent."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+from uavguide.log.live_process import ForkedLiveLog
+from uavguide.log.mcap_log import LiveFlightLog, read_flight_log, replace_flight_log
+from uavguide.mission.loader import load_mission
+from uavguide.sim.runner import SimOptions, fly_mission
+
+pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="the writer is forked (no os.fork here)")
+OPTS = SimOptions(model="reduced", duration_s=20.0)
+
+
+def _gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split(")")[-1].split()[0] == "Z"      # exited, not yet reaped
+    except OSError:
+        return False
+
+
+def _same_channels(a, b) -> None:
+    assert [(r.name, r.status) for r in a.runs] == [(r.name, r.status) for r in b.runs]
+    for ra, rb in zip(a.runs, b.runs):
+        assert list(ra.channels) == list(rb.channels)
+        for ch, cols in ra.channels.items():
+            for k, col in cols.items():
+                if k != "guidance_step_us":                  # the one timing column
+                    assert np.array_equal(col, rb.channels[ch][k], equal_nan=True), (ch, k)
+
+
+def test_the_forked_writer_finishes_the_same_log_as_the_flights_own_process(tmp_path):
+    mission = load_mission("seed000_cassini_moving")
+    logs = {}
+    for name, make in (("forked", ForkedLiveLog), ("here", LiveFlightLog)):
+        live = make(tmp_path / f"{name}.mcap")
+        result = fly_mission(mission, OPTS, log_sink=live)
+        live.close()
+        result.log.meta["warnings"] = [{"code": "x", "text": "the final meta"}]
+        assert live.finish(result.log) is True
+        logs[name] = read_flight_log(tmp_path / f"{name}.mcap")          # complete: the strict reader
+    assert logs["forked"].meta["warnings"] == [{"code": "x", "text": "the final meta"}]
+    strip = lambda m: {k: v for k, v in m.items() if k not in ("start_unix_ns", "start_utc")}  # noqa: E731
+    assert strip(logs["forked"].meta) == strip(logs["here"].meta)
+    _same_channels(logs["forked"], logs["here"])
+
+
+def test_a_writer_that_dies_is_said_once_and_the_flight_goes_on(tmp_path):
+    said: list[str] = []
+    live = ForkedLiveLog(tmp_path / "flight.mcap", on_failure=said.append)
+    os.kill(live._pid, signal.SIGKILL)
+    result = fly_mission(load_mission("circle_wind"), OPTS, log_sink=live)
+    live.close()
+    assert len(said) == 1 and "log writer" in said[0], said
+    assert result.log.runs[0].status == "completed"
+    assert len(result.log.runs[0].channels["state"]["t_s"]) == 20 * 60 + 1
+    assert live.finish(result.log) is False                  # the caller writes it whole
+    replace_flight_log(result.log, tmp_path / "flight.mcap", live)
+    _same_channels(read_flight_log(tmp_path / "flight.mcap"), result.log)
+
+
+def test_a_full_disk_in_the_writer_reaches_the_parent(tmp_path):
+    if not os.path.exists("/dev/full"):
+        pytest.skip("needs /dev/full")
+    said: list[str] = []
+    live = ForkedLiveLog("/dev/full", on_failure=said.append)
+    result = fly_mission(load_mission("circle_wind"), OPTS, log_sink=live)
+    live.close()
+    assert len(said) == 1 and "No space left on device" in said[0], said
+    assert result.log.runs[0].status == "completed"
+    assert live.finish(result.log) is False
+
+
+def test_the_writer_ends_with_a_parent_killed_by_sigkill(tmp_path):
+    code = textwrap.dedent(f"""
+        import time
+        from uavguide.log.live_process import ForkedLiveLog
+        live = ForkedLiveLog({str(tmp_path / "flight.mcap")!r})
+        print(live._pid, flush=True)
+        time.sleep(60)
+    """)
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    try:
+        pid = int(proc.stdout.readline())
+        assert not _gone(pid)
+    finally:
+        proc.kill()
+        proc.wait(timeout=10)
+    deadline = time.monotonic() + 20.0
+    while not _gone(pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert _gone(pid), "the log writer outlived its parent"

@@ -1,0 +1,301 @@
+"""The live flight log written by a forked process beside the flight (``uavguide sim``).
+
+Encoding the live log (:class:`uavguide.log.mcap_log.LiveFlightLog`: a JSON text per row,
+the MCAP records, lz4) costs about as much as the flight itself (measured on
+``seed000_sinusoid``, JSBSim, 300 s: 2.1 s of flight, 2.1 s more with the live log), on one
+core, while the other core waits.  :class:`ForkedLiveLog` has the same methods as a
+``LiveFlightLog`` sink; it forks a writer process before the flight that holds the real
+``LiveFlightLog`` and sends it the calls through a pipe (the rows pickled in batches of at
+most :data:`BATCH_STEPS` steps or :data:`BATCH_S` seconds of wall-clock time).  The file is
+the same: the same calls reach the same class.
+
+How each way of ending is honest:
+
+* a flight that ends: :meth:`finish` asks the writer to finish the log in place and returns
+  its answer (False: the caller writes the complete log whole, as with a ``LiveFlightLog``);
+* the parent killed (``kill -9``, a crash): the writer reads end-of-file, writes the rows it
+  has received and closes the file without a footer: a cut log that ``recover=True`` reads,
+  as before;
+* the writer dead, or its disk failing: the parent notices at its next send (a broken pipe)
+  or from the writer's report, says so once through ``on_failure`` and flies on; the caller
+  writes the complete log whole at the end;
+* Ctrl-C in the parent while it writes to the pipe: a call may be half-sent, so the pipe is
+  closed at once (the writer closes the file as cut) and :meth:`finish` returns False.
+
+The writer ignores SIGINT and SIGTERM (they stop the flight in the parent, which then still
+wants its log) and keeps no file descriptor of the parent's but its own pipes, so it never
+holds another child's pipe open.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import select
+import signal
+import struct
+import time
+from typing import Any, Callable
+
+#: steps batched per message, and the longest a step waits in the parent (wall-clock s)
+BATCH_STEPS = 128
+BATCH_S = 0.05
+_HEADER = struct.Struct(">Q")
+REPLY_TIMEOUT_S = 120.0
+
+
+def _send(fd: int, obj: Any) -> None:
+    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+    view = memoryview(_HEADER.pack(len(data)) + data)
+    while view:
+        view = view[os.write(fd, view):]
+
+
+def _read_exact(fd: int, n: int) -> bytes | None:
+    parts, got = [], 0
+    while got < n:
+        chunk = os.read(fd, min(n - got, 1 << 20))
+        if not chunk:
+            return None
+        parts.append(chunk)
+        got += len(chunk)
+    return b"".join(parts)
+
+
+def _receive(fd: int) -> Any:
+    head = _read_exact(fd, _HEADER.size)
+    if head is None:
+        raise EOFError
+    body = _read_exact(fd, _HEADER.unpack(head)[0])
+    if body is None:
+        raise EOFError
+    return pickle.loads(body)
+
+
+def _close_other_fds(keep: tuple[int, ...]) -> None:    # pragma: no cover - in the child
+    """Close every descriptor above stderr but ``keep`` (the parent's pipes to other children
+    among them: a child must not hold them open)."""
+    try:
+        top = os.sysconf("SC_OPEN_MAX")
+    except (ValueError, OSError):
+        top = 4096
+    low = 3
+    for fd in sorted(keep):
+        os.closerange(low, fd)
+        low = fd + 1
+    os.closerange(low, min(top, 1 << 16))
+
+
+def _writer(path: str, options: dict[str, Any], calls_fd: int, replies_fd: int) -> None:  # pragma: no cover
+    """The writer process: a LiveFlightLog fed by the parent's calls until end of file."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    from uavguide.log.mcap_log import LiveFlightLog
+
+    def failed(reason: str) -> None:
+        try:
+            _send(replies_fd, ("failed", reason))
+        except OSError:
+            pass
+
+    live = LiveFlightLog(path, on_failure=failed, **options)
+    while True:
+        try:
+            name, args = _receive(calls_fd)
+        except (EOFError, OSError, pickle.UnpicklingError):
+            live.close()                     # the parent has gone: a cut log, as flown so far
+            return
+        if name == "steps":
+            for rows in args[0]:
+                live.add_step(rows)
+        elif name == "finish":
+            _send(replies_fd, ("finished", live.finish(args[0])))
+        elif name == "close":
+            live.close()
+            _send(replies_fd, ("closed", None))
+        elif name == "exit":
+            live.close()
+            return
+        else:
+            getattr(live, name)(*args)
+
+
+class ForkedLiveLog:
+    """A live-log sink whose writing happens in a forked process (the module docstring).
+
+    Same use as :class:`uavguide.log.mcap_log.LiveFlightLog`; :meth:`create` falls back to a
+    ``LiveFlightLog`` in this process where ``os.fork`` is missing or fails."""
+
+    @classmethod
+    def create(cls, path, *, on_failure: Callable[[str], None] | None = None, **options: Any):
+        if hasattr(os, "fork"):
+            try:
+                return cls(path, on_failure=on_failure, **options)
+            except OSError:
+                pass
+        from uavguide.log.mcap_log import LiveFlightLog
+
+        return LiveFlightLog(path, on_failure=on_failure, **options)
+
+    def __init__(self, path, *, on_failure: Callable[[str], None] | None = None, **options: Any):
+        self.path = os.fspath(path)
+        self.on_failure = on_failure
+        self.failed: str | None = None
+        self._torn = False
+        self._batch: list[tuple] = []
+        self._last_send = time.perf_counter()
+        calls_r, calls_w = os.pipe()
+        replies_r, replies_w = os.pipe()
+        try:
+            pid = os.fork()
+        except OSError:
+            for fd in (calls_r, calls_w, replies_r, replies_w):
+                os.close(fd)
+            raise
+        if pid == 0:                                    # pragma: no cover - the child
+            code = 0
+            try:
+                _close_other_fds((calls_r, replies_w))
+                _writer(self.path, options, calls_r, replies_w)
+            except BaseException:
+                code = 1
+            finally:
+                os._exit(code)
+        os.close(calls_r)
+        os.close(replies_w)
+        self._pid, self._calls, self._replies = pid, calls_w, replies_r
+
+    # ---- the sink's calls
+    def begin(self, meta: dict[str, Any], path_spec: dict[str, Any]) -> None:
+        self._call("begin", meta, path_spec)
+
+    def begin_run(self, run: str, channels: dict[str, tuple[str, ...]], geometry_ned_m: list | None = None) -> None:
+        self._call("begin_run", run, channels, geometry_ned_m)
+
+    def add_step(self, rows: tuple) -> None:
+        batch = self._batch
+        batch.append(rows)
+        if len(batch) >= BATCH_STEPS or time.perf_counter() - self._last_send >= BATCH_S:
+            self._send_steps()
+
+    def end_run(self, status: str, t_s: float) -> None:
+        self._call("end_run", status, t_s)
+
+    def flush(self) -> None:
+        self._call("flush")
+
+    def row_texts(self, run: str) -> None:
+        """The writer's encoded rows stay in the writer: the fallback encodes them again."""
+        return None
+
+    def close(self) -> None:
+        """Everything sent written and the file closed (still without a footer)."""
+        if self._calls is None:
+            return
+        self._call("close")
+        self._await("closed")
+
+    def finish(self, flight) -> bool:
+        """The writer finishes the log in place as ``flight``'s complete log (see
+        :meth:`uavguide.log.mcap_log.LiveFlightLog.finish`); False: write it whole."""
+        if self._torn or self.failed is not None or self._calls is None:
+            return False
+        self._call("finish", flight)
+        ok = self._await("finished")
+        self._end()
+        return bool(ok)
+
+    # ---- the pipe
+    def _send_steps(self) -> None:
+        batch, self._batch = self._batch, []
+        self._last_send = time.perf_counter()
+        if batch:
+            self._write(("steps", (batch,)))
+
+    def _call(self, name: str, *args: Any) -> None:
+        self._send_steps()
+        self._write((name, args))
+
+    def _write(self, message: tuple) -> None:
+        if self._calls is None:
+            return
+        self._poll()
+        try:
+            _send(self._calls, message)
+        except OSError as exc:                        # the writer died: fly on without it
+            self._lost(f"the log writer process ended ({exc})")
+        except BaseException:                         # Ctrl-C mid-send: the stream may be cut
+            self._torn = True
+            self._end()
+            raise
+
+    def _poll(self) -> None:
+        """The writer's reports that arrived (a failing disk), without waiting."""
+        while self._replies is not None and select.select([self._replies], [], [], 0)[0]:
+            try:
+                kind, value = _receive(self._replies)
+            except (EOFError, OSError, pickle.UnpicklingError):
+                self._lost("the log writer process ended")
+                return
+            self._report(kind, value)
+
+    def _report(self, kind: str, value: Any) -> None:
+        if kind == "failed" and self.failed is None:
+            self.failed = str(value)
+            if self.on_failure is not None:
+                self.on_failure(self.failed)
+
+    def _await(self, wanted: str) -> Any:
+        deadline = time.monotonic() + REPLY_TIMEOUT_S
+        while self._replies is not None:
+            left = deadline - time.monotonic()
+            if left <= 0 or not select.select([self._replies], [], [], left)[0]:
+                self._lost("the log writer process did not answer")
+                return None
+            try:
+                kind, value = _receive(self._replies)
+            except (EOFError, OSError, pickle.UnpicklingError):
+                self._lost("the log writer process ended")
+                return None
+            if kind == wanted:
+                return value
+            self._report(kind, value)
+        return None
+
+    def _lost(self, reason: str) -> None:
+        if self.failed is None:
+            self.failed = reason
+            if self.on_failure is not None:
+                self.on_failure(reason)
+        self._end()
+
+    def _end(self) -> None:
+        """Close the pipes (the writer closes its file and exits) and reap the writer."""
+        for attr in ("_calls", "_replies"):
+            fd = getattr(self, attr)
+            if fd is not None:
+                setattr(self, attr, None)
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+        pid, self._pid = getattr(self, "_pid", None), None
+        if pid is None:
+            return
+        deadline = time.monotonic() + 30.0
+        try:
+            done, _ = os.waitpid(pid, os.WNOHANG)
+            while done == 0 and time.monotonic() < deadline:
+                time.sleep(0.005)
+                done, _ = os.waitpid(pid, os.WNOHANG)
+            if done == 0:
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+        except OSError:
+            pass
+
+    def __del__(self) -> None:          # a sink dropped without close: do not leave the writer
+        try:
+            self._end()
+        except Exception:  # noqa: BLE001
+            pass
