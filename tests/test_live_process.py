@@ -67,10 +67,10 @@ def test_a_writer_that_dies_is_said_once_and_the_flight_goes_on(tmp_path):
     os.kill(live._pid, signal.SIGKILL)
     result = fly_mission(load_mission("circle_wind"), OPTS, log_sink=live)
     live.close()
-    assert len(said) == 1 and "log writer" in said[0], said
     assert result.log.runs[0].status == "completed"
     assert len(result.log.runs[0].channels["state"]["t_s"]) == 20 * 60 + 1
     assert live.finish(result.log) is False                  # the caller writes it whole
+    assert len(said) == 1 and "log writer" in said[0], said
     replace_flight_log(result.log, tmp_path / "flight.mcap", live)
     _same_channels(read_flight_log(tmp_path / "flight.mcap"), result.log)
 
@@ -82,9 +82,9 @@ def test_a_full_disk_in_the_writer_reaches_the_parent(tmp_path):
     live = ForkedLiveLog("/dev/full", on_failure=said.append)
     result = fly_mission(load_mission("circle_wind"), OPTS, log_sink=live)
     live.close()
-    assert len(said) == 1 and "No space left on device" in said[0], said
     assert result.log.runs[0].status == "completed"
-    assert live.finish(result.log) is False
+    assert live.finish(result.log) is False                  # it waits for the writer's word
+    assert len(said) == 1 and "No space left on device" in said[0], said
 
 
 def test_the_writer_ends_with_a_parent_killed_by_sigkill(tmp_path):

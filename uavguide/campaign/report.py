@@ -260,11 +260,14 @@ def _tracks_figure(logs: dict[str, list], path: Path) -> Path | None:
     if not logs:
         return None
     fig, axes = _grid(len(logs))
+    # one colour per law in every panel (a law skipped on a mission leaves its colour unused)
+    labels = list(dict.fromkeys(label for items in logs.values() for label, _ in items))
+    colour = {label: f"C{i % 10}" for i, label in enumerate(labels)}
     for ax, (m, items) in zip(axes, logs.items()):
         ns, es = [], []
         for label, log in items:
             st = log.runs[0].channels["state"]
-            ax.plot(st["east_m"], st["north_m"], lw=1.0, label=label)
+            ax.plot(st["east_m"], st["north_m"], lw=1.0, label=label, color=colour[label])
             ns += [float(np.nanmin(st["north_m"])), float(np.nanmax(st["north_m"]))]
             es += [float(np.nanmin(st["east_m"])), float(np.nanmax(st["east_m"]))]
         log0 = items[0][1]

@@ -6,8 +6,11 @@ the MCAP records, lz4) costs about as much as the flight itself (measured on
 core, while the other core waits.  :class:`ForkedLiveLog` has the same methods as a
 ``LiveFlightLog`` sink; it forks a writer process before the flight that holds the real
 ``LiveFlightLog`` and sends it the calls through a pipe (the rows pickled in batches of at
-most :data:`BATCH_STEPS` steps or :data:`BATCH_S` seconds of wall-clock time).  The file is
-the same: the same calls reach the same class.
+most :data:`BATCH_STEPS` steps or :data:`BATCH_S` seconds of wall-clock time).  A sender
+thread writes them to the pipe from a queue of at most :data:`MAX_QUEUED_BYTES`, so the flight
+never waits for the writer unless the writer falls that far behind (about 90,000 steps of a
+JSBSim flight: more than the 300 s flights take).  The file is the same: the same calls reach
+the same class.
 
 How each way of ending is honest:
 
@@ -15,12 +18,12 @@ How each way of ending is honest:
   its answer (False: the caller writes the complete log whole, as with a ``LiveFlightLog``);
 * the parent killed (``kill -9``, a crash): the writer reads end-of-file, writes the rows it
   has received and closes the file without a footer: a cut log that ``recover=True`` reads,
-  as before;
+  as before (what was still queued in the parent is lost: at most :data:`MAX_QUEUED_BYTES`);
 * the writer dead, or its disk failing: the parent notices at its next send (a broken pipe)
   or from the writer's report, says so once through ``on_failure`` and flies on; the caller
   writes the complete log whole at the end;
-* Ctrl-C in the parent while it writes to the pipe: a call may be half-sent, so the pipe is
-  closed at once (the writer closes the file as cut) and :meth:`finish` returns False.
+* Ctrl-C in the parent: it only ever lands in the flight's thread, which queues whole
+  messages; the sender thread writes each whole, so nothing is half-sent.
 
 The writer ignores SIGINT and SIGTERM (they stop the flight in the parent, which then still
 wants its log) and keeps no file descriptor of the parent's but its own pipes, so it never
@@ -34,7 +37,9 @@ import pickle
 import select
 import signal
 import struct
+import threading
 import time
+from collections import deque
 from typing import Any, Callable
 
 #: steps batched per message, and the longest a step waits in the parent (wall-clock s)
@@ -42,6 +47,8 @@ BATCH_STEPS = 128
 BATCH_S = 0.05
 _HEADER = struct.Struct(">Q")
 REPLY_TIMEOUT_S = 120.0
+#: the most pickled calls waiting in the parent for the pipe (bytes); beyond it the flight waits
+MAX_QUEUED_BYTES = 64 * 1024 * 1024
 
 
 def _send(fd: int, obj: Any) -> None:
@@ -164,6 +171,13 @@ class ForkedLiveLog:
         os.close(calls_r)
         os.close(replies_w)
         self._pid, self._calls, self._replies = pid, calls_w, replies_r
+        self._queue: deque[bytes] = deque()
+        self._queued_bytes = 0
+        self._queue_cv = threading.Condition()
+        self._sender_error: str | None = None
+        self._stop_sender = False
+        self._sender = threading.Thread(target=self._send_loop, name="uavguide-live-log-sender", daemon=True)
+        self._sender.start()
 
     # ---- the sink's calls
     def begin(self, meta: dict[str, Any], path_spec: dict[str, Any]) -> None:
@@ -189,11 +203,12 @@ class ForkedLiveLog:
         return None
 
     def close(self) -> None:
-        """Everything sent written and the file closed (still without a footer)."""
+        """The file to be closed once everything sent is written (still without a footer; the
+        writer may still be catching up when this returns: :meth:`finish` waits for it, and so
+        does dropping this object)."""
         if self._calls is None:
             return
         self._call("close")
-        self._await("closed")
 
     def finish(self, flight) -> bool:
         """The writer finishes the log in place as ``flight``'s complete log (see
@@ -217,17 +232,63 @@ class ForkedLiveLog:
         self._write((name, args))
 
     def _write(self, message: tuple) -> None:
+        """Queue one whole call for the sender thread (waiting only when the queue is full)."""
         if self._calls is None:
             return
+        if self._sender_error is not None:
+            self._lost(self._sender_error)
+            return
         self._poll()
-        try:
-            _send(self._calls, message)
-        except OSError as exc:                        # the writer died: fly on without it
-            self._lost(f"the log writer process ended ({exc})")
-        except BaseException:                         # Ctrl-C mid-send: the stream may be cut
-            self._torn = True
-            self._end()
-            raise
+        data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+        data = _HEADER.pack(len(data)) + data
+        with self._queue_cv:
+            while self._queued_bytes > MAX_QUEUED_BYTES and self._sender_error is None:
+                self._queue_cv.wait(0.1)
+            self._queue.append(data)
+            self._queued_bytes += len(data)
+            self._queue_cv.notify_all()
+
+    def _send_loop(self) -> None:
+        """The sender thread: the queued calls to the pipe, whole and in order."""
+        cv = self._queue_cv
+        while True:
+            with cv:
+                while not self._queue and not self._stop_sender:
+                    cv.wait()
+                if not self._queue:
+                    return                            # stopped, and everything sent
+                data = self._queue.popleft()
+            try:
+                view = memoryview(data)
+                while view:
+                    view = view[os.write(self._calls, view):]
+            except (OSError, TypeError) as exc:       # the writer died (or the pipe was closed)
+                with cv:
+                    self._sender_error = f"the log writer process ended ({exc})"
+                    self._queue.clear()
+                    self._queued_bytes = 0
+                    cv.notify_all()
+                return
+            with cv:
+                self._queued_bytes -= len(data)
+                cv.notify_all()
+
+    def _drain(self) -> None:
+        """Wait until the sender thread has written everything queued, and stop it."""
+        sender = getattr(self, "_sender", None)
+        if sender is None:
+            return
+        with self._queue_cv:
+            self._stop_sender = True
+            self._queue_cv.notify_all()
+        sender.join(REPLY_TIMEOUT_S)
+        if sender.is_alive():             # the writer takes nothing: stop it, the write then fails
+            try:
+                os.kill(self._pid, signal.SIGKILL)
+            except (OSError, TypeError):
+                pass
+            sender.join()
+        self._sender = None
 
     def _poll(self) -> None:
         """The writer's reports that arrived (a failing disk), without waiting."""
@@ -248,6 +309,9 @@ class ForkedLiveLog:
     def _await(self, wanted: str) -> Any:
         deadline = time.monotonic() + REPLY_TIMEOUT_S
         while self._replies is not None:
+            if self._sender_error is not None:
+                self._lost(self._sender_error)
+                return None
             left = deadline - time.monotonic()
             if left <= 0 or not select.select([self._replies], [], [], left)[0]:
                 self._lost("the log writer process did not answer")
@@ -270,7 +334,9 @@ class ForkedLiveLog:
         self._end()
 
     def _end(self) -> None:
-        """Close the pipes (the writer closes its file and exits) and reap the writer."""
+        """Send what is queued, close the pipes (the writer closes its file and exits) and
+        reap the writer."""
+        self._drain()
         for attr in ("_calls", "_replies"):
             fd = getattr(self, attr)
             if fd is not None:
