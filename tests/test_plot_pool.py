@@ -53,7 +53,8 @@ def test_the_pool_draws_the_same_files_as_the_caller(flight, tmp_path):
 
 def test_a_renderer_that_dies_leaves_its_figures_to_the_caller(flight, tmp_path):
     with PlotPool(2, timeout_s=30.0) as pool:
-        victim = pool._renderers[0].pid
+        victim, other = pool.pids()       # the first renderer forked the second: both running
+        assert victim is not None and other is not None
         os.kill(victim, signal.SIGKILL)
         written = start_plots(flight, tmp_path, pool)(None)
         assert pool.workers == 1                      # the dead one was dropped
@@ -89,7 +90,7 @@ def test_renderers_end_with_a_parent_killed_by_sigkill(tmp_path):
         import sys, time
         from uavguide.plot_pool import PlotPool
         pool = PlotPool(2)
-        print(" ".join(str(r.pid) for r in pool._renderers), flush=True)
+        print(" ".join(str(pid) for pid in pool.pids()), flush=True)
         time.sleep(60)
     """)
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
@@ -113,3 +114,22 @@ def test_sim_with_and_without_renderers_writes_the_same_plots(tmp_path):
                      "--helpers", workers, "--out", str(tmp_path / workers)]) == 0
     for name in FIGURES:
         assert (tmp_path / "2" / name).read_bytes() == (tmp_path / "0" / name).read_bytes(), name
+
+
+def test_a_large_reply_does_not_deadlock_the_next_jobs(tmp_path):
+    # 18,001 samples: the cross-track reply (144 kB) is larger than a pipe's buffer, so the
+    # renderer blocks writing it until the caller reads, while the caller writes the next jobs
+    long = fly_mission(load_mission("circle_wind"), SimOptions(model="reduced", duration_s=300.0)).log
+    t0 = time.monotonic()
+    with PlotPool(1, timeout_s=600.0) as pool:
+        xt = pool.submit("cross_track_of", long)
+        finish = start_plots(long, tmp_path, pool)
+        got = pool.result(xt)
+        written = finish(got)
+        assert pool.workers == 1                      # nothing was given up on
+    assert time.monotonic() - t0 < 120.0
+    assert [p.name for p in written] == list(FIGURES)
+    from uavguide.metrics import cross_track_by_run
+
+    here = cross_track_by_run(long)                   # the same numbers as in the caller
+    assert list(got) == list(here) and all((here[k] == got[k]).all() for k in here)

@@ -35,12 +35,18 @@ def write_flight_outputs(result, out_dir: str | Path, *, extra: dict[str, Any] |
 
     out = Path(out_dir)
     plots = None
+    cross_track_later = None
     if pool is not None:
+        # the first renderer computes the cross-track error (it has imported scipy while the
+        # aircraft flew) while the others start on the figures that need none
+        from uavguide.plot_pool import draw
+
+        cross_track_later = draw(pool, "cross_track_of", result.log)
         try:
             plots = start_plots(result.log, out, pool)
         except OSError:
             plots = None               # drawn (and the error said) below, like any disk error
-    cross_track = cross_track_by_run(result.log)
+    cross_track = cross_track_later() if cross_track_later is not None else cross_track_by_run(result.log)
     summary = flight_summary(result, cross_track)
     if extra:
         summary.update(extra)

@@ -75,13 +75,23 @@ def _read_msg(fd: int) -> Any:
     return pickle.loads(body)
 
 
-def _serve(job_fd: int, result_fd: int) -> None:     # pragma: no cover - runs in the child
-    """A renderer's life: import the plots, then draw each job until end of file."""
+def _prepare() -> None:                                # pragma: no cover - in a renderer
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     from uavguide import plots
 
-    plots._pyplot()                           # the import that the flight hides
+    plots._pyplot()                           # the imports that the flight hides
+    import scipy.spatial  # noqa: F401  (the cross-track error's KD-tree: plots.cross_track_of)
+
+
+def _serve(job_fd: int, result_fd: int) -> None:     # pragma: no cover - runs in the child
+    """A renderer's life (the plots imported): say its pid, then draw each job until end of file."""
+    from uavguide import plots
+
+    try:
+        _write_msg(result_fd, ("hello", os.getpid()))
+    except OSError:
+        return
     while True:
         try:
             name, args = _read_msg(job_fd)
@@ -97,9 +107,44 @@ def _serve(job_fd: int, result_fd: int) -> None:     # pragma: no cover - runs i
             return
 
 
+def _first_renderer(own: tuple[int, int], others: list[tuple[int, int]]) -> None:  # pragma: no cover
+    """The parent's one child: import matplotlib once, fork the other renderers from itself
+    (they share the imported modules, so the import is paid once), serve, and reap them."""
+    _prepare()
+    children = []
+    for k, ends in enumerate(others):
+        try:
+            pid = os.fork()
+        except OSError:
+            pid = -1                             # the parent's jobs to it fail: drawn there
+        if pid == 0:
+            code = 0
+            try:
+                for fd in [*own, *(fd for j, e in enumerate(others) if j != k for fd in e)]:
+                    os.close(fd)
+                _serve(*ends)
+            except BaseException:
+                code = 1
+            finally:
+                os._exit(code)
+        if pid > 0:
+            children.append(pid)
+        for fd in ends:
+            os.close(fd)
+    try:
+        _serve(*own)
+    finally:
+        for pid in children:
+            try:
+                os.waitpid(pid, 0)
+            except OSError:
+                pass
+
+
 class _Renderer:
-    def __init__(self, pid: int, job_fd: int, result_fd: int):
+    def __init__(self, pid: int | None, job_fd: int, result_fd: int, child: bool):
         self.pid, self.job_fd, self.result_fd = pid, job_fd, result_fd
+        self.child = child                       # the parent's own child (the others are its grandchildren)
         self.owed: deque[int] = deque()      # tickets sent, not yet answered, oldest first
 
 
@@ -118,42 +163,61 @@ class PlotPool:
         self._next = 0
         if not hasattr(os, "fork") or workers < 1:
             return
-        inherited: list[int] = []
+        pipes = []
         for _ in range(workers):
             job_r, job_w = os.pipe()
             res_r, res_w = os.pipe()
-            try:
-                pid = os.fork()
-            except OSError:
-                for fd in (job_r, job_w, res_r, res_w):
+            pipes.append((job_r, job_w, res_r, res_w))
+        try:
+            pid = os.fork()
+        except OSError:
+            for fds in pipes:
+                for fd in fds:
                     os.close(fd)
-                break
-            if pid == 0:                                  # pragma: no cover - the child
-                code = 0
-                try:
-                    for fd in inherited + [job_w, res_r]:
-                        os.close(fd)
-                    _serve(job_r, res_w)
-                except BaseException:
-                    code = 1
-                finally:
-                    os._exit(code)
+            return
+        if pid == 0:                                  # pragma: no cover - the child
+            code = 0
+            try:
+                for _, job_w, res_r, _ in pipes:
+                    os.close(job_w)
+                    os.close(res_r)
+                _first_renderer((pipes[0][0], pipes[0][3]), [(p[0], p[3]) for p in pipes[1:]])
+            except BaseException:
+                code = 1
+            finally:
+                os._exit(code)
+        for k, (job_r, job_w, res_r, res_w) in enumerate(pipes):
             os.close(job_r)
             os.close(res_w)
             os.set_blocking(job_w, False)     # jobs are written with a deadline (_write_msg)
-            inherited += [job_w, res_r]
-            self._renderers.append(_Renderer(pid, job_w, res_r))
+            self._renderers.append(_Renderer(pid if k == 0 else None, job_w, res_r, child=k == 0))
 
     @property
     def workers(self) -> int:
         """Renderers alive (0: every figure is drawn in the caller)."""
         return len(self._renderers)
 
+    def pids(self, timeout_s: float = 30.0) -> list[int | None]:
+        """The renderers' process ids (each renderer's first message says it; None: not heard
+        from within ``timeout_s``)."""
+        deadline = time.monotonic() + timeout_s
+        for r in self._renderers:
+            while r.pid is None and time.monotonic() < deadline:
+                if select.select([r.result_fd], [], [], max(0.0, deadline - time.monotonic()))[0]:
+                    try:
+                        kind, value = _read_msg(r.result_fd)
+                    except (EOFError, OSError, pickle.UnpicklingError):
+                        break
+                    if kind == "hello":
+                        r.pid = int(value)
+        return [r.pid for r in self._renderers]
+
     def __enter__(self) -> "PlotPool":
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, exc_type, *exc) -> None:
+        # leaving on an error (a bad mission, nothing to draw): stop the renderers at once
+        self.close(wait_s=5.0 if exc_type is None else 0.0)
 
     def submit(self, name: str, *args: Any) -> int:
         ticket = len(self._jobs)
@@ -162,13 +226,40 @@ class PlotPool:
             renderer = self._renderers[self._next % len(self._renderers)]
             self._next += 1
             try:
-                _write_msg(renderer.job_fd, (name, args), self.timeout_s)
+                self._send_job(renderer, (name, args))
                 renderer.owed.append(ticket)
-            except (OSError, TimeoutError, pickle.PicklingError, TypeError):
+            except (OSError, EOFError, TimeoutError, pickle.PicklingError, pickle.UnpicklingError, TypeError):
                 self._drop(renderer)
                 renderer = None
         self._jobs.append((name, args, renderer))
         return ticket
+
+    def _send_job(self, renderer: _Renderer, message: tuple) -> None:
+        """Write one job, taking the renderer's replies meanwhile: a renderer blocked on
+        writing a large reply (a cross-track array) would otherwise never read its next job
+        while this process waits to write it (both pipes full: a deadlock)."""
+        data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+        view = memoryview(_HEADER.pack(len(data)) + data)
+        deadline = time.monotonic() + self.timeout_s
+        while view:
+            try:
+                view = view[os.write(renderer.job_fd, view):]
+                continue
+            except BlockingIOError:
+                pass
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise TimeoutError("the renderer took no more of its job")
+            readable, _, _ = select.select([renderer.result_fd], [renderer.job_fd], [], left)
+            if readable:
+                self._take(renderer, _read_msg(renderer.result_fd))
+
+    def _take(self, renderer: _Renderer, reply: tuple) -> None:
+        """A message from a renderer: its pid, or the reply to its oldest job."""
+        if reply[0] == "hello":
+            renderer.pid = int(reply[1])
+        else:
+            self._done[renderer.owed.popleft()] = reply
 
     def result(self, ticket: int) -> Any:
         """The job's return value (its exception raised here)."""
@@ -181,7 +272,7 @@ class PlotPool:
             if reply is None:                       # died or silent: its jobs are drawn here
                 self._drop(renderer)
                 continue
-            self._done[renderer.owed.popleft()] = reply
+            self._take(renderer, reply)
         status, value = self._done.pop(ticket)
         if status == "error":
             raise value
@@ -196,9 +287,13 @@ class PlotPool:
             ready, _, _ = select.select([renderer.result_fd], [], [], left)
             if ready:
                 try:
-                    return _read_msg(renderer.result_fd)
+                    reply = _read_msg(renderer.result_fd)
                 except (EOFError, OSError, pickle.UnpicklingError):
                     return None
+                if reply[0] == "hello":          # its pid (a grandchild's is known only so)
+                    renderer.pid = int(reply[1])
+                    continue
+                return reply
 
     @staticmethod
     def _run_here(name: str, args: tuple) -> tuple[str, Any]:
@@ -220,13 +315,26 @@ class PlotPool:
         renderer.owed.clear()
 
     @staticmethod
-    def _end(renderer: _Renderer, wait_s: float) -> None:
-        """Close its pipes (it exits at end of file), wait up to ``wait_s``, then kill; reap."""
+    def _close_pipes(renderer: _Renderer) -> None:
         for fd in (renderer.job_fd, renderer.result_fd):
             try:
                 os.close(fd)
             except OSError:
                 pass
+
+    @staticmethod
+    def _end(renderer: _Renderer, wait_s: float) -> None:
+        """Close its pipes (it exits at end of file); the parent's own child is waited for up to
+        ``wait_s``, then killed, and reaped (it reaps the renderers it forked); a renderer it
+        forked is killed at once when ``wait_s`` is 0."""
+        PlotPool._close_pipes(renderer)
+        if not renderer.child:
+            if wait_s <= 0 and renderer.pid is not None:
+                try:
+                    os.kill(renderer.pid, signal.SIGKILL)
+                except OSError:
+                    pass
+            return
         try:
             deadline = time.monotonic() + wait_s
             pid, _ = os.waitpid(renderer.pid, os.WNOHANG)
@@ -239,10 +347,16 @@ class PlotPool:
         except OSError:
             pass
 
-    def close(self) -> None:
-        """End every renderer and reap it."""
+    def close(self, wait_s: float = 5.0) -> None:
+        """End every renderer: all pipes closed first (each renderer exits at end of file),
+        then the parent's child waited for up to ``wait_s`` (it reaps the others), killed if
+        still there, and reaped."""
         for r in self._renderers:
-            self._end(r, wait_s=5.0)
+            self._close_pipes(r)
+        for r in self._renderers:
+            if r.child:
+                r.job_fd = r.result_fd = -1
+                self._end(r, wait_s=wait_s)
         self._renderers.clear()
 
 

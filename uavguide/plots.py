@@ -511,6 +511,15 @@ def plot_wind(flight: FlightLog, out_png) -> Path | None:
     return out_png
 
 
+def cross_track_of(flight: FlightLog) -> dict:
+    """:func:`uavguide.metrics.cross_track_by_run` (here so that a renderer of
+    :mod:`uavguide.plot_pool`, which has imported scipy while the aircraft flew, can compute it
+    for :func:`uavguide.outputs.write_flight_outputs`: the same function on the same data)."""
+    from uavguide.metrics import cross_track_by_run
+
+    return cross_track_by_run(flight)
+
+
 def plot_all(flight: FlightLog, out_dir, cross_track: dict | None = None) -> list[Path]:
     """Write the figures into ``out_dir`` (created if needed): ``track.png``, ``errors.png`` and
     ``attitude.png``, and ``wind.png`` for simulated flights; for 3-D paths ``track.png`` is the

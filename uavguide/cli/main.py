@@ -157,25 +157,26 @@ def _restore_sigterm(previous) -> None:
 
 
 def cmd_sim(args) -> int:
+    workers = args.helpers if args.helpers is not None else (2 if (os.cpu_count() or 1) > 1 else 0)
+    if workers <= 0:
+        return _sim(args, None)
+    from uavguide.plot_pool import PlotPool
+
+    # forked first, before any thread exists and before the mission is read: the renderers
+    # import matplotlib while this process imports the rest and flies, then draw the figures
+    # beside the summary (uavguide/plot_pool.py); the live log's writer process is forked in
+    # _sim (uavguide/log/live_process.py)
+    with PlotPool(workers) as pool:
+        return _sim(args, pool)
+
+
+def _sim(args, pool) -> int:
     from uavguide.mission.loader import load_mission
 
     mission = load_mission(args.mission)
     _warn_mission(mission)
     out = Path(args.out) if args.out else Path("runs") / mission.name
     out.mkdir(parents=True, exist_ok=True)
-    workers = args.helpers if args.helpers is not None else (2 if (os.cpu_count() or 1) > 1 else 0)
-    if workers <= 0:
-        return _sim(args, mission, out, None)
-    from uavguide.plot_pool import PlotPool
-
-    # forked now, before any thread exists: the renderers import matplotlib while the aircraft
-    # flies, then draw the figures beside the summary (uavguide/plot_pool.py); the live log's
-    # writer process is forked in _sim (uavguide/log/live_process.py)
-    with PlotPool(workers) as pool:
-        return _sim(args, mission, out, pool)
-
-
-def _sim(args, mission, out: Path, pool) -> int:
     from uavguide.log.mcap_log import LiveFlightLog, replace_flight_log
     from uavguide.outputs import write_flight_outputs
     from uavguide.sim.runner import SimOptions, fly_mission
