@@ -171,7 +171,7 @@ MUTATIONS: tuple[Mutation, ...] = (
        T + "test_wind.py::test_felt_wind_equals_the_mission_wind[wind_ne1-jsbsim]",
        "JSBSim: the east component of the wind written to atmosphere/wind-east-fps is 0"),
     _m("jsbsim-ground-velocity-in-feet", "models", JSB,
-       'g("velocities/v-east-fps") * FT,', 'g("velocities/v-east-fps"),',
+       "vn() * FT, ve() * FT, vd() * FT,", "vn() * FT, ve(), vd() * FT,",
        T + "test_wind.py::test_felt_wind_equals_the_mission_wind[wind_ne1-jsbsim]",
        "JSBSim state: the east ground velocity is reported in ft/s (FT conversion dropped)"),
     _m("jsbsim-autopilot-energy-controller-off", "models", JSB_AP,
