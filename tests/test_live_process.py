@@ -106,3 +106,35 @@ def test_the_writer_ends_with_a_parent_killed_by_sigkill(tmp_path):
     while not _gone(pid) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert _gone(pid), "the log writer outlived its parent"
+
+
+def test_a_sim_that_fails_leaves_no_writer_behind(tmp_path, capsys):
+    # a flight that fails after validation (here: a rate the model cannot fly) returns at once;
+    # the writer forked for its live log must be reaped with it, not left waiting on its pipe
+    from uavguide.cli.main import main
+
+    def children() -> set[int]:
+        me = os.getpid()
+        out = set()
+        for d in os.listdir("/proc"):
+            if d.isdigit():
+                try:
+                    with open(f"/proc/{d}/stat") as f:
+                        fields = f.read().split(")")[-1].split()
+                except OSError:
+                    continue
+                if int(fields[1]) == me and fields[0] != "Z":
+                    out.add(int(d))
+        return out
+
+    if not os.path.isdir("/proc/self"):
+        pytest.skip("needs /proc to list child processes")
+    (tmp_path / "rate.yaml").write_text(      # JSBSim's 120 Hz is no multiple of 50 Hz guidance
+        "name: rate\nmodel: reduced\ninitial_state: {north_m: 0, east_m: 0, altitude_m: 60, heading_deg: 0}\n"
+        "path: {type: line, angle_deg: 0, altitude_m: 60}\nguidance: {k_n: 0.05, k_delta: 1.0, rate_hz: 50}\n"
+        "sim: {duration_s: 5, physics_rate_hz: 50, fdm_rate_hz: 120}\n")
+    before = children()
+    code = main(["sim", str(tmp_path / "rate.yaml"), "--model", "jsbsim", "--no-progress", "--helpers", "2",
+                 "--out", str(tmp_path / "out")])
+    assert code == 2                           # found by the runner, after the helpers started
+    assert children() <= before, "a helper process outlived uavguide sim"

@@ -66,6 +66,16 @@ KEEP_MODES = ("sample", "failures", "all")
 #: by Dask; past this the chunk goes down the crash path: flown again one flight per task)
 WAIT_S = 1.0
 RESULT_TIMEOUT_S = 60.0
+#: a cluster with no worker this long (s) while flights wait: started again (local) or given up (--scheduler)
+NO_WORKER_S = 20.0
+
+
+def _worker_count(client) -> int:
+    """Workers the scheduler knows now (-1: it could not be asked, which counts as some)."""
+    try:
+        return len(client.scheduler_info().get("workers", {}))
+    except Exception:  # noqa: BLE001 - a scheduler that does not answer now: ask again later
+        return -1
 
 
 # ------------------------------------------------------------------ on the worker
@@ -411,10 +421,10 @@ def run_campaign(plan: Plan, out: str | Path, *, scheduler: str | None = None, w
             # with it (Dask counts a death against every task the worker held)
             with dask.config.set({"distributed.scheduler.worker-saturation": 1.0,
                                   "distributed.scheduler.allowed-failures": 1}):
+                n = workers or os.cpu_count() or 1
                 if scheduler:
                     client = Client(scheduler, timeout="30s")
                 else:
-                    n = workers or os.cpu_count() or 1
                     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                            dashboard_address=None, host="127.0.0.1")
                     client = Client(cluster)
@@ -433,6 +443,7 @@ def run_campaign(plan: Plan, out: str | Path, *, scheduler: str | None = None, w
 
             for ch in chunks(todo):
                 submit([_flight_payload(f) for f in ch])
+            next_check, workerless_since = time.monotonic(), None
             while pending:
                 # "lost": the worker holding its result died; the scheduler computes it again
                 waitable = [f for f in pending if f.status != "lost"]
@@ -463,6 +474,39 @@ def run_campaign(plan: Plan, out: str | Path, *, scheduler: str | None = None, w
                     if bar is not None:
                         bar.update(len(rows))
                 writer.add(())                  # flushes rows that waited past FLUSH_EVERY_S
+                # a cluster left with no worker (every one died and none came back) would leave
+                # the pending tasks waiting for ever: after NO_WORKER_S, a local cluster is
+                # started again and the pending chunks go down the crash path (flown again one
+                # flight per task; a single flight is a crashed row); on --scheduler they are
+                # crashed rows, since this command cannot start that cluster's workers
+                if pending and time.monotonic() >= next_check:
+                    next_check = time.monotonic() + 2.0
+                    if _worker_count(client) > 0:
+                        workerless_since = None
+                    elif workerless_since is None:
+                        workerless_since = time.monotonic()
+                    elif time.monotonic() - workerless_since > NO_WORKER_S:
+                        workerless_since = None
+                        stranded = list(pending.values())
+                        pending.clear()
+                        if cluster is not None:
+                            say("warning: every Dask worker died: starting the local cluster again")
+                            client.close()
+                            cluster.close()
+                            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                                   dashboard_address=None, host="127.0.0.1")
+                            client = Client(cluster)
+                        lost = RuntimeError("the worker flying it died, and no worker was left")
+                        for payload in stranded:
+                            if cluster is not None and len(payload) > 1:
+                                for f in payload:
+                                    submit([f])
+                                continue
+                            rows = _crashed_rows(payload, lost)
+                            writer.add(rows)
+                            flown += len(rows)
+                            if bar is not None:
+                                bar.update(len(rows))
     except KeyboardInterrupt:
         interrupted = True
     finally:

@@ -177,9 +177,8 @@ def _sim(args, pool) -> int:
     _warn_mission(mission)
     out = Path(args.out) if args.out else Path("runs") / mission.name
     out.mkdir(parents=True, exist_ok=True)
-    from uavguide.log.mcap_log import LiveFlightLog, replace_flight_log
-    from uavguide.outputs import write_flight_outputs
-    from uavguide.sim.runner import SimOptions, fly_mission
+    from uavguide.log.mcap_log import LiveFlightLog
+    from uavguide.sim.runner import SimOptions
 
     opts = SimOptions(model=args.model, duration_s=args.duration, wind_ned_m_s=args.wind, seed=args.seed,
                       turbulence=args.turbulence)
@@ -198,6 +197,19 @@ def _sim(args, pool) -> int:
         live = ForkedLiveLog.create(out / "flight.mcap", on_failure=log_failed)
     else:
         live = LiveFlightLog(out / "flight.mcap", on_failure=log_failed)
+    try:
+        return _fly_and_write(args, mission, out, pool, live, opts, show)
+    finally:
+        end = getattr(live, "end", None)     # the writer process: waited for and reaped, however
+        if end is not None:                  # this ends (a failed flight, bad input, Ctrl-C)
+            end()
+
+
+def _fly_and_write(args, mission, out: Path, pool, live, opts, show) -> int:
+    from uavguide.log.mcap_log import replace_flight_log
+    from uavguide.outputs import write_flight_outputs
+    from uavguide.sim.runner import fly_mission
+
     previous = _sigterm_interrupts()     # SIGTERM stops the flight like Ctrl-C: status "stopped"
     try:
         result = fly_mission(mission, opts, progress_factory=_progress_factory(show), log_sink=live)

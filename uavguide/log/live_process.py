@@ -220,6 +220,11 @@ class ForkedLiveLog:
         self._end()
         return bool(ok)
 
+    def end(self) -> None:
+        """Send what is queued, let the writer close its file and exit, and reap it (after
+        :meth:`finish`, or instead of it on a flight that failed).  Idempotent."""
+        self._end()
+
     # ---- the pipe
     def _send_steps(self) -> None:
         batch, self._batch = self._batch, []
