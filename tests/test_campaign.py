@@ -295,29 +295,16 @@ def test_shipped_campaigns_load_and_plan():
         assert plan.flights
 
 
-def _dying_chunk(flights, *args):
-    """A chunk task that kills its worker process when it holds sample 1 (a segfault's stand-in)."""
-    if any(f["sample"] == 1 for f in flights):
-        os._exit(3)
-    return _real_run_chunk(flights, *args)
-
-
-_real_run_chunk = run_chunk
-
-
 @pytest.mark.slow          # about 40 s: each death costs a worker restart
 def test_a_worker_that_dies_is_a_crashed_row_and_the_campaign_goes_on(tmp_path, monkeypatch):
-    import cloudpickle
-
     import uavguide.campaign.run as run_mod
 
     plan = _plan(tmp_path, runs=3)
-    cloudpickle.register_pickle_by_value(sys.modules[__name__])     # the workers cannot import this file
-    monkeypatch.setattr(run_mod, "run_chunk", _dying_chunk)
-    try:
-        res = run_campaign(plan, tmp_path / "out", workers=2)
-    finally:
-        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+    # a chunk holding sample 1 kills its worker process (os._exit, a segfault's stand-in); the
+    # workers of the local cluster inherit this environment (a function of this file pickled to
+    # them does not work: installed workers cannot import the tests)
+    monkeypatch.setenv(run_mod.CRASH_SAMPLE_ENV, "1")
+    res = run_campaign(plan, tmp_path / "out", workers=2)
     rows = read_results(tmp_path / "out")
     assert not res.interrupted and [r["flight_id"] for r in rows] == [f.flight_id for f in plan.flights]
     # each law's 3 samples were one chunk: it was flown again one flight per task, and only

@@ -177,6 +177,12 @@ def _batch_module():
     return batch
 
 
+#: for the tests only (tests/test_campaign.py): a chunk holding this sample index kills its
+#: worker process, as a crash inside a flight would.  The workers inherit it from the
+#: environment of the process that starts the local cluster; unset, it does nothing
+CRASH_SAMPLE_ENV = "UAVGUIDE_TEST_CRASH_SAMPLE"
+
+
 def run_chunk(flights: list[dict[str, Any]], keep_mode: str | None = None,
               logs_dir: str | None = None) -> list[dict[str, Any]]:
     """Fly one chunk on a worker; returns one row per flight, in the chunk's order.
@@ -184,6 +190,9 @@ def run_chunk(flights: list[dict[str, Any]], keep_mode: str | None = None,
     ``flights``: plain mappings (``flight_index``, ``flight_id``, ..., ``mission_data``,
     ``conditions``); the worker validates each mission itself.  Nothing here raises for a
     flight: a flight that fails is a row of status ``error``."""
+    crash = os.environ.get(CRASH_SAMPLE_ENV)
+    if crash is not None and any(str(f["sample"]) == crash for f in flights):
+        os._exit(3)
     from uavguide.mission.loader import mission_from_data
 
     rows: list[dict[str, Any] | None] = [None] * len(flights)
