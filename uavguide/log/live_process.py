@@ -36,47 +36,24 @@ import os
 import pickle
 import select
 import signal
-import struct
 import threading
 import time
 from collections import deque
 from typing import Any, Callable
 
+from uavguide.plot_pool import _HEADER, _read_msg, _write_msg
+
 #: steps batched per message, and the longest a step waits in the parent (wall-clock s)
 BATCH_STEPS = 128
 BATCH_S = 0.05
-_HEADER = struct.Struct(">Q")
 REPLY_TIMEOUT_S = 120.0
 #: the most pickled calls waiting in the parent for the pipe (bytes); beyond it the flight waits
 MAX_QUEUED_BYTES = 64 * 1024 * 1024
 
 
-def _send(fd: int, obj: Any) -> None:
-    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
-    view = memoryview(_HEADER.pack(len(data)) + data)
-    while view:
-        view = view[os.write(fd, view):]
-
-
-def _read_exact(fd: int, n: int) -> bytes | None:
-    parts, got = [], 0
-    while got < n:
-        chunk = os.read(fd, min(n - got, 1 << 20))
-        if not chunk:
-            return None
-        parts.append(chunk)
-        got += len(chunk)
-    return b"".join(parts)
-
-
-def _receive(fd: int) -> Any:
-    head = _read_exact(fd, _HEADER.size)
-    if head is None:
-        raise EOFError
-    body = _read_exact(fd, _HEADER.unpack(head)[0])
-    if body is None:
-        raise EOFError
-    return pickle.loads(body)
+# the framing of the pipes (a length, then a pickle) is the plot renderers' own: one copy
+_send = _write_msg
+_receive = _read_msg
 
 
 def _close_other_fds(keep: tuple[int, ...]) -> None:    # pragma: no cover - in the child
