@@ -14,14 +14,12 @@ import math
 import numpy as np
 import pytest
 
-from uavguide.metrics import cross_track_m
+from uavguide.metrics import cross_track_closed_form, cross_track_numeric_m, ellipse_distance_m
 from uavguide.mission.loader import load_mission
 from uavguide.paths.spec import path_from_spec
 from uavguide.sim.batch import (
     batch_key,
     batch_supported,
-    cross_track_closed_form,
-    ellipse_distance_m,
     fly_batch,
 )
 from uavguide.sim.runner import SimOptions, fly_mission
@@ -189,7 +187,7 @@ def test_closed_form_cross_track_is_the_metric(name):
     rng = np.random.default_rng(1)
     t = np.linspace(0.0, 100.0, 2000)
     n, e = rng.uniform(-300, 300, t.size), rng.uniform(-300, 300, t.size)
-    np.testing.assert_allclose(cross_track_closed_form(path, t, n, e), cross_track_m(path, t, n, e),
+    np.testing.assert_allclose(cross_track_closed_form(path, t, n, e), cross_track_numeric_m(path, t, n, e),
                                rtol=0, atol=1e-9)
 
 
@@ -213,7 +211,7 @@ def test_the_ellipse_distance_is_the_metric():
         x = np.concatenate([x, curve.center_x_m + c * u - s * v])
         y = np.concatenate([y, curve.center_y_m + s * u + c * v])
         path = Path2D(curve, path_from_spec({"type": "line"}).frame, 1, 0.0)
-        want = cross_track_m(path, np.zeros_like(x), x, y)
+        want = cross_track_numeric_m(path, np.zeros_like(x), x, y)
         np.testing.assert_allclose(ellipse_distance_m(curve, x, y), want, rtol=0, atol=1e-9)
 
 

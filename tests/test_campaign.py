@@ -18,7 +18,7 @@ import pytest
 
 from uavguide.campaign.plan import campaign_from_data, load_campaign, plan_campaign, sample_conditions
 from uavguide.campaign.report import bootstrap_ci, paired_differences, write_report
-from uavguide.campaign.run import TIMING_COLUMNS, _flight_payload, read_results, run_campaign, run_chunk
+from uavguide.campaign.run import TIMING_COLUMNS, TRACK_KEY, _flight_payload, read_results, run_campaign, run_chunk
 from uavguide.cli.campaign import main as campaign_main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -57,7 +57,8 @@ def _plan(tmp_path, runs=3, model="reduced", duration=15):
 
 
 def _figures(rows):
-    return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]
+    # (run_chunk's rows carry sample 0's track to the driver, which files it apart from the row)
+    return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS and k != TRACK_KEY} for r in rows]
 
 
 # ------------------------------------------------------------------- the file
@@ -200,8 +201,20 @@ def test_same_rows_on_1_and_2_workers_and_on_a_cluster_and_an_error_row(tmp_path
     assert r0["steady_cross_track_rms_m"] == pytest.approx(s["steady_cross_track_rms_m"], rel=1e-9)
     assert r0["cross_track_max_m"] == pytest.approx(s["cross_track_max_m"], rel=1e-9)
     assert r0["status"] == s["status"]
-    # the report, from results.parquet
-    md, html = write_report(tmp_path / "w1")
+    # the worker sent sample 0's track (for the report's figure): it is the flight's own track
+    from uavguide.campaign.run import read_track
+
+    sample0 = [r["flight_id"] for r in rows["w1"][1] if r["sample"] == 0 and r["status"] == "completed"]
+    assert sample0 and all(read_track(tmp_path / "w1", fid) is not None for fid in sample0)
+    res0 = fly_mission(mission_from_data(f0.mission_data, "x"), SimOptions())
+    tr = read_track(tmp_path / "w1", f0.flight_id)
+    st = res0.log.runs[0].channels["state"]
+    assert len(tr["north_m"]) == len(st["north_m"]) > 600
+    np.testing.assert_allclose(tr["north_m"], st["north_m"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(tr["east_m"], st["east_m"], rtol=0, atol=1e-9)
+    assert tr["path"] == res0.log.path
+    # the report, from results.parquet and those tracks (nothing flown again)
+    md, html = write_report(tmp_path / "w1", refly_tracks=False)
     text = md.read_text()
     assert "npfg_8s - gvf" in text and "tiny" in text and "skipped" in text.lower()
     for png in ("steady_rms_box.png", "steady_max_cdf.png", "rms_vs_wind.png", "tracks.png", "roll_effort_box.png"):

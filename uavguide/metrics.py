@@ -432,9 +432,47 @@ def _covers(box, x, y, r) -> np.ndarray:
     return (x - r >= xmin) & (x + r <= xmax) & (y - r >= ymin) & (y + r <= ymax)
 
 
+#: curves whose distance has a closed form (the ellipse: an exact 1-D root): cross_track_m uses it
+CLOSED_FORM_KINDS = ("line", "circle", "ellipse")
+
+
+def closed_form_distance_m(curve, x, y) -> np.ndarray:
+    """Distance (m) from path-frame points (x, y) (m) to a curve of ``CLOSED_FORM_KINDS``:
+    |phi| for the line (its phi is the signed distance), | |p - c| - R | for the circle,
+    :func:`ellipse_distance_m` for the ellipse."""
+    if curve.kind == "line":
+        return np.abs(curve.eval(x, y)[0])
+    if curve.kind == "circle":
+        return np.abs(np.hypot(x - curve.center_x_m, y - curve.center_y_m) - curve.radius_m)
+    if curve.kind == "ellipse":
+        return ellipse_distance_m(curve, x, y)
+    raise ValueError(f"no closed-form distance to a {curve.kind} curve (use cross_track_m)")
+
+
+def cross_track_closed_form(path: Path2D, t_s, north_m, east_m) -> np.ndarray:
+    """:func:`cross_track_m` for a path of ``CLOSED_FORM_KINDS``, without its checks for
+    non-finite samples (the batched kernel calls it every step)."""
+    x, y = path.frame.to_path(np.asarray(north_m, float), np.asarray(east_m, float), t_s)
+    return closed_form_distance_m(path.curve, x, y)
+
+
 def cross_track_m(path: Path2D, t_s, north_m, east_m) -> np.ndarray:
     """Distance (m) from each (north, east) at time t to the nearest point of the curve
-    (NaN where a sample is not finite)."""
+    (NaN where a sample is not finite): the closed form for a curve of ``CLOSED_FORM_KINDS``,
+    else the numeric method of the module docstring (:func:`cross_track_numeric_m`)."""
+    closed = path.curve.kind in CLOSED_FORM_KINDS
+    return _cross_track(path, t_s, north_m, east_m,
+                        (lambda x, y: closed_form_distance_m(path.curve, x, y)) if closed else
+                        (lambda x, y: _cross_track_path_frame(path, x, y)))
+
+
+def cross_track_numeric_m(path: Path2D, t_s, north_m, east_m) -> np.ndarray:
+    """:func:`cross_track_m` by the numeric method (contours, refined chords, Newton foot
+    point) for every curve, closed forms included: the independent check of those forms."""
+    return _cross_track(path, t_s, north_m, east_m, lambda x, y: _cross_track_path_frame(path, x, y))
+
+
+def _cross_track(path: Path2D, t_s, north_m, east_m, distance) -> np.ndarray:
     t_s, north_m, east_m = (np.asarray(v, float) for v in (t_s, north_m, east_m))
     x, y = (np.asarray(v, float).reshape(-1) for v in
             np.broadcast_arrays(*path.frame.to_path(north_m, east_m, t_s)))
@@ -442,11 +480,85 @@ def cross_track_m(path: Path2D, t_s, north_m, east_m) -> np.ndarray:
     if not ok.all():
         out = np.full(x.size, np.nan)
         if ok.any():
-            out[ok] = _cross_track_path_frame(path, x[ok], y[ok])
+            out[ok] = distance(x[ok], y[ok])
         return out
     if x.size == 0:
         return np.zeros(0)
-    return _cross_track_path_frame(path, x, y)
+    return distance(x, y)
+
+
+def ellipse_distance_m(curve, x, y) -> np.ndarray:
+    """Distance (m) from path-frame points (x, y) (m) to an :class:`~uavguide.paths.implicit2d.Ellipse`.
+
+    The nearest point of an ellipse with semi-axes e0 >= e1 to a point (y0, y1) >= 0 of its
+    first quadrant (the others by symmetry) is (r0 y0 / (s + r0), y1 / (s + 1)), r0 = (e0/e1)^2,
+    s the one root of G(s) = (r0 z0 / (s + r0))^2 + (z1 / (s + 1))^2 - 1 with s > -1, z = y / e
+    (D. Eberly, "Distance from a point to an ellipse", Geometric Tools, 2013; the points on an
+    axis are his closed cases).  G is decreasing and convex there, so Newton started left of the
+    root climbs to it monotonically; it is solved in w = s + 1 (no cancellation near the centre,
+    where s -> -1), the rare point not settled after 40 steps by bisection.  Agrees with
+    :func:`cross_track_numeric_m` to 1e-9 m (tests/test_metrics.py); about 3 ms for a 120 s
+    flight's 7201 samples, against 0.1 s for the numeric method."""
+    a, b = curve.semi_major_m, curve.semi_minor_m
+    c, s = math.cos(curve.rotation_rad), math.sin(curve.rotation_rad)
+    dx, dy = np.asarray(x, float) - curve.center_x_m, np.asarray(y, float) - curve.center_y_m
+    u, v = c * dx + s * dy, -s * dx + c * dy
+    if a < b:
+        a, b, u, v = b, a, v, u
+    y0, y1 = np.abs(u), np.abs(v)
+    e0, e1 = a, b
+    y0, y1 = y0.reshape(-1), y1.reshape(-1)
+    out = np.empty(y0.shape)
+    # y1 == 0: on the major axis
+    m = y1 == 0.0
+    if m.any():
+        yy = y0[m]
+        inner = e0 * yy < e0 * e0 - e1 * e1
+        xde0 = np.where(inner, e0 * yy / (e0 * e0 - e1 * e1) if e0 != e1 else 0.0, 1.0)
+        x0 = e0 * xde0
+        x1 = e1 * np.sqrt(np.maximum(1.0 - xde0 * xde0, 0.0))
+        out[m] = np.where(inner, np.hypot(x0 - yy, x1), np.abs(yy - e0))
+    m0 = (y0 == 0.0) & ~m
+    out[m0] = np.abs(y1[m0] - e1)
+    g = ~(m | m0)
+    if g.any():
+        z0, z1 = y0[g] / e0, y1[g] / e1
+        r1 = (e0 / e1) ** 2 - 1.0           # >= 0
+        n0 = (r1 + 1.0) * z0
+        # Eberly's G in w = s + 1 > 0 (no cancellation near s = -1, the centre):
+        # G(w) = (n0 / (w + r1))^2 + (z1 / w)^2 - 1, decreasing and convex, root in [z1, |(n0, z1)|]
+
+        lo, hi = z1.copy(), np.hypot(n0, z1)
+        # start at w = 1 (s = 0: the point itself on the curve, where tracks are): one Newton step
+        # from there lands left of the root (G convex) or at lo, and from the left Newton rises
+        # monotonically to the root
+        w = np.minimum(np.maximum(1.0, lo), hi)
+        p, q = n0 / (w + r1), z1 / w
+        w = np.minimum(np.maximum(w - (p * p + q * q - 1.0) / (-2.0 * (p * p / (w + r1) + q * q / w)), lo), hi)
+        act = np.arange(w.size)
+        for _ in range(40):                  # Newton from the left: monotone towards the root
+            wa, na, za = w[act], n0[act], z1[act]
+            p, q = na / (wa + r1), za / wa
+            f = p * p + q * q - 1.0
+            fp = -2.0 * (p * p / (wa + r1) + q * q / wa)
+            wn = np.where(f > 0.0, np.minimum(np.maximum(wa - f / fp, wa), hi[act]), wa)
+            w[act] = wn
+            act = act[(wn - wa) > 4e-16 * wn]        # settled: the step is at rounding
+            if act.size == 0:
+                break
+        if act.size:                         # not settled after 40 steps: bisect the bracket
+            gw = (n0[act] / (w[act] + r1)) ** 2 + (z1[act] / w[act]) ** 2 - 1.0
+            la = np.where(gw >= 0.0, w[act], lo[act])
+            ha = np.where(gw <= 0.0, w[act], hi[act])
+            na, za = n0[act], z1[act]
+            for _ in range(64):
+                mid = 0.5 * (la + ha)
+                gm = (na / (mid + r1)) ** 2 + (za / mid) ** 2 - 1.0
+                la, ha = np.where(gm > 0.0, mid, la), np.where(gm > 0.0, ha, mid)
+            w[act] = 0.5 * (la + ha)
+        x0, x1 = (r1 + 1.0) * y0[g] / (w + r1), y1[g] / w
+        out[g] = np.hypot(x0 - y0[g], x1 - y1[g])
+    return out
 
 
 def _cross_track_path_frame(path: Path2D, x: np.ndarray, y: np.ndarray) -> np.ndarray:

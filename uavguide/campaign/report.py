@@ -226,59 +226,62 @@ def _diff_figure(diffs, path: Path) -> Path:
     return _save(fig, path)
 
 
-def _track_logs(out: Path, rows, sample_missions: dict[str, Any], refly: bool, say) -> dict[str, list]:
-    """mission -> [(label, FlightLog)] of sample 0: the kept logs, else flown again (single loop)."""
+def _tracks(out: Path, rows, sample_missions: dict[str, Any], refly: bool, say) -> dict[str, list]:
+    """mission -> [(label, track)] of sample 0 (``run.track_of``'s mappings): the tracks the
+    campaign wrote, else the kept logs, else flown again on the single loop (``refly``)."""
+    from uavguide.campaign.run import read_track, track_of
     from uavguide.log.mcap_log import read_flight_log
+    from uavguide.sim.runner import FlightResult
 
-    logs: dict[str, list] = {}
+    tracks: dict[str, list] = {}
     for r in rows:
-        if r["sample"] != 0 or len(logs.get(r["mission"], [])) >= MAX_TRACKS:
+        if r["sample"] != 0 or len(tracks.get(r["mission"], [])) >= MAX_TRACKS:
             continue
         kept = out / "flights" / flight_dir_name(r["flight_id"]) / "flight.mcap"
-        log = None
+        track = None
         try:
-            if kept.is_file():
-                log = read_flight_log(kept, recover=True)
-            elif refly and r["flight_id"] in sample_missions:
+            track = read_track(out, r["flight_id"])
+            if track is None and kept.is_file():
+                track = track_of(FlightResult(read_flight_log(kept, recover=True)))
+            elif track is None and refly and r["flight_id"] in sample_missions:
                 from uavguide.mission.loader import mission_from_data
                 from uavguide.sim.runner import SimOptions, fly_mission
 
-                log = fly_mission(mission_from_data(sample_missions[r["flight_id"]], r["flight_id"]),
-                                  SimOptions()).log
+                track = track_of(fly_mission(mission_from_data(sample_missions[r["flight_id"]], r["flight_id"]),
+                                             SimOptions()))
         except Exception as exc:            # noqa: BLE001 - a track is an illustration: say so, draw the others
             say(f"warning: track of {r['flight_id']}: {type(exc).__name__}: {exc}")
-        if log is not None:
-            logs.setdefault(r["mission"], []).append((r["label"] if r["model"] == rows[0]["model"]
-                                                      else f"{r['label']}/{r['model']}", log))
-    return logs
+        if track is not None:
+            tracks.setdefault(r["mission"], []).append((r["label"] if r["model"] == rows[0]["model"]
+                                                        else f"{r['label']}/{r['model']}", track))
+    return tracks
 
 
-def _tracks_figure(logs: dict[str, list], path: Path) -> Path | None:
+def _tracks_figure(tracks: dict[str, list], path: Path) -> Path | None:
     from uavguide.metrics import curve_polyline_ne, is_3d
     from uavguide.paths.spec import path_from_spec
 
-    if not logs:
+    if not tracks:
         return None
-    fig, axes = _grid(len(logs))
+    fig, axes = _grid(len(tracks))
     # one colour per law in every panel (a law skipped on a mission leaves its colour unused)
-    labels = list(dict.fromkeys(label for items in logs.values() for label, _ in items))
+    labels = list(dict.fromkeys(label for items in tracks.values() for label, _ in items))
     colour = {label: f"C{i % 10}" for i, label in enumerate(labels)}
-    for ax, (m, items) in zip(axes, logs.items()):
+    for ax, (m, items) in zip(axes, tracks.items()):
         ns, es = [], []
-        for label, log in items:
-            st = log.runs[0].channels["state"]
-            ax.plot(st["east_m"], st["north_m"], lw=1.0, label=label, color=colour[label])
-            ns += [float(np.nanmin(st["north_m"])), float(np.nanmax(st["north_m"]))]
-            es += [float(np.nanmin(st["east_m"])), float(np.nanmax(st["east_m"]))]
-        log0 = items[0][1]
+        for label, tr in items:
+            ax.plot(tr["east_m"], tr["north_m"], lw=1.0, label=label, color=colour[label])
+            ns += [float(np.nanmin(tr["north_m"])), float(np.nanmax(tr["north_m"]))]
+            es += [float(np.nanmin(tr["east_m"])), float(np.nanmax(tr["east_m"]))]
+        tr0 = items[0][1]
         try:
-            if is_3d(log0.path):
-                for poly in (log0.meta.get("geometry_ned_m") or {}).get(log0.runs[0].name, []) or []:
+            if is_3d(tr0["path"]):
+                for poly in tr0["geometry_ned_m"] or []:
                     p = np.asarray(poly, dtype=float)
                     ax.plot(p[:, 1], p[:, 0], "k--", lw=0.8)
             else:
                 pad = 0.1 * max(max(ns) - min(ns), max(es) - min(es), 1.0)
-                for poly in curve_polyline_ne(path_from_spec(log0.path), 0.0,
+                for poly in curve_polyline_ne(path_from_spec(tr0["path"]), 0.0,
                                               (min(ns) - pad, max(ns) + pad, min(es) - pad, max(es) + pad)):
                     ax.plot(poly[:, 1], poly[:, 0], "k--", lw=0.8)
         except Exception:                 # noqa: BLE001,S110 - the path is context only
@@ -315,7 +318,7 @@ def write_report(out: str | Path, *, refly_tracks: bool = True, say: Callable[[s
                  ) -> tuple[Path, Path]:
     """Write ``out/report.md`` (figures as PNGs beside it) and ``out/report.html`` from
     ``out/results.parquet``; returns their paths.  ``refly_tracks``: fly sample 0 of each law
-    again on the single loop for the track figure when no kept log has it."""
+    again on the single loop for the track figure when neither ``OUT/tracks`` nor a kept log has it."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -386,8 +389,8 @@ def write_report(out: str | Path, *, refly_tracks: bool = True, say: Callable[[s
             blocks.append(("p", "(one law per mission and model: nothing to pair)"))
         blocks.append(("h2", "Steady RMS against the mean wind speed"))
         blocks.append(("img", _wind_figure(flown, out / "rms_vs_wind.png")))
-        logs = _track_logs(out, flown, info.get("sample0_missions", {}), refly_tracks, say)
-        tracks = _tracks_figure(logs, out / "tracks.png")
+        tracks = _tracks_figure(_tracks(out, flown, info.get("sample0_missions", {}), refly_tracks, say),
+                                out / "tracks.png")
         if tracks is not None:
             blocks.append(("h2", "Tracks of sample 0"))
             blocks.append(("img", tracks))

@@ -167,6 +167,50 @@ def _write_kept(result, flight: dict[str, Any], logs_dir: str) -> None:
     write_flight_outputs(result, out, extra={"flight_id": flight["flight_id"]})
 
 
+#: the folder of OUT that holds the track of every sample-0 flight (for the report's figure)
+TRACKS_DIR = "tracks"
+#: a row's key for that track on its way from the worker (never a Parquet column)
+TRACK_KEY = "_track"
+
+
+def track_of(result) -> dict[str, Any]:
+    """The first run's ground track of a flight (``north_m``, ``east_m``, m) with what the report
+    draws beside it: the path spec and, for a 3-D law, the flown path's polylines (NED, m)."""
+    log = result.log
+    run = log.runs[0]
+    st = run.channels["state"]
+    return {"north_m": st["north_m"], "east_m": st["east_m"], "path": log.path,
+            "geometry_ned_m": (log.meta.get("geometry_ned_m") or {}).get(run.name)}
+
+
+def write_track(out: str | Path, flight_id: str, track: dict[str, Any]) -> Path:
+    """``OUT/tracks/<flight>.npz`` (written under a temporary name, then renamed)."""
+    import numpy as np
+
+    d = Path(out) / TRACKS_DIR
+    d.mkdir(exist_ok=True)
+    dest = d / f"{flight_dir_name(flight_id)}.npz"
+    tmp = dest.with_name(dest.name + ".tmp")
+    meta = json.dumps({"path": track["path"], "geometry_ned_m": track["geometry_ned_m"]})
+    with open(tmp, "wb") as fh:
+        np.savez_compressed(fh, north_m=np.asarray(track["north_m"], float),
+                            east_m=np.asarray(track["east_m"], float), meta=np.array(meta))
+    os.replace(tmp, dest)
+    return dest
+
+
+def read_track(out: str | Path, flight_id: str) -> dict[str, Any] | None:
+    """The track :func:`write_track` wrote for a flight, or None if there is none."""
+    import numpy as np
+
+    p = Path(out) / TRACKS_DIR / f"{flight_dir_name(flight_id)}.npz"
+    if not p.is_file():
+        return None
+    with np.load(p) as z:
+        meta = json.loads(str(z["meta"]))
+        return {"north_m": z["north_m"], "east_m": z["east_m"], **meta}
+
+
 def _batch_module():
     try:
         from uavguide.sim import batch
@@ -217,6 +261,7 @@ def run_chunk(flights: list[dict[str, Any]], keep_mode: str | None = None,
     if batched:
         keep = {j for j, k in enumerate(batched) if _keep(keep_mode, flights[k], failed=False)} \
             if logs_dir else set()
+        keep |= {j for j, k in enumerate(batched) if flights[k]["sample"] == 0}      # their tracks
         t0 = time.perf_counter()
         try:
             out = batch.fly_batch([missions[k] for k in batched], model="reduced", keep=keep or None)
@@ -228,6 +273,8 @@ def run_chunk(flights: list[dict[str, Any]], keep_mode: str | None = None,
                 figs = dict(out[j].figures)
                 failed = figs.get("status") not in FINISHED_OK
                 rows[k] = _row(flights[k], figs.get("status"), None, figs, wall, _warnings(missions[k], figs))
+                if out[j].result is not None and flights[k]["sample"] == 0:
+                    rows[k][TRACK_KEY] = track_of(out[j].result)
                 if logs_dir and _keep(keep_mode, flights[k], failed):
                     res = out[j].result
                     try:
@@ -247,6 +294,8 @@ def run_chunk(flights: list[dict[str, Any]], keep_mode: str | None = None,
             continue
         wall = time.perf_counter() - t0
         rows[k] = _row(f, figs["status"], None, figs, wall, _warnings(missions[k], figs))
+        if f["sample"] == 0:
+            rows[k][TRACK_KEY] = track_of(result)
         if logs_dir and _keep(keep_mode, f, figs["status"] not in FINISHED_OK):
             try:
                 _write_kept(result, f, logs_dir)
@@ -478,6 +527,13 @@ def run_campaign(plan: Plan, out: str | Path, *, scheduler: str | None = None, w
                                 submit([f])
                             continue
                         rows = _crashed_rows(payload, exc)
+                    for r in rows:
+                        track = r.pop(TRACK_KEY, None)
+                        if track is not None:
+                            try:
+                                write_track(out, r["flight_id"], track)
+                            except OSError as exc:    # the figure loses a track; the row is kept
+                                say(f"warning: track of {r['flight_id']}: {exc}")
                     writer.add(rows)
                     flown += len(rows)
                     if bar is not None:

@@ -61,8 +61,10 @@ class MovingFrame:
         """World NE -> path frame (x, y). Arrays broadcast; t_s may be an array."""
         on = self.origin_north_m + self.velocity_north_m_s * t_s
         oe = self.origin_east_m + self.velocity_east_m_s * t_s
-        c, s = math.cos(self.rotation_rad), math.sin(self.rotation_rad)
         dn, de = north_m - on, east_m - oe
+        if self.rotation_rad == 0.0:     # the rotation by cos 0 = 1, sin 0 = 0 changes no finite number
+            return dn, de
+        c, s = math.cos(self.rotation_rad), math.sin(self.rotation_rad)
         return c * dn + s * de, -s * dn + c * de
 
     def to_world(self, x, y, t_s):

@@ -37,12 +37,12 @@ Not bit-identical: numpy's vectorised tan, atan, atan2, asin, acos, hypot and po
 agree to rounding (tests: 1e-9 m over whole flights) rather than bit for bit.
 
 Figures (:func:`fly_batch`): those of :func:`uavguide.summary.run_summary`, accumulated step by
-step (no per-step arrays kept for the flights not in ``keep``).  Cross-track error: closed forms
-for the line (|phi|, phi the signed distance) and the circle (| |p - c| - R |); the other curves
-keep the track (two floats per sample) and measure it per flight at the end: the ellipse with
-:func:`ellipse_distance_m` (about 3 ms per 120 s flight), the rest with
-:func:`uavguide.metrics.cross_track_m`, which costs about 0.1 s per 120 s flight (measured on a
-loaded 2-core machine), far more than the flight itself.  Timing figures: ``realtime_factor`` is amortised (the batch's wall time
+step (no per-step arrays kept for the flights not in ``keep``).  Cross-track error: the line's
+and the circle's closed forms (:func:`uavguide.metrics.cross_track_closed_form`) every step; the
+other curves keep the track (two floats per sample) and measure it per flight at the end with
+:func:`uavguide.metrics.cross_track_m` (the ellipse's exact solution, about 3 ms per 120 s
+flight; the numeric method for the rest, about 0.1 s per 120 s flight on a loaded 2-core
+machine, far more than the flight itself).  Timing figures: ``realtime_factor`` is amortised (the batch's wall time
 shared equally by its flights); ``guidance_step_us_p50`` / ``_p99`` are None (there is no
 per-aircraft step time), and so is every kept record's ``guidance_step_us``.
 
@@ -74,6 +74,7 @@ from uavguide.log.record import (
     FlightLog,
     RunRecord,
 )
+from uavguide.metrics import cross_track_closed_form
 from uavguide.paths.spec import path_from_spec
 from uavguide.sim.build import build_model
 from uavguide.sim.model import AIR_FIELDS, FlightStatus
@@ -81,8 +82,9 @@ from uavguide.sim.runner import FlightResult, RunResult
 
 #: the laws the batch flies (``batch_supported`` names the others)
 BATCH_LAWS = ("gvf",)
-#: closed-form cross-track error (others: ``uavguide.metrics.cross_track_m`` per flight)
-CLOSED_FORM_CROSS_TRACK = ("line", "circle")
+#: cross-track error accumulated step by step in closed form (others: the track is kept and
+#: measured per flight at the end with ``uavguide.metrics.cross_track_m``)
+STEPWISE_CROSS_TRACK = ("line", "circle")
 #: noise standard normals pre-drawn per aircraft and block (bounds the memory: A x steps x 7 floats)
 _NOISE_VALUES_PER_BLOCK = 1 << 22
 
@@ -412,7 +414,7 @@ def fly_batch(missions: list, *, model: str = "reduced", keep: set[int] | None =
 
     # --- figures, accumulated per aircraft (flushed to ``res`` as aircraft end)
     kind = curve.kind
-    closed = kind in CLOSED_FORM_CROSS_TRACK
+    closed = kind in STEPWISE_CROSS_TRACK
     tracks: list[tuple] = []
     for name in _ACC:
         setattr(c, "acc_" + name, np.full(a, -np.inf) if name.endswith("_max") else np.zeros(a))
@@ -684,13 +686,8 @@ def _results(missions, inits, models, res, status_of, tracks, closed, path, rate
     """The BatchFlights: each flight's figures from its accumulated sums (run_summary's)."""
     a = len(missions)
     xt_flight = None
-    if not closed:                  # per flight, on its recorded track: the ellipse's own solution, else the metric
+    if not closed:                  # per flight, on its recorded track (the ellipse's closed form, else numeric)
         from uavguide.metrics import cross_track_m
-
-        def cross_track(t, n, e):
-            if path.curve.kind != "ellipse":
-                return cross_track_m(path, t, n, e)
-            return ellipse_distance_m(path.curve, *path.frame.to_path(n, e, t))
 
         gid = np.concatenate([g for _, g, _, _ in tracks])
         order = np.argsort(gid, kind="stable")             # by flight, each in time order
@@ -698,7 +695,7 @@ def _results(missions, inits, models, res, status_of, tracks, closed, path, rate
         ns = np.concatenate([n for _, _, n, _ in tracks])[order]
         es = np.concatenate([e for _, _, _, e in tracks])[order]
         cuts = np.searchsorted(gid[order], np.arange(a + 1))
-        xt_flight = [(ts[lo:hi], cross_track(ts[lo:hi], ns[lo:hi], es[lo:hi]))
+        xt_flight = [(ts[lo:hi], cross_track_m(path, ts[lo:hi], ns[lo:hi], es[lo:hi]))
                      for lo, hi in itertools.pairwise(cuts.tolist())]
     out = []
     for i, mission in enumerate(missions):
@@ -820,98 +817,6 @@ def _keep_row(rows, mod, s, j, t) -> None:
                  bool(s.psat[j])))
     diags.append((t, float(s.d_e[j]), float(s.d_course[j]), float(s.d_ustar[j]), float(s.d_u[j]),
                   float(s.d_delta[j]), bool(s.sing[j]), math.nan))
-
-
-def ellipse_distance_m(curve, x, y) -> np.ndarray:
-    """Distance (m) from path-frame points (x, y) (m) to an :class:`~uavguide.paths.implicit2d.Ellipse`.
-
-    The nearest point of an ellipse with semi-axes e0 >= e1 to a point (y0, y1) >= 0 of its
-    first quadrant (the others by symmetry) is (r0 y0 / (s + r0), y1 / (s + 1)), r0 = (e0/e1)^2,
-    s the one root of G(s) = (r0 z0 / (s + r0))^2 + (z1 / (s + 1))^2 - 1 with s > -1, z = y / e
-    (D. Eberly, "Distance from a point to an ellipse", Geometric Tools, 2013; the points on an
-    axis are his closed cases).  G is decreasing and convex there, so Newton started left of the
-    root climbs to it monotonically; it is solved in w = s + 1 (no cancellation near the centre,
-    where s -> -1), the rare point not settled after 40 steps by bisection.  Agrees with
-    :func:`uavguide.metrics.cross_track_m` to 1e-12 m (tests/test_batch.py); about 3 ms for a
-    120 s flight's 7201 samples, against 0.1 s for the general metric."""
-    a, b = curve.semi_major_m, curve.semi_minor_m
-    c, s = math.cos(curve.rotation_rad), math.sin(curve.rotation_rad)
-    dx, dy = np.asarray(x, float) - curve.center_x_m, np.asarray(y, float) - curve.center_y_m
-    u, v = c * dx + s * dy, -s * dx + c * dy
-    if a < b:
-        a, b, u, v = b, a, v, u
-    y0, y1 = np.abs(u), np.abs(v)
-    e0, e1 = a, b
-    y0, y1 = y0.reshape(-1), y1.reshape(-1)
-    out = np.empty(y0.shape)
-    # y1 == 0: on the major axis
-    m = y1 == 0.0
-    if m.any():
-        yy = y0[m]
-        inner = e0 * yy < e0 * e0 - e1 * e1
-        xde0 = np.where(inner, e0 * yy / (e0 * e0 - e1 * e1) if e0 != e1 else 0.0, 1.0)
-        x0 = e0 * xde0
-        x1 = e1 * np.sqrt(np.maximum(1.0 - xde0 * xde0, 0.0))
-        out[m] = np.where(inner, np.hypot(x0 - yy, x1), np.abs(yy - e0))
-    m0 = (y0 == 0.0) & ~m
-    out[m0] = np.abs(y1[m0] - e1)
-    g = ~(m | m0)
-    if g.any():
-        z0, z1 = y0[g] / e0, y1[g] / e1
-        r1 = (e0 / e1) ** 2 - 1.0           # >= 0
-        n0 = (r1 + 1.0) * z0
-        # Eberly's G in w = s + 1 > 0 (no cancellation near s = -1, the centre):
-        # G(w) = (n0 / (w + r1))^2 + (z1 / w)^2 - 1, decreasing and convex, root in [z1, |(n0, z1)|]
-
-        lo, hi = z1.copy(), np.hypot(n0, z1)
-        # start at w = 1 (s = 0: the point itself on the curve, where tracks are): one Newton step
-        # from there lands left of the root (G convex) or at lo, and from the left Newton rises
-        # monotonically to the root
-        w = np.minimum(np.maximum(1.0, lo), hi)
-        p, q = n0 / (w + r1), z1 / w
-        w = np.minimum(np.maximum(w - (p * p + q * q - 1.0) / (-2.0 * (p * p / (w + r1) + q * q / w)), lo), hi)
-        act = np.arange(w.size)
-        for _ in range(40):                  # Newton from the left: monotone towards the root
-            wa, na, za = w[act], n0[act], z1[act]
-            p, q = na / (wa + r1), za / wa
-            f = p * p + q * q - 1.0
-            fp = -2.0 * (p * p / (wa + r1) + q * q / wa)
-            wn = np.where(f > 0.0, np.minimum(np.maximum(wa - f / fp, wa), hi[act]), wa)
-            w[act] = wn
-            act = act[(wn - wa) > 4e-16 * wn]        # settled: the step is at rounding
-            if act.size == 0:
-                break
-        if act.size:                         # not settled after 40 steps: bisect the bracket
-            gw = (n0[act] / (w[act] + r1)) ** 2 + (z1[act] / w[act]) ** 2 - 1.0
-            la = np.where(gw >= 0.0, w[act], lo[act])
-            ha = np.where(gw <= 0.0, w[act], hi[act])
-            na, za = n0[act], z1[act]
-            for _ in range(64):
-                mid = 0.5 * (la + ha)
-                gm = (na / (mid + r1)) ** 2 + (za / mid) ** 2 - 1.0
-                la, ha = np.where(gm > 0.0, mid, la), np.where(gm > 0.0, ha, mid)
-            w[act] = 0.5 * (la + ha)
-        x0, x1 = (r1 + 1.0) * y0[g] / (w + r1), y1[g] / w
-        out[g] = np.hypot(x0 - y0[g], x1 - y1[g])
-    return out
-
-
-def cross_track_closed_form(path, t_s, north_m, east_m) -> np.ndarray:
-    """Distance (m) to a line or circle path at time ``t_s`` (s), as ``metrics.cross_track_m``
-    measures it: |phi| for the line (phi is its signed distance), | |p - c| - R | for the
-    circle; points mapped into the (moving) path frame first, which keeps distances."""
-    f = path.frame
-    if f.rotation_rad == 0.0:      # to_path's rotation by cos 0 = 1, sin 0 = 0 changes no number
-        x, y = north_m - (f.origin_north_m + f.velocity_north_m_s * t_s), east_m - (
-            f.origin_east_m + f.velocity_east_m_s * t_s)
-    else:
-        x, y = f.to_path(np.asarray(north_m, float), np.asarray(east_m, float), t_s)
-    c = path.curve
-    if c.kind == "line":
-        return np.abs(c.eval(x, y)[0])
-    if c.kind == "circle":
-        return np.abs(np.hypot(x - c.center_x_m, y - c.center_y_m) - c.radius_m)
-    raise ValueError(f"no closed-form cross-track error for a {c.kind} path (use uavguide.metrics.cross_track_m)")
 
 
 def _flight_result(mission, run_name, mod, rows, status, wall_s, sim_s, rejected, model, duration):

@@ -12,6 +12,7 @@ Safety: a command that is not finite is never applied.  The previous command
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 from dataclasses import dataclass, field
@@ -135,6 +136,11 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
     step = law.step
     t_start = perf()
     chunk = max(1, n_steps // 100)
+    # the loop keeps every row it records (about five tuples a step, no reference cycles), which
+    # makes the cyclic garbage collector scan the growing record again and again: it is paused
+    # while the aircraft flies (measured: a 120 s JSBSim flight about 8 % faster) and restored after
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
     try:
         for k in range(n_steps + 1):
             # exact step clock: t = k / rate (no float drift from repeated additions)
@@ -174,6 +180,9 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
             del rows[n:]
         if n == 0:
             raise
+    finally:
+        if gc_was_enabled:
+            gc.enable()
     wall_s = (perf() - t_start) / 1e9
     channels = {
         "state": _columns(states, STATE_FIELDS),
