@@ -327,3 +327,27 @@ def test_a_worker_that_dies_is_a_crashed_row_and_the_campaign_goes_on(tmp_path, 
     assert all(r["status"] == "crashed" for r in rows if r["sample"] == 1)
     assert all("the worker flying it died" in r["error"] for r in rows if r["sample"] == 1)
     assert campaign_main(["report", str(tmp_path / "out"), "--no-tracks"]) == 0
+
+
+def test_the_local_cluster_runs_with_the_campaign_settings():
+    """The campaign's Dask settings reach the scheduler and the worker processes (the nannies
+    hand the parent's configuration over), for the cluster a campaign starts and for the one it
+    starts again after every worker died (both go through _local_cluster)."""
+    import dask
+
+    from uavguide.campaign.run import DASK_CONFIG, _local_cluster
+
+    cluster, client = _local_cluster(1)
+    try:
+        keys = list(DASK_CONFIG)
+        got = client.run(lambda: {k: dask.config.get(k) for k in keys})
+        assert len(got) == 1
+        for values in got.values():
+            assert values["distributed.worker.profile.enabled"] is False
+            assert values["distributed.admin.tick.interval"] == "500ms"
+        sched = client.run_on_scheduler(lambda dask_scheduler: dask_scheduler.WORKER_SATURATION)
+        assert sched == 1.0
+    finally:
+        client.close()
+        cluster.close()
+    assert dask.config.get("distributed.worker.profile.enabled") is True      # the caller's own is untouched

@@ -104,15 +104,15 @@ def test_the_reference_is_a_real_flight():
 
 
 def test_rows_become_columns_with_none_as_nan_and_bools_kept():
-    from uavguide.sim.runner import _columns
+    from uavguide.sim.runner import rows_to_columns
 
     rows = [(0.0, None, True, -0.0), (0.5, 2.5, False, 1e300), (1.0, None, True, float("nan"))]
-    cols = _columns(rows, ("t_s", "maybe", "singular", "x"))       # "singular" is a bool field
+    cols = rows_to_columns(rows, ("t_s", "maybe", "singular", "x"))       # "singular" is a bool field
     assert cols["t_s"].tolist() == [0.0, 0.5, 1.0] and cols["t_s"].dtype == np.float64
     assert np.isnan(cols["maybe"][[0, 2]]).all() and cols["maybe"][1] == 2.5
     assert cols["singular"].dtype == bool and cols["singular"].tolist() == [True, False, True]
     assert np.signbit(cols["x"][0]) and cols["x"][1] == 1e300 and np.isnan(cols["x"][2])
-    empty = _columns([], ("t_s", "singular"))
+    empty = rows_to_columns([], ("t_s", "singular"))
     assert empty["t_s"].shape == (0,) and empty["t_s"].dtype == np.float64 and empty["singular"].dtype == bool
 
 

@@ -5,7 +5,11 @@ the same instant.  It is computed exactly (to rounding), whatever the span of th
 at a cost linear in the number of samples.
 
 2-D implicit curves {phi = 0}.  The curve may ride a moving, rotated frame: every sample
-is mapped into the path frame at its own time, which preserves distances.
+is mapped into the path frame at its own time, which preserves distances.  The line, the
+circle and the ellipse have closed forms (``CLOSED_FORM_KINDS``: |phi| with phi the signed
+distance, | |p - c| - R |, and Eberly's one-root solution for the ellipse), about 4 ms for a
+120 s flight against 0.1 s; every other curve goes through the numeric method below
+(:func:`cross_track_numeric_m` gives it for every curve: the check of the closed forms):
 
 1. Coarse curve.  Marching squares (contourpy) on a grid of ``GRID_CELLS`` cells across
    the curve's extent hint (bounded curves: independent of the flight) or, for curves

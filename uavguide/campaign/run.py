@@ -451,6 +451,31 @@ def _crashed_rows(flights: list[dict[str, Any]], exc: BaseException) -> list[dic
     return [_row(f, "crashed", f"the worker flying it died: {_error_text(exc)}", None, 0.0) for f in flights]
 
 
+#: the Dask settings of a campaign.  Scheduler: one task per single-threaded worker at a time (a
+#: worker that dies takes no queued innocent task with it: Dask counts a death against every task
+#: the worker held) and a task that killed its worker is not tried again.  Workers (the local
+#: cluster's; a --scheduler cluster's workers keep their own settings): no statistical profiler
+#: (it samples the flying thread's stack every 10 ms for a dashboard the command never shows:
+#: measured 7 % of a JSBSim flight's time) and the event loop's blocked-loop check every 0.5 s
+#: instead of every 20 ms
+DASK_CONFIG = {"distributed.scheduler.worker-saturation": 1.0,
+               "distributed.scheduler.allowed-failures": 1,
+               "distributed.worker.profile.enabled": False,
+               "distributed.admin.tick.interval": "500ms"}
+
+
+def _local_cluster(n: int):
+    """(cluster, client): a LocalCluster of ``n`` single-threaded worker processes on 127.0.0.1,
+    no dashboard, with :data:`DASK_CONFIG` (the nannies hand it to their workers)."""
+    import dask
+    from dask.distributed import Client, LocalCluster
+
+    with dask.config.set(DASK_CONFIG):
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               host="127.0.0.1")
+        return cluster, Client(cluster)
+
+
 def run_campaign(plan: Plan, out: str | Path, *, scheduler: str | None = None, workers: int | None = None,
                  resume: bool = False, keep_logs: str | None = None, progress: bool = False,
                  say: Callable[[str], None] | None = None) -> CampaignRun:
@@ -459,7 +484,7 @@ def run_campaign(plan: Plan, out: str | Path, *, scheduler: str | None = None, w
     Ctrl-C (KeyboardInterrupt) stops it: the rows of the finished flights are consolidated,
     the cluster it started is stopped, and the result says ``interrupted``."""
     import dask
-    from dask.distributed import Client, LocalCluster, wait
+    from dask.distributed import Client, wait
 
     say = say or (lambda line: print(line, file=sys.stderr))
     out = Path(out)
@@ -475,17 +500,12 @@ def run_campaign(plan: Plan, out: str | Path, *, scheduler: str | None = None, w
     interrupted = False
     try:
         if todo:
-            # one task per single-threaded worker at a time: a worker that dies takes no queued innocent task
-            # with it (Dask counts a death against every task the worker held)
-            with dask.config.set({"distributed.scheduler.worker-saturation": 1.0,
-                                  "distributed.scheduler.allowed-failures": 1}):
+            with dask.config.set(DASK_CONFIG):
                 n = workers or os.cpu_count() or 1
                 if scheduler:
                     client = Client(scheduler, timeout="30s")
                 else:
-                    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                           dashboard_address=None, host="127.0.0.1")
-                    client = Client(cluster)
+                    cluster, client = _local_cluster(n)
             if progress:
                 from tqdm import tqdm
 
@@ -558,9 +578,7 @@ def run_campaign(plan: Plan, out: str | Path, *, scheduler: str | None = None, w
                             say("warning: every Dask worker died: starting the local cluster again")
                             client.close()
                             cluster.close()
-                            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                                   dashboard_address=None, host="127.0.0.1")
-                            client = Client(cluster)
+                            cluster, client = _local_cluster(n)
                         lost = RuntimeError("the worker flying it died, and no worker was left")
                         for payload in stranded:
                             if cluster is not None and len(payload) > 1:

@@ -67,7 +67,6 @@ from uavguide.guidance.gvf import MIN_DENOMINATOR_M_S, MIN_REL_SPEED_M_S, SINGUL
 from uavguide.laws import outer_loop_config
 from uavguide.laws.base import PATHS_2D
 from uavguide.log.record import (
-    BOOL_FIELDS,
     COMMAND_FIELDS,
     DIAGNOSTIC_FIELDS,
     STATE_FIELDS,
@@ -78,7 +77,7 @@ from uavguide.metrics import cross_track_closed_form
 from uavguide.paths.spec import path_from_spec
 from uavguide.sim.build import build_model
 from uavguide.sim.model import AIR_FIELDS, FlightStatus
-from uavguide.sim.runner import FlightResult, RunResult
+from uavguide.sim.runner import FlightResult, RunResult, rows_to_columns
 
 #: the laws the batch flies (``batch_supported`` names the others)
 BATCH_LAWS = ("gvf",)
@@ -286,15 +285,6 @@ def _flight_meta(mission, model: str, duration_s: float, seed: int) -> dict[str,
         "warnings": [w._asdict() for w in mission_warnings(mission)],
         **start_meta(time.time_ns()),
     }
-
-
-def _columns(rows: list[tuple], names: tuple[str, ...]) -> dict[str, np.ndarray]:
-    out = {}
-    for i, name in enumerate(names):
-        col = [r[i] for r in rows]
-        out[name] = np.array(col, dtype=bool) if name in BOOL_FIELDS else \
-            np.array([np.nan if v is None else v for v in col], dtype=float)
-    return out
 
 
 def _f(x: float) -> float | None:
@@ -822,8 +812,9 @@ def _keep_row(rows, mod, s, j, t) -> None:
 def _flight_result(mission, run_name, mod, rows, status, wall_s, sim_s, rejected, model, duration):
     """The FlightResult ``fly_mission`` returns for this flight (one run)."""
     states, cmds, diags, airs = rows
-    channels = {"state": _columns(states, STATE_FIELDS), "command": _columns(cmds, COMMAND_FIELDS),
-                "diagnostics": _columns(diags, DIAGNOSTIC_FIELDS), "air": _columns(airs, ("t_s",) + AIR_FIELDS)}
+    channels = {"state": rows_to_columns(states, STATE_FIELDS), "command": rows_to_columns(cmds, COMMAND_FIELDS),
+                "diagnostics": rows_to_columns(diags, DIAGNOSTIC_FIELDS),
+                "air": rows_to_columns(airs, ("t_s",) + AIR_FIELDS)}
     log = FlightLog(meta=_flight_meta(mission, model, duration, mission.sim.seed), path=mission.path_spec())
     rec = RunRecord(run_name, channels, status)
     log.runs.append(rec)

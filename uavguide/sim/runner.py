@@ -13,6 +13,7 @@ Safety: a command that is not finite is never applied.  The previous command
 from __future__ import annotations
 
 import gc
+import itertools
 import math
 import time
 from dataclasses import dataclass, field
@@ -54,13 +55,21 @@ class SimOptions:
     turbulence: str | None = None          # None: the mission's; else none|light|moderate|severe
 
 
-def _columns(rows: list[tuple], names: tuple[str, ...]) -> dict[str, np.ndarray]:
+def rows_to_columns(rows: list[tuple], names: tuple[str, ...]) -> dict[str, np.ndarray]:
     """The recorded rows as one array per field: bool for BOOL_FIELDS, else float with None
-    (a field a step did not have) as NaN.  The rows are transposed once (``zip``) and numpy
-    converts None to NaN itself in a float array: the same values as a per-element
-    ``nan if v is None else v``, at a fraction of the cost for a 300 s flight's 18000 rows."""
-    cols = list(zip(*rows)) if rows else [()] * len(names)
-    return {n: np.array(col, dtype=bool if n in BOOL_FIELDS else float) for n, col in zip(names, cols)}
+    (a field a step did not have) as NaN.  The rows become one (steps, fields) float array in a
+    single pass (``np.fromiter`` over the chained rows: the same doubles, -0.0 and NaN kept, and
+    bools as 0.0 / 1.0, cast back); a channel with a None somewhere goes through ``np.array``,
+    which makes None NaN itself.  About 2x faster than a transposition and an array per field,
+    for a 120 s flight's 7200 rows of the state's 17 fields."""
+    k = len(names)
+    if not rows:
+        return {n: np.zeros(0, dtype=bool if n in BOOL_FIELDS else float) for n in names}
+    try:
+        table = np.fromiter(itertools.chain.from_iterable(rows), float, count=len(rows) * k).reshape(len(rows), k)
+    except TypeError:                      # a None in the rows
+        table = np.array(rows, dtype=float).reshape(len(rows), k)
+    return {n: table[:, i].astype(bool) if n in BOOL_FIELDS else table[:, i].copy() for i, n in enumerate(names)}
 
 
 def _noisy(state: VehicleState, rng: np.random.Generator, pos_m: float, vel_m_s: float,
@@ -185,13 +194,13 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
             gc.enable()
     wall_s = (perf() - t_start) / 1e9
     channels = {
-        "state": _columns(states, STATE_FIELDS),
-        "command": _columns(commands, COMMAND_FIELDS),
-        "diagnostics": _columns(diags, DIAGNOSTIC_FIELDS),
+        "state": rows_to_columns(states, STATE_FIELDS),
+        "command": rows_to_columns(commands, COMMAND_FIELDS),
+        "diagnostics": rows_to_columns(diags, DIAGNOSTIC_FIELDS),
     }
     for src in sources:
         for name, fields_ in src.extra_channels.items():
-            channels[name] = _columns(extras[name], ("t_s",) + tuple(fields_))
+            channels[name] = rows_to_columns(extras[name], ("t_s",) + tuple(fields_))
     sim_s = float(channels["state"]["t_s"][-1])
     if log_sink is not None:
         log_sink.end_run(status.value, sim_s)
