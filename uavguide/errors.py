@@ -1,4 +1,11 @@
-"""One exception root for the package; failure reasons as named values."""
+"""One exception root for the package, one class per layer.
+
+The command line maps them to exit codes (``uavguide.cli.main``): bad input, a mission, path,
+campaign or aircraft file that cannot be used, is exit 2 (``MissionError``, ``PathError``,
+``LogError`` for a log that cannot be read); a failure while running, the simulator's or the
+link's, is exit 1 (``SimError``, ``LinkError``).  Every class derives from ``UavguideError``,
+which the CLI treats as bad input when nothing more specific applies.
+"""
 
 from __future__ import annotations
 
@@ -26,3 +33,13 @@ class PathError(UavguideError):
 
 class LogError(UavguideError):
     """An MCAP log is missing, truncated or not a uavguide log."""
+
+
+class SimError(UavguideError):
+    """The simulator failed while flying (a model that cannot be trimmed or stepped, a flight
+    the loop cannot go on with): a runtime failure, exit 1."""
+
+
+class LinkError(UavguideError):
+    """The MAVLink side failed while running (no vehicle, a lost or refused connection): a
+    runtime failure, exit 1."""

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import math
 
-TWO_PI = 2.0 * math.pi
+import numpy as np
+
+from uavguide.geometry.constants import TWO_PI
+
+__all__ = ["TWO_PI", "clamp", "wrap_2pi", "wrap_pi", "wrap_pi_array"]
 
 
 def wrap_pi(angle_rad: float) -> float:
@@ -13,6 +17,23 @@ def wrap_pi(angle_rad: float) -> float:
     if a <= 0.0:
         a += TWO_PI
     return a - math.pi
+
+
+def wrap_2pi(angle_rad: float) -> float:
+    """Wrap an angle to [0, 2 pi)."""
+    a = math.fmod(angle_rad, TWO_PI)
+    if a < 0.0:
+        a += TWO_PI
+    return a if a < TWO_PI else 0.0
+
+
+def wrap_pi_array(a) -> np.ndarray:
+    """:func:`wrap_pi` for arrays: angles wrapped to (-pi, pi], NaN stays NaN, and an angle
+    already in range is returned bit for bit."""
+    a = np.asarray(a, dtype=float)
+    w = np.mod(a + math.pi, TWO_PI)
+    w = np.where(w <= 0.0, w + TWO_PI, w) - math.pi
+    return np.where((a > -math.pi) & (a <= math.pi), a, w)
 
 
 def clamp(value: float, low: float, high: float) -> float:
