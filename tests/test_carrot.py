@@ -8,6 +8,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import builders
 import pytest
 
 from uavguide.commands import G_M_S2, OuterLoopConfig
@@ -27,11 +28,7 @@ R_MIN = V * V / (G_M_S2 * math.tan(ROLL_LIMIT))     # 13.49 m
 DELTA = 2.0 * R_MIN                                  # the default look-ahead, 26.97 m
 
 
-def _state(n=0.0, e=0.0, heading_deg=0.0, speed=V, wind=(0.0, 0.0), t=0.0):
-    """Ground velocity = air velocity (airspeed ``speed`` along the heading) + wind."""
-    h = math.radians(heading_deg)
-    vn, ve = speed * math.cos(h) + wind[0], speed * math.sin(h) + wind[1]
-    return VehicleState(t, n, e, -50.0, vn, ve, 0.0, 0.0, 0.0, h, 0.0, 0.0, 0.0, speed, wind[0], wind[1], 0.0)
+_state = builders.state      # ground velocity = airspeed along the heading + wind (tests/builders.py)
 
 
 def _gain(delta):

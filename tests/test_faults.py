@@ -11,7 +11,6 @@ from __future__ import annotations
 import collections
 import contextlib
 import math
-import socket
 import statistics
 import threading
 import time
@@ -223,7 +222,7 @@ def test_shim_duplicate_reorder_dropout_link_down_windows():
 def test_shim_loss_is_seeded_and_independent_per_direction():
     def run(seed):
         conn = FakeConn()
-        shim = FaultShim(conn, [f"loss:50,seed={seed}"])
+        _shim = FaultShim(conn, [f"loss:50,seed={seed}"])      # it wraps conn in place
         for tag in range(200):
             conn.write(frame(30, tag % 256))
             conn.incoming.append(frame(30, tag % 256))
@@ -236,13 +235,7 @@ def test_shim_loss_is_seeded_and_independent_per_direction():
 
 # ======================================================================== loopback helpers
 
-def free_udp_port() -> int:
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-    finally:
-        s.close()
+from uavguide.link.connection import free_udp_port  # noqa: E402  (one helper for a free loopback port)
 
 
 @pytest.fixture(scope="module")

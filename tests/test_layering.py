@@ -97,3 +97,86 @@ def test_the_plots_import_matplotlib_when_they_draw_and_the_probe_sees_it():
     assert out.returncode == 0, out.stderr
     before, after, backend = json.loads(out.stdout.strip().splitlines()[-1])
     assert before == [] and "matplotlib" in after and backend.lower() == "agg"
+
+
+# ------------------------------------------------------------------ docs/architecture.md's table
+
+CORE = {"guidance", "paths", "commands", "geometry", "types", "errors", "names"}
+BASE = {"types", "errors", "names"}
+#: package (or top-level module) -> the uavguide packages it may import (docs/architecture.md)
+ALLOWED: dict[str, set[str]] = {
+    "types": {"errors"},
+    "errors": set(),
+    "names": set(),
+    "geometry": BASE,
+    "paths": {"geometry"} | BASE,
+    "commands": {"geometry", "types", "errors"},
+    "guidance": {"paths", "commands", "geometry"} | BASE,
+    "metrics": {"paths", "geometry"} | BASE,
+    "mission": {"laws", "paths", "geometry"} | BASE,
+    "laws": {"mission", "guidance", "paths", "commands", "metrics", "geometry"} | BASE,
+    "log": {"metrics", "paths", "plot_pool", "geometry"} | BASE,
+    "summary": {"metrics"} | CORE,
+    "plot_pool": {"summary", "metrics", "log", "laws", "plots", "outputs"} | CORE,
+    "plots": {"summary", "metrics", "log", "laws", "plot_pool", "outputs"} | CORE,
+    "outputs": {"summary", "metrics", "log", "laws", "plot_pool", "plots"} | CORE,
+    "sim": {"mission", "laws", "metrics", "log"} | CORE,
+    "link": {"mission", "laws", "log"} | CORE,
+    "sitl": {"sim", "link", "mission", "laws", "metrics", "log"} | CORE,
+    "replay": {"sim", "link", "mission", "laws", "metrics", "log"} | CORE,
+}
+TOP = {"campaign", "flight", "bench", "cli"}
+#: function-level back-edges the doc names (module path, package it reaches)
+KNOWN_BACK_EDGES = {("mission/schema.py", "sim"), ("mission/interchange.py", "link")}
+
+
+def _unit(path: Path) -> str:
+    rel = path.relative_to(ROOT / "uavguide")
+    return rel.parts[0] if len(rel.parts) > 1 else rel.stem
+
+
+def _uavguide_imports(path: Path) -> set[str]:
+    """The uavguide packages (or top-level modules) a module imports, function-level imports included."""
+    out = set()
+    for m in _imports(path):
+        if m.startswith("uavguide."):
+            out.add(m.split(".")[1])
+    tree = ast.parse(path.read_text(), str(path))
+    for node in ast.walk(tree):                     # ``from uavguide import x``
+        if isinstance(node, ast.ImportFrom) and node.module == "uavguide":
+            out |= {a.name for a in node.names if a.name != "__version__"}
+    return out
+
+
+def test_every_import_follows_the_architecture_table():
+    units = {_unit(p) for p in (ROOT / "uavguide").rglob("*.py")} - {"__init__", "__main__"}
+    assert units <= set(ALLOWED) | TOP, f"packages missing from the table: {sorted(units - set(ALLOWED) - TOP)}"
+    bad = []
+    for path in sorted((ROOT / "uavguide").rglob("*.py")):
+        unit = _unit(path)
+        if unit in TOP or unit in ("__init__", "__main__"):
+            if unit == "campaign":
+                hits = _uavguide_imports(path) & {"cli", "flight", "bench"}
+                bad += [(str(path.relative_to(ROOT / "uavguide")), h) for h in sorted(hits)]
+            continue
+        for target in sorted(_uavguide_imports(path) - {unit} - ALLOWED[unit]):
+            edge = (str(path.relative_to(ROOT / "uavguide")), target)
+            if edge not in KNOWN_BACK_EDGES:
+                bad.append(edge)
+    assert not bad, f"imports the architecture (docs/architecture.md) does not allow: {bad}"
+
+
+def test_the_pure_core_imports_no_edge_package():
+    """The issue's own statement of the rule, checked apart from the table: guidance and paths
+    import nothing from mission, sim, link or log."""
+    for pkg in ("guidance", "paths"):
+        for path in sorted((ROOT / "uavguide" / pkg).glob("*.py")):
+            hits = _uavguide_imports(path) & {"mission", "sim", "link", "log", "laws", "replay", "sitl"}
+            assert not hits, (path.name, hits)
+
+
+def test_the_architecture_check_can_fail(tmp_path):
+    """The checker sees a function-level import of a forbidden package."""
+    p = tmp_path / "mod.py"
+    p.write_text("def f():\n    from uavguide.sim.runner import fly_mission\n    return fly_mission\n")
+    assert "sim" in _uavguide_imports(p)

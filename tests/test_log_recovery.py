@@ -170,11 +170,10 @@ def test_guarded_writer_reports_a_full_disk_once_and_never_raises():
     assert n > 100 and log.runs[0].channels["state"]["north_m"].tolist() == [float(k) for k in range(n)]
 
 
-def test_the_daemon_flies_on_when_its_log_disk_fills(tmp_path, monkeypatch):
+def test_the_daemon_flies_on_when_its_log_disk_fills(tmp_path, monkeypatch, udp_port):
     """LOG_FAILED: the log's disk fills mid-flight; the daemon says so once, keeps sending
     targets, ends its flight normally and reports the failure."""
     import math
-    import socket
     import threading
 
     from uavguide.link import companion as D
@@ -192,10 +191,7 @@ def test_the_daemon_flies_on_when_its_log_disk_fills(tmp_path, monkeypatch):
         "name: lf\nmodel: reduced\ninitial_state: {north_m: -120, east_m: -50, altitude_m: 50, heading_deg: 90}\n"
         "path: {type: circle, radius_m: 80, altitude_m: 50}\nguidance: {k_n: 0.025, k_delta: 1.0}\n"
         "sim: {duration_s: 60, physics_rate_hz: 60}\n", "lf.yaml")
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
+    port = udp_port
     veh = SitlVehicle(mission, listen=f"udpin:127.0.0.1:{port}", model="reduced", speedup=8.0)
     stop = threading.Event()
     th = threading.Thread(target=veh.run, args=(stop, 600.0), daemon=True)
