@@ -106,6 +106,7 @@ METRICS = "uavguide/metrics.py"
 DAEMON, SUPER, TELEM, PROTO, CONN = "uavguide/link/companion.py", "uavguide/link/supervisor.py", "uavguide/link/telemetry.py", "uavguide/link/protocol.py", \
     "uavguide/link/connection.py"
 MCAP = "uavguide/log/mcap_log.py"
+ROT = "uavguide/geometry/rotations.py"
 SCHEMA, CHECKS, BUILD = "uavguide/mission/schema.py", "uavguide/mission/checks.py", "uavguide/laws/hgvf.py"
 
 MUTATIONS: tuple[Mutation, ...] = (
@@ -274,7 +275,7 @@ MUTATIONS: tuple[Mutation, ...] = (
        "plausibility: body rates are implausible only when all three axes exceed their limit"),
     _m("telemetry-backward-clock-jump-missed", "link", TELEM,
        "            if ahead > CLOCK_JUMP_S + CLOCK_RATE_UNCERTAINTY * rate * elapsed \\\n"
-       "                    or t < self.vehicle_time_s - CLOCK_JUMP_S:\n",
+       "                    or t < cast(float, self.vehicle_time_s) - CLOCK_JUMP_S:     # (set with _last_sync)\n",
        "            if ahead > CLOCK_JUMP_S + CLOCK_RATE_UNCERTAINTY * rate * elapsed:\n",
        (T + "test_link_trust.py::test_a_zero_stamp_is_not_a_reboot",
         T + "test_link_trust.py::test_a_real_reboot_is_adopted_only_when_consistent"),
@@ -292,7 +293,7 @@ MUTATIONS: tuple[Mutation, ...] = (
        "if abs(cmd.roll_rad) > limits.roll_limit_rad + 1e-9:", "if cmd.roll_rad > limits.roll_limit_rad + 1e-9:",
        T + "test_protocol.py::test_command_problems",
        "command limits: only a right bank beyond the roll limit is refused"),
-    _m("quaternion-pitch-term-sign", "link", PROTO,
+    _m("quaternion-pitch-term-sign", "link", ROT,
        "            cr * sp * cy + sr * cp * sy,\n", "            cr * sp * cy - sr * cp * sy,\n",
        (T + "test_protocol.py::test_quaternion_round_trip", T + "test_protocol.py::test_known_quaternion"),
        "euler_to_quaternion: a sign error in the y component"),
@@ -320,7 +321,7 @@ MUTATIONS: tuple[Mutation, ...] = (
        "recover: a run cut before its status record is reported completed"),
     # -------------------------------------------------------------------------- mission
     _m("mission-helices-20m-north", "mission", BUILD,
-       "prims.append(Helix3D(tuple(seg.center_m), seg.radius_m, seg.direction,",
+       "prims.append(Helix3D(seg.center_m, seg.radius_m, seg.direction,",
        "prims.append(Helix3D((seg.center_m[0] + 20.0, seg.center_m[1]), seg.radius_m, seg.direction,",
        (T + "test_hgvf.py::test_a_missions_primitives_join_end_to_start",
         T + "test_scenarios3d.py::test_holding_pattern_radius_and_bank_from_closed_forms"),

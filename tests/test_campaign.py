@@ -225,9 +225,10 @@ def test_same_rows_on_1_and_2_workers_and_on_a_cluster_and_an_error_row(tmp_path
 
 
 def test_ctrl_c_then_resume_loses_and_duplicates_nothing(tmp_path):
-    # enough flights (20 JSBSim flights of 20 s) that the first part file (written every
-    # FLUSH_EVERY_S) appears while most are still to fly
-    camp = _write(tmp_path, TINY.format(runs=10, model="jsbsim", duration=20))
+    # enough flying (20 JSBSim flights of 90 s, about 0.3 s each on a quiet worker) that the first
+    # part file (written every FLUSH_EVERY_S = 2 s) appears while most are still to fly (with
+    # flights of 20 s, once the campaign got faster, it could all be done by then)
+    camp = _write(tmp_path, TINY.format(runs=10, model="jsbsim", duration=90))
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     proc = subprocess.Popen([sys.executable, "-m", "uavguide.cli.campaign", str(camp), "--out", str(out),

@@ -16,6 +16,7 @@ import sys
 import pytest
 from linkkit import stop_process
 
+from uavguide.errors import LinkError, LogError, MissionError, PathError, SimError, UavguideError
 from uavguide.link.connection import free_udp_port
 from uavguide.mission.loader import list_shipped_missions
 
@@ -142,4 +143,33 @@ def test_fly_json_prints_the_summary_alone_on_stdout(tmp_path):
     assert "uavguide fly: in control" in p.stderr and "status completed" in p.stderr
     q = _run(["fly", "circle_wind", "--sitl-model", "reduced", "--speedup", "8", "--duration", "5", "-q",
               "--log", str(tmp_path / "q")], 120)
-    assert q.returncode == 0 and q.stdout.strip().splitlines() == [f"status completed; wrote {tmp_path / 'q'}"], q.stdout
+    assert q.returncode == 0, q.stdout
+    assert q.stdout.strip().splitlines() == [f"status completed; wrote {tmp_path / 'q'}"], q.stdout
+
+
+@pytest.mark.parametrize("exc, code", [
+    (SimError("the JSBSim trim failed"), 1),                       # a failure while running
+    (LinkError("the vehicle stopped answering"), 1),
+    (MissionError("m.yaml", ["m.yaml: path.type: unknown path type 'spline'"]), 2),   # bad input
+    (PathError("bad expression"), 2),
+    (LogError("flight.mcap: not a uavguide log"), 2),
+    (UavguideError("--baud must be a positive baud rate, got 0"), 2),
+])
+def test_an_error_a_command_raises_maps_to_its_exit_status(monkeypatch, capsys, exc, code):
+    from uavguide.cli import campaign as cli_campaign
+    from uavguide.cli import main as cli_main
+
+    def command(args):
+        raise exc
+
+    monkeypatch.setattr(cli_main, "cmd_missions", command)
+    assert cli_main.exit_code_for(exc) == code
+    assert cli_main.main(["missions"]) == code
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "Traceback" not in err, err
+    if isinstance(exc, MissionError):
+        assert err.splitlines() == [f"error: {exc.problems[0]}", "nothing was flown."]
+    # `uavguide campaign` on its own maps them the same way (one function: cli.main.run_cli)
+    monkeypatch.setattr(cli_campaign, "cmd_campaign", command)
+    assert cli_campaign.main(["c.yaml"]) == code
+    assert capsys.readouterr().err == err

@@ -19,20 +19,10 @@ from uavguide.log.mcap_log import LiveFlightLog, read_flight_log, replace_flight
 from uavguide.mission.loader import load_mission
 from uavguide.sim.runner import SimOptions, fly_mission
 
+from proctools import alive, children
+
 pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="the writer is forked (no os.fork here)")
 OPTS = SimOptions(model="reduced", duration_s=20.0)
-
-
-def _gone(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return True
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().split(")")[-1].split()[0] == "Z"      # exited, not yet reaped
-    except OSError:
-        return False
 
 
 def _same_channels(a, b) -> None:
@@ -98,34 +88,20 @@ def test_the_writer_ends_with_a_parent_killed_by_sigkill(tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     try:
         pid = int(proc.stdout.readline())
-        assert not _gone(pid)
+        assert alive(pid)
     finally:
         proc.kill()
         proc.wait(timeout=10)
     deadline = time.monotonic() + 20.0
-    while not _gone(pid) and time.monotonic() < deadline:
+    while alive(pid) and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert _gone(pid), "the log writer outlived its parent"
+    assert not alive(pid), "the log writer outlived its parent"
 
 
 def test_a_sim_that_fails_leaves_no_writer_behind(tmp_path, capsys):
     # a flight that fails after validation (here: a rate the model cannot fly) returns at once;
     # the writer forked for its live log must be reaped with it, not left waiting on its pipe
     from uavguide.cli.main import main
-
-    def children() -> set[int]:
-        me = os.getpid()
-        out = set()
-        for d in os.listdir("/proc"):
-            if d.isdigit():
-                try:
-                    with open(f"/proc/{d}/stat") as f:
-                        fields = f.read().split(")")[-1].split()
-                except OSError:
-                    continue
-                if int(fields[1]) == me and fields[0] != "Z":
-                    out.add(int(d))
-        return out
 
     if not os.path.isdir("/proc/self"):
         pytest.skip("needs /proc to list child processes")

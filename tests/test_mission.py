@@ -324,7 +324,7 @@ def test_several_problems_one_line_each():
     joined = "\n".join(problems)
     assert "m.yaml: sim.duration_s: must be > 0 (got -1)" in joined
     assert "m.yaml: guidance.k_delta: must be a number (got 'x')" in joined
-    assert "m.yaml: model: must be 'reduced', 'unicycle' or 'jsbsim' (got 'jsb')" in joined
+    assert "m.yaml: model: must be 'jsbsim', 'reduced' or 'unicycle' (got 'jsb')" in joined
     assert "m.yaml: wind.north_m_s: must be a number (got true)" in joined
 
 

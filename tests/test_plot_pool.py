@@ -18,6 +18,8 @@ from uavguide.plot_pool import PlotPool
 from uavguide.plots import start_plots
 from uavguide.sim.runner import SimOptions, fly_mission
 
+from proctools import alive
+
 pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="the renderers are forked (no os.fork here)")
 
 FIGURES = ("track.png", "errors.png", "attitude.png", "wind.png")
@@ -26,19 +28,6 @@ FIGURES = ("track.png", "errors.png", "attitude.png", "wind.png")
 @pytest.fixture(scope="module")
 def flight():
     return fly_mission(load_mission("circle_wind"), SimOptions(model="reduced", duration_s=20.0)).log
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    # a zombie (exited, not yet reaped by its parent) counts as gone
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().split(")")[-1].split()[0] != "Z"
-    except OSError:
-        return True
 
 
 def test_the_pool_draws_the_same_files_as_the_caller(flight, tmp_path):
@@ -60,7 +49,7 @@ def test_a_renderer_that_dies_leaves_its_figures_to_the_caller(flight, tmp_path)
         assert pool.workers == 1                      # the dead one was dropped
     assert [p.name for p in written] == list(FIGURES)
     assert all(p.stat().st_size > 10_000 for p in written)
-    assert not _alive(victim)
+    assert not alive(victim)
 
 
 def test_a_silent_renderer_is_given_up_after_the_timeout(flight, tmp_path):
@@ -72,7 +61,7 @@ def test_a_silent_renderer_is_given_up_after_the_timeout(flight, tmp_path):
         assert time.monotonic() - t0 < 60.0
         assert pool.workers == 0
     assert [p.name for p in written] == list(FIGURES)
-    assert not _alive(stuck)                          # killed and reaped, not left stopped
+    assert not alive(stuck)                          # killed and reaped, not left stopped
 
 
 def test_a_disk_error_in_a_renderer_is_raised_in_the_caller(flight, tmp_path):
@@ -96,14 +85,14 @@ def test_renderers_end_with_a_parent_killed_by_sigkill(tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     try:
         pids = [int(p) for p in proc.stdout.readline().split()]
-        assert len(pids) == 2 and all(_alive(p) for p in pids)
+        assert len(pids) == 2 and all(alive(p) for p in pids)
     finally:
         proc.kill()
         proc.wait(timeout=10)
     deadline = time.monotonic() + 20.0
-    while any(_alive(p) for p in pids) and time.monotonic() < deadline:
+    while any(alive(p) for p in pids) and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert not any(_alive(p) for p in pids), "a renderer outlived its parent"
+    assert not any(alive(p) for p in pids), "a renderer outlived its parent"
 
 
 def test_sim_with_and_without_renderers_writes_the_same_plots(tmp_path):

@@ -7,6 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from uavguide.link import protocol as p
+from uavguide.errors import UavguideError
 from uavguide.link.connection import LinkError, load_signing_key
 from uavguide.types import AttitudeCommand
 
@@ -77,7 +78,9 @@ def test_signing_keys(tmp_path):
     f.write_text("ab" * 32)
     assert load_signing_key(f) == bytes([0xAB]) * 32
     f.write_text("")
-    with pytest.raises(LinkError, match="empty"):
+    # a key file that cannot be used is bad input (exit 2), not a link failure at run time
+    with pytest.raises(UavguideError, match="empty") as err:
         load_signing_key(f)
-    with pytest.raises(LinkError, match="cannot read"):
+    assert not isinstance(err.value, LinkError)
+    with pytest.raises(UavguideError, match="cannot read"):
         load_signing_key(tmp_path / "missing")

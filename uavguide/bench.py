@@ -11,13 +11,22 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from uavguide.commands import OuterLoopConfig
+from uavguide.guidance.base import GuidanceLaw
 from uavguide.guidance.gvf import GvfGains, GvfLaw
 from uavguide.paths.spec import path_from_spec
 from uavguide.types import VehicleState
+
+if TYPE_CHECKING:
+    from uavguide.mission.schema import Mission
+
+FloatArray = npt.NDArray[np.float64]
 
 STEP_TARGET_P99_US = 50.0
 RTF_TARGET = 1000.0
@@ -25,7 +34,7 @@ JSBSIM_RTF_TARGET = 100.0
 STEP3D_TARGET_P99_US = 100.0
 RTF_REPEATS = 3            # the fastest of this many flights: the machine is shared and noisy
 
-BENCH_PATHS = {
+BENCH_PATHS: dict[str, dict[str, Any]] = {
     "line": {"type": "line", "angle_deg": 45},
     "circle": {"type": "circle", "radius_m": 80},
     "ellipse": {"type": "ellipse", "semi_major_m": 120, "semi_minor_m": 60, "rotation_deg": 30},
@@ -38,7 +47,7 @@ BENCH_PATHS = {
 }
 
 
-def time_law_steps(spec: dict, samples: int, seed: int = 0) -> np.ndarray:
+def time_law_steps(spec: dict[str, Any], samples: int, seed: int = 0) -> FloatArray:
     """Per-step wall time (us) of GvfLaw.step at random states within 200 m of the origin."""
     law = GvfLaw(path_from_spec(spec), GvfGains(0.01, 1.0), OuterLoopConfig())
     rng = np.random.default_rng(seed)
@@ -50,7 +59,12 @@ def time_law_steps(spec: dict, samples: int, seed: int = 0) -> np.ndarray:
               for i, (p, h) in enumerate(zip(pos, hdg))]
     for s in states[:200]:       # warm up
         law.step(s)
-    out = np.empty(samples)
+    return _time_steps(law, states)
+
+
+def _time_steps(law: GuidanceLaw, states: Sequence[VehicleState]) -> FloatArray:
+    """Wall time (us) of each ``law.step`` over ``states``, in order."""
+    out = np.empty(len(states))
     perf = time.perf_counter_ns
     step = law.step
     for i, s in enumerate(states):
@@ -60,7 +74,7 @@ def time_law_steps(spec: dict, samples: int, seed: int = 0) -> np.ndarray:
     return out
 
 
-def time_mission_law_steps(mission, samples: int, seed: int = 0) -> np.ndarray:
+def time_mission_law_steps(mission: Mission, samples: int, seed: int = 0) -> FloatArray:
     """Per-step wall time (us) of a mission's law, one fresh law per 500 steps (so that path
     managers and virtual coordinates see realistic, not accumulated, state), at random
     states within 100 m of points of the path."""
@@ -69,7 +83,10 @@ def time_mission_law_steps(mission, samples: int, seed: int = 0) -> np.ndarray:
 
     rng = np.random.default_rng(seed)
     law = build_law(mission, 0.04)
-    pts = np.concatenate([np.asarray(s_, float) for s_ in law_geometry_ned(law)])
+    geometry = law_geometry_ned(law)
+    if geometry is None:
+        raise ValueError(f"{mission.name}: law {mission.guidance.law!r} has no 3-D path to sample states about")
+    pts = np.concatenate([np.asarray(s_, float) for s_ in geometry])
     out = np.empty(samples)
     perf = time.perf_counter_ns
     for i in range(samples):
@@ -86,7 +103,7 @@ def time_mission_law_steps(mission, samples: int, seed: int = 0) -> np.ndarray:
 
 
 #: a path of each kind, for the registry's step times: every law flies those it supports
-REGISTRY_PATHS = {
+REGISTRY_PATHS: dict[str, dict[str, Any]] = {
     "line": {"type": "line", "angle_deg": 45, "altitude_m": 50},
     "circle": {"type": "circle", "radius_m": 80, "altitude_m": 50},
     "sinusoid": {"type": "sinusoid", "amplitude_m": 50, "omega_rad_m": 0.0251, "altitude_m": 50},
@@ -97,7 +114,7 @@ REGISTRY_PATHS = {
 }
 
 
-def time_registry_law_steps(law_name: str, path_spec: dict, samples: int, seed: int = 0) -> np.ndarray:
+def time_registry_law_steps(law_name: str, path_spec: dict[str, Any], samples: int, seed: int = 0) -> FloatArray:
     """Per-step wall time (us) of a registry law built with its defaults (``guidance: {law:
     NAME}``) on ``path_spec``, over the states of a flight: the law flies the path on the
     reduced-order model in 4 m/s of wind, then a fresh law is timed on those states in order
@@ -114,14 +131,7 @@ def time_registry_law_steps(law_name: str, path_spec: dict, samples: int, seed: 
     st = fly_mission(mission, SimOptions()).log.runs[0].channels["state"]
     states = [VehicleState(*row) for row in zip(*(np.asarray(st[f], float).tolist() for f in VehicleState._fields))]
     law = build_law(mission, 0.04, next(iter(mission.initial_states_map().values())))
-    out = np.empty(len(states))
-    perf = time.perf_counter_ns
-    step = law.step
-    for i, s_ in enumerate(states):
-        t0 = perf()
-        step(s_)
-        out[i] = (perf() - t0) / 1000.0
-    return out
+    return _time_steps(law, states)
 
 
 def bench_registry(samples: int = 5000) -> None:
@@ -200,7 +210,7 @@ def bench_link(seconds: float = 30.0, model: str = "jsbsim", mission_name: str =
                       sitl_model=model, console=None)
     link = (summary or {}).get("link", {})
 
-    def f(key, unit_scale=1.0):
+    def f(key: str, unit_scale: float = 1.0) -> float:
         v = link.get(key)
         return float("nan") if v is None else float(v) * unit_scale
 

@@ -27,9 +27,8 @@ import math
 from dataclasses import dataclass
 
 from uavguide.geometry.angles import clamp
+from uavguide.geometry.constants import G_M_S2 as G_M_S2  # standard gravity (re-exported)
 from uavguide.types import AttitudeCommand, VehicleState
-
-G_M_S2 = 9.80665  # standard gravity
 
 
 @dataclass(frozen=True, slots=True)

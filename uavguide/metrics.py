@@ -62,6 +62,7 @@ path and offset along a normal.  Cost about 0.1 s for 18,000 samples, 0.5 s for 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -770,7 +771,7 @@ def cross_track_3d_by_run(log) -> dict[str, tuple[np.ndarray, np.ndarray, np.nda
     out = {}
     for run in log.runs:
         st = run.channels["state"]
-        segs = geometry.get(run.name) or next(iter(geometry.values()), [])
+        segs: list[Any] = geometry.get(run.name) or next(iter(geometry.values()), [])
         out[run.name] = cross_track_3d(segs, st["north_m"], st["east_m"], st["down_m"])
     return out
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, cast
 
 from uavguide.log.record import FlightLog
 
@@ -46,7 +46,8 @@ def write_flight_outputs(result, out_dir: str | Path, *, extra: dict[str, Any] |
             plots = start_plots(result.log, out, pool)
         except OSError:
             plots = None               # drawn (and the error said) below, like any disk error
-    cross_track = cross_track_later() if cross_track_later is not None else cross_track_by_run(result.log)
+    cross_track = cast("dict[str, Any] | None", cross_track_later()) if cross_track_later is not None \
+        else cross_track_by_run(result.log)
     summary = flight_summary(result, cross_track)
     if extra:
         summary.update(extra)

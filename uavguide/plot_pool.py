@@ -31,7 +31,7 @@ import struct
 import time
 from collections import deque
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, cast
 
 _HEADER = struct.Struct(">Q")      # the length of a pickled message, then the message
 
@@ -335,17 +335,7 @@ class PlotPool:
                 except OSError:
                     pass
             return
-        try:
-            deadline = time.monotonic() + wait_s
-            pid, _ = os.waitpid(renderer.pid, os.WNOHANG)
-            while pid == 0 and time.monotonic() < deadline:
-                time.sleep(0.01)
-                pid, _ = os.waitpid(renderer.pid, os.WNOHANG)
-            if pid == 0:
-                os.kill(renderer.pid, signal.SIGKILL)
-                os.waitpid(renderer.pid, 0)
-        except OSError:
-            pass
+        reap_child(cast(int, renderer.pid), wait_s, 0.01)     # (the parent's own child has its pid)
 
     def close(self, wait_s: float = 5.0) -> None:
         """End every renderer: all pipes closed first (each renderer exits at end of file),
@@ -358,6 +348,22 @@ class PlotPool:
                 r.job_fd = r.result_fd = -1
                 self._end(r, wait_s=wait_s)
         self._renderers.clear()
+
+
+def reap_child(pid: int, wait_s: float, poll_s: float) -> None:
+    """Wait up to ``wait_s`` for child process ``pid`` to exit (polling every ``poll_s``), then
+    kill it (SIGKILL) and reap it; an OSError (already reaped, not our child) ends the wait."""
+    try:
+        deadline = time.monotonic() + wait_s
+        done, _ = os.waitpid(pid, os.WNOHANG)
+        while done == 0 and time.monotonic() < deadline:
+            time.sleep(poll_s)
+            done, _ = os.waitpid(pid, os.WNOHANG)
+        if done == 0:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+    except OSError:
+        pass
 
 
 def draw(pool: PlotPool | None, name: str, *args: Any) -> Callable[[], Path | list[Path] | None]:

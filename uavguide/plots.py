@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, cast
 
 import numpy as np
 
@@ -84,7 +84,8 @@ def _png_bytes(rgba: np.ndarray, dpi: float, software: str) -> bytes:
         chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 6, 0, 0, 0)),   # 8 bits, RGBA
         chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1)),           # unit: metre
         chunk(b"tEXt", b"Software\0" + software.encode("latin-1", "replace")),
-        chunk(b"IDAT", zlib.compress(rows, 6)),               # the array itself: no copy to bytes
+        # the array itself, no copy to bytes (an ndarray is a buffer; numpy's stubs say so for 3.12+ only)
+        chunk(b"IDAT", zlib.compress(rows, 6)),  # type: ignore[arg-type]
         chunk(b"IEND", b""),
     ))
 
@@ -108,7 +109,7 @@ def _labels(meta: dict[str, Any]) -> tuple[str, str, str]:
         mission = _text(meta.get(key))
         if mission:
             break
-    guidance = meta.get("guidance") if isinstance(meta.get("guidance"), dict) else {}
+    guidance = g if isinstance(g := meta.get("guidance"), dict) else {}
     law = _text(guidance.get("law")) or _text(meta.get("law"))
     model = _text(meta.get("model")) or _text(meta.get("vehicle_model"))
     return mission or "?", law or "?", model or "?"
@@ -262,7 +263,7 @@ def plot_errors(flight: FlightLog, out_png, cross_track: dict | None = None) -> 
     out_png = Path(out_png)
     path2d = path_from_spec(flight.path)
     mission, law, model = _labels(flight.meta)
-    limits = flight.meta.get("limits") if isinstance(flight.meta.get("limits"), dict) else {}
+    limits = lim if isinstance(lim := flight.meta.get("limits"), dict) else {}
     roll_limit_rad = limits.get("roll_limit_rad")
     steady_s = flight.meta.get("steady_after_s")
 
@@ -369,7 +370,7 @@ def plot_attitude(flight: FlightLog, out_png) -> Path:
 
 def _geometry(flight: FlightLog, run_name: str) -> list[np.ndarray]:
     geo = flight.meta.get("geometry_ned_m", {})
-    segs = geo.get(run_name) or next(iter(geo.values()), [])
+    segs: list[Any] = geo.get(run_name) or next(iter(geo.values()), [])
     return [np.asarray(s, float) for s in segs if len(s) >= 2]
 
 
@@ -548,7 +549,7 @@ def start_plots(flight: FlightLog, out_dir, pool=None) -> Callable[[dict | None]
         pending = started if started is not None else [draw(None, *job) for job in early]
         if not three_d:          # the errors figure, with the caller's cross-track error
             pending.insert(1, draw(pool, "plot_errors", flight, out_dir / "errors.png", cross_track))
-        track, errors, attitude, wind = (p() for p in pending)
+        track, errors, attitude, wind = (cast(Any, p()) for p in pending)   # (each plot's own result)
         out = (track if three_d else [track]) + [errors, attitude]
         return out + ([wind] if wind is not None else [])
 

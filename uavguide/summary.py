@@ -132,7 +132,7 @@ def flight_summary(result, cross_track: dict[str, np.ndarray] | None = None) -> 
     path = None if three_d else path_from_spec(log.path)
     comps = cross_track_3d_by_run(log) if three_d else None
     if cross_track is None:
-        cross_track = {n: c[0] for n, c in comps.items()} if three_d else cross_track_by_run(log)
+        cross_track = {n: c[0] for n, c in comps.items()} if comps is not None else cross_track_by_run(log)
     runs = {}
     for r in result.results:
         name = r.record.name
@@ -153,7 +153,6 @@ def flight_summary(result, cross_track: dict[str, np.ndarray] | None = None) -> 
         out[k] = max(xs) if xs else None
     if len(vals) == 1 and "felt_wind_ned_m_s" in vals[0]:
         out["felt_wind_ned_m_s"] = vals[0]["felt_wind_ned_m_s"]
-    rtf = [v["realtime_factor"] for v in vals if v["realtime_factor"] is not None]
     total_wall = sum(r.wall_s for r in result.results)
     total_sim = sum(r.sim_s for r in result.results)
     out["realtime_factor"] = _f(total_sim / total_wall) if total_wall > 0 else None

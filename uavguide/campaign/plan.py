@@ -92,7 +92,7 @@ def flight_id(mission: str, label: str, model: str, sample: int) -> str:
 def load_campaign(source: str | Path) -> tuple[Campaign, dict[str, dict[str, Any]]]:
     """Read and validate a campaign file and the missions it names; returns (campaign, name ->
     base mission data).  Every problem, the missions' included, is one line of a MissionError."""
-    from uavguide.mission.loader import _read_file  # the mission files' safe YAML reader
+    from uavguide.mission.loader import read_mission_file  # the mission files' bounded reader
 
     display = str(source)
     path = Path(source)
@@ -104,7 +104,7 @@ def load_campaign(source: str | Path) -> tuple[Campaign, dict[str, dict[str, Any
         hint = "" if "/" in display else f" (and no shipped campaign of that name; shipped: " \
                                          f"{', '.join(list_shipped_campaigns()) or 'none'})"
         raise MissionError(display, [f"{display}: {'is not a file' if path.exists() else 'file not found' + hint}"])
-    text = _read_file(path, display)
+    text = read_mission_file(path, display)
     data = _parse_yaml(text, display)
     campaign = campaign_from_data(data, display)
     missions: dict[str, dict[str, Any]] = {}
@@ -168,13 +168,13 @@ def _parse_yaml(text: str, display: str) -> Any:
     import yaml
 
     # the mission files' YAML rules: safe loading, duplicate keys refused, bounded size, 1e-3 a number
-    from uavguide.mission.loader import _mark, _MissionYamlLoader
+    from uavguide.mission.loader import MissionYamlLoader, yaml_mark
 
     try:
-        return yaml.load(text, Loader=_MissionYamlLoader)   # a SafeLoader subclass
+        return yaml.load(text, Loader=MissionYamlLoader)   # a SafeLoader subclass
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
-        raise MissionError(display, [f"{display}: {_mark(mark)}YAML error: {exc.problem or exc}"]) from None
+        raise MissionError(display, [f"{display}: {yaml_mark(mark)}YAML error: {exc.problem or exc}"]) from None
     except (yaml.YAMLError, RecursionError) as exc:
         raise MissionError(display, [f"{display}: YAML error: {str(exc)[:200]}"]) from None
 
@@ -191,14 +191,14 @@ def campaign_from_data(data: Any, display: str) -> Campaign:
 
 
 def _problems(exc: ValidationError, display: str) -> list[str]:
-    from uavguide.mission.loader import _explain
+    from uavguide.mission.loader import explain_error
 
     lines = []
     for err in exc.errors(include_url=False):
         if err["type"] == "extra_forbidden":
             pairs = [(tuple(err["loc"]), f"unknown field (allowed: {', '.join(_model_at(err['loc'][:-1]))})")]
         else:
-            pairs = _explain(err)
+            pairs = explain_error(err)
         for loc, what in pairs:
             lines.append(f"{display}: {_dotted(loc)}: {what}")
     return list(dict.fromkeys(lines))
@@ -240,9 +240,9 @@ def sample_conditions(campaign: Campaign, i: int) -> dict[str, Any]:
             us = rng.random(len(_GUST_FIELDS))           # three draws, given or not
             if cond.gust is not None:
                 for u, key in zip(us, _GUST_FIELDS):
-                    dist = getattr(cond.gust, key)
-                    if dist is not None:
-                        out[f"gust_{key}"] = dist.sample(float(u))
+                    gust_dist: Distribution | None = getattr(cond.gust, key)
+                    if gust_dist is not None:
+                        out[f"gust_{key}"] = gust_dist.sample(float(u))
             continue
         u = float(rng.random())
         dist: Distribution | None = getattr(cond, name)
@@ -318,8 +318,8 @@ def flight_mission_data(base: dict[str, Any], entry: LawEntry, model: str, durat
         if name in sampled:
             noise[key] = float(sampled[name])
     # one run per flight: the mission's first initial state, offset
-    states = d.get("initial_states")
-    first = dict(d["initial_state"] if d.get("initial_state") is not None else next(iter(states.values())))
+    first = dict(d["initial_state"] if d.get("initial_state") is not None
+                 else next(iter(d["initial_states"].values())))
     dn = float(sampled.get("initial_north_offset_m", 0.0))
     de = float(sampled.get("initial_east_offset_m", 0.0))
     dh = float(sampled.get("heading_offset_deg", 0.0))

@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from uavguide.campaign.run import FINISHED_OK, flight_dir_name, is_number, read_results
 
@@ -43,8 +44,9 @@ WIND_BINS = 6
 # ------------------------------------------------------------------ statistics
 
 
-def bootstrap_ci(values: Sequence[float], *, level: float = 0.95, resamples: int = BOOTSTRAP_RESAMPLES,
-                 seed: int = BOOTSTRAP_SEED, stat: Callable = np.mean) -> tuple[float, float]:
+def bootstrap_ci(values: Sequence[float] | npt.NDArray[np.float64], *, level: float = 0.95,
+                 resamples: int = BOOTSTRAP_RESAMPLES, seed: int = BOOTSTRAP_SEED,
+                 stat: Callable = np.mean) -> tuple[float, float]:
     """Percentile bootstrap confidence interval of ``stat`` of ``values`` (for paired
     differences: the values are the per-sample differences, resampled with replacement as
     pairs).  ``numpy.random.default_rng(seed)``: the same data give the same interval."""
@@ -70,9 +72,10 @@ def _groups(rows: list[dict[str, Any]]) -> tuple[list[str], dict[str, list[str]]
     return missions, keys, many
 
 
-def _values(rows, mission, key, many, column) -> np.ndarray:
+def _values(rows: list[dict[str, Any]], mission: str, key: str, many: bool,
+            column: str) -> npt.NDArray[np.float64]:
     return np.array([r[column] for r in rows if r["mission"] == mission and _group_key(r, many) == key
-                     and is_number(r.get(column))], dtype=float)
+                     and is_number(r.get(column))], dtype=np.float64)
 
 
 def paper_table(rows: list[dict[str, Any]]) -> list[list[str]]:
@@ -111,11 +114,12 @@ def paired_differences(rows: list[dict[str, Any]], column: str = "steady_cross_t
             labels = list(dict.fromkeys(r["label"] for r in sel))
             if len(labels) < 2:
                 continue
-            by = {lab: {r["sample"]: r.get(column) for r in sel if r["label"] == lab} for lab in labels}
+            by: dict[str, dict[int, Any]] = {lab: {r["sample"]: r.get(column) for r in sel if r["label"] == lab}
+                                             for lab in labels}
             ref = labels[0]
             for lab in labels[1:]:
                 common = sorted(i for i in by[ref] if i in by[lab] and is_number(by[ref][i]) and is_number(by[lab][i]))
-                d = np.array([by[lab][i] - by[ref][i] for i in common], dtype=float)
+                d = np.array([by[lab][i] - by[ref][i] for i in common], dtype=np.float64)
                 lo, hi = bootstrap_ci(d) if d.size else (math.nan, math.nan)
                 out.append({"mission": m, "model": model, "reference": ref, "law": lab, "pairs": int(d.size),
                             "mean": float(d.mean()) if d.size else math.nan, "ci_lo": lo, "ci_hi": hi,

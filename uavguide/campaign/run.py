@@ -33,9 +33,12 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from uavguide.campaign.plan import CONDITION_COLUMNS, Flight, Plan
+
+if TYPE_CHECKING:
+    from uavguide.mission.schema import Mission
 
 __all__ = [
     "CHUNK_BATCH",
@@ -101,7 +104,7 @@ def _flat(figures: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _row(flight: dict[str, Any], status: str, error: str | None, figures: dict[str, Any] | None,
+def _row(flight: dict[str, Any], status: str | None, error: str | None, figures: dict[str, Any] | None,
          wall_s: float, warnings: str | None = None) -> dict[str, Any]:
     row = {k: flight[k] for k in ID_COLUMNS}
     row.update(flight["conditions"])
@@ -121,7 +124,7 @@ def _error_text(exc: BaseException) -> str:
     return text if len(text) <= 500 else text[:497] + "..."
 
 
-def _warnings(mission, figures: dict[str, Any]) -> str:
+def _warnings(mission: Mission, figures: dict[str, Any]) -> str:
     from uavguide.mission.checks import mission_warnings
     from uavguide.summary import run_warnings
 
@@ -143,7 +146,7 @@ def flight_dir_name(flight_id: str) -> str:
     return flight_id.replace("|", "__").replace("=", "-")
 
 
-def _fly_single(mission):
+def _fly_single(mission: Mission):
     """One flight on the single-aircraft loop: (FlightResult, the run's figures)."""
     from uavguide.sim.runner import SimOptions, fly_mission
     from uavguide.summary import flight_summary
@@ -272,9 +275,9 @@ def run_chunk(flights: list[dict[str, Any]], keep_mode: str | None = None,
             for j, k in enumerate(batched):
                 figs = dict(out[j].figures)
                 failed = figs.get("status") not in FINISHED_OK
-                rows[k] = _row(flights[k], figs.get("status"), None, figs, wall, _warnings(missions[k], figs))
+                row = rows[k] = _row(flights[k], figs.get("status"), None, figs, wall, _warnings(missions[k], figs))
                 if out[j].result is not None and flights[k]["sample"] == 0:
-                    rows[k][TRACK_KEY] = track_of(out[j].result)
+                    row[TRACK_KEY] = track_of(out[j].result)
                 if logs_dir and _keep(keep_mode, flights[k], failed):
                     res = out[j].result
                     try:
@@ -282,7 +285,7 @@ def run_chunk(flights: list[dict[str, Any]], keep_mode: str | None = None,
                             res, _ = _fly_single(missions[k])
                         _write_kept(res, flights[k], logs_dir)
                     except Exception as exc:  # noqa: BLE001
-                        rows[k]["error"] = f"keeping the log failed: {_error_text(exc)}"
+                        row["error"] = f"keeping the log failed: {_error_text(exc)}"
     for k, f in enumerate(flights):
         if rows[k] is not None:
             continue
@@ -293,14 +296,14 @@ def run_chunk(flights: list[dict[str, Any]], keep_mode: str | None = None,
             rows[k] = _row(f, "error", _error_text(exc), None, time.perf_counter() - t0)
             continue
         wall = time.perf_counter() - t0
-        rows[k] = _row(f, figs["status"], None, figs, wall, _warnings(missions[k], figs))
+        row = rows[k] = _row(f, figs["status"], None, figs, wall, _warnings(missions[k], figs))
         if f["sample"] == 0:
-            rows[k][TRACK_KEY] = track_of(result)
+            row[TRACK_KEY] = track_of(result)
         if logs_dir and _keep(keep_mode, f, figs["status"] not in FINISHED_OK):
             try:
                 _write_kept(result, f, logs_dir)
             except Exception as exc:  # noqa: BLE001
-                rows[k]["error"] = f"keeping the log failed: {_error_text(exc)}"
+                row["error"] = f"keeping the log failed: {_error_text(exc)}"
     return rows  # type: ignore[return-value]
 
 
@@ -517,7 +520,16 @@ def run_campaign(plan: Plan, out: str | Path, *, scheduler: str | None = None, w
             pending: dict[Any, list[dict[str, Any]]] = {}
 
             def submit(payload: list[dict[str, Any]]) -> None:
+                assert client is not None           # the cluster's client (a new one if it was started again)
                 pending[client.submit(run_chunk, payload, keep_logs, logs_dir, pure=False)] = payload
+
+            def add_rows(rows: list[dict[str, Any]]) -> None:
+                """Rows of finished (or crashed) flights: to the part files, the count and the bar."""
+                nonlocal flown
+                writer.add(rows)
+                flown += len(rows)
+                if bar is not None:
+                    bar.update(len(rows))
 
             for ch in chunks(todo):
                 submit([_flight_payload(f) for f in ch])
@@ -554,10 +566,7 @@ def run_campaign(plan: Plan, out: str | Path, *, scheduler: str | None = None, w
                                 write_track(out, r["flight_id"], track)
                             except OSError as exc:    # the figure loses a track; the row is kept
                                 say(f"warning: track of {r['flight_id']}: {exc}")
-                    writer.add(rows)
-                    flown += len(rows)
-                    if bar is not None:
-                        bar.update(len(rows))
+                    add_rows(rows)
                 writer.add(())                  # flushes rows that waited past FLUSH_EVERY_S
                 # a cluster left with no worker (every one died and none came back) would leave
                 # the pending tasks waiting for ever: after NO_WORKER_S, a local cluster is
@@ -585,11 +594,7 @@ def run_campaign(plan: Plan, out: str | Path, *, scheduler: str | None = None, w
                                 for f in payload:
                                     submit([f])
                                 continue
-                            rows = _crashed_rows(payload, lost)
-                            writer.add(rows)
-                            flown += len(rows)
-                            if bar is not None:
-                                bar.update(len(rows))
+                            add_rows(_crashed_rows(payload, lost))
     except KeyboardInterrupt:
         interrupted = True
     finally:

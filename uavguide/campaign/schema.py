@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 from pydantic import (
     AfterValidator,
@@ -60,10 +60,12 @@ from uavguide.mission.fields import (
     StrictModel,
     num_text,
 )
+from uavguide.names import MODEL_NAMES, ModelName
 
 __all__ = ["MODELS", "TURBULENCE_LEVELS", "Campaign", "Conditions", "Distribution", "GustCondition", "LawEntry"]
 
-MODELS = ("reduced", "unicycle", "jsbsim")
+#: the aircraft models a campaign may name (``uavguide.names``)
+MODELS = MODEL_NAMES
 TURBULENCE_LEVELS = ("none", "light", "moderate", "severe")
 #: most samples, missions, laws and models in one campaign (memory and plan time stay bounded)
 MAX_RUNS = 1_000_000
@@ -162,15 +164,16 @@ def _turbulence_dist(v: Any) -> Distribution:
     return Distribution("choice", tuple(v["choice"]))
 
 
-def Dist(lo: float, hi: float, what: str):
-    """A numeric condition's type: a distribution over [lo, hi] (``what``: its unit)."""
-    return Annotated[Any, AfterValidator(_number_dist(lo, hi, what))]
+def Dist(lo: float, hi: float, what: str) -> AfterValidator:
+    """A numeric condition's validator, for ``Annotated[Any, Dist(...)]``: a distribution over
+    [lo, hi] (``what``: its unit).  The validated value is a :class:`Distribution`."""
+    return AfterValidator(_number_dist(lo, hi, what))
 
 
-Angle = Dist(-3600.0, 3600.0, "deg")
-Offset = Dist(-1e5, 1e5, "m")
-WindSpeed = Dist(0.0, MAX_SPEED_M_S, "m/s")
-WindComponent = Dist(-MAX_SPEED_M_S, MAX_SPEED_M_S, "m/s")
+Angle = Annotated[Any, Dist(-3600.0, 3600.0, "deg")]
+Offset = Annotated[Any, Dist(-1e5, 1e5, "m")]
+WindSpeed = Annotated[Any, Dist(0.0, MAX_SPEED_M_S, "m/s")]
+WindComponent = Annotated[Any, Dist(-MAX_SPEED_M_S, MAX_SPEED_M_S, "m/s")]
 TurbulenceDist = Annotated[Any, AfterValidator(_turbulence_dist)]
 
 
@@ -181,7 +184,7 @@ class GustCondition(StrictModel):
 
     amplitude_m_s: WindSpeed
     from_deg: Angle = Field(default_factory=lambda: Distribution("uniform", (0.0, 360.0)))
-    start_s: Dist(0.0, MAX_DURATION_S, "s") | None = None
+    start_s: Annotated[Any, Dist(0.0, MAX_DURATION_S, "s")] | None = None
     rise_s: Annotated[Num, Field(gt=0, le=600)] = 1.0
     steady_s: Annotated[Num, Field(ge=0, le=600)] = 2.0
     fall_s: Annotated[Num, Field(gt=0, le=600)] = 1.0
@@ -204,13 +207,13 @@ class Conditions(StrictModel):
     initial_north_offset_m: Offset | None = None
     initial_east_offset_m: Offset | None = None
     heading_offset_deg: Angle | None = None
-    position_noise_m: Dist(0.0, 1000.0, "m") | None = None
-    velocity_noise_m_s: Dist(0.0, MAX_SPEED_M_S, "m/s") | None = None
-    heading_noise_deg: Dist(0.0, 180.0, "deg") | None = None
-    wind_estimate_noise_m_s: Dist(0.0, 20.0, "m/s") | None = None
+    position_noise_m: Annotated[Any, Dist(0.0, 1000.0, "m")] | None = None
+    velocity_noise_m_s: Annotated[Any, Dist(0.0, MAX_SPEED_M_S, "m/s")] | None = None
+    heading_noise_deg: Annotated[Any, Dist(0.0, 180.0, "deg")] | None = None
+    wind_estimate_noise_m_s: Annotated[Any, Dist(0.0, 20.0, "m/s")] | None = None
     wind_estimate_bias_north_m_s: WindComponent | None = None
     wind_estimate_bias_east_m_s: WindComponent | None = None
-    wind_estimate_lag_s: Dist(0.0, 600.0, "s") | None = None
+    wind_estimate_lag_s: Annotated[Any, Dist(0.0, 600.0, "s")] | None = None
 
 
 def _known_law(v: str) -> str:
@@ -234,7 +237,7 @@ class LawEntry(StrictModel):
     def _gains_valid(self) -> LawEntry:
         if self.gains is None:
             return self
-        from uavguide.mission.loader import _explain
+        from uavguide.mission.loader import explain_error
 
         try:
             LAWS[self.law].model_validate({**self.gains, "law": self.law})
@@ -246,7 +249,7 @@ class LawEntry(StrictModel):
                     problems.append((("gains", *err["loc"]), (f"law {self.law!r} has no gain "
                                                              f"{err['loc'][-1]!r} (gains: {allowed})")))
                     continue
-                for loc, what in _explain(err):
+                for loc, what in explain_error(err):
                     problems.append((("gains", *loc), what))
             raise FieldProblems(problems) from None
         return self
@@ -272,7 +275,7 @@ class Campaign(StrictModel):
                         Field(min_length=1, max_length=MAX_ENTRIES)]
     laws: Annotated[list[LawEntry], Field(min_length=1, max_length=MAX_ENTRIES)]
     #: None: each mission's own model
-    models: Annotated[list[Literal["reduced", "unicycle", "jsbsim"]], Field(min_length=1, max_length=3),
+    models: Annotated[list[ModelName], Field(min_length=1, max_length=len(MODEL_NAMES)),
                       BeforeValidator(_model_list)] | None = None
     duration_s: Annotated[Num, Field(gt=0, le=MAX_DURATION_S)] | None = None
     conditions: Conditions = Field(default_factory=Conditions)

@@ -24,14 +24,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
-from uavguide.errors import MissionError, UavguideError
+from uavguide.cli.main import EXIT_BAD_INPUT, EXIT_FLIGHT_FAILED, EXIT_INTERRUPTED, EXIT_OK, run_cli  # noqa: F401
+from uavguide.errors import UavguideError
 
-EXIT_OK = 0
-EXIT_FLIGHTS_FAILED = 1
-EXIT_BAD_INPUT = 2
-EXIT_INTERRUPTED = 130
+EXIT_FLIGHTS_FAILED = EXIT_FLIGHT_FAILED
 
 
 def _workers(text: str) -> int:
@@ -68,7 +68,7 @@ def add_arguments(c: argparse.ArgumentParser) -> None:
     c.set_defaults(func=cmd_campaign)
 
 
-def add_parser(subparsers) -> argparse.ArgumentParser:
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add ``campaign`` to the ``uavguide`` command's subparsers."""
     c = subparsers.add_parser("campaign", help="fly a Monte-Carlo campaign (missions x laws x models x sampled "
                                                "conditions) on Dask; Parquet results and a report",
@@ -94,7 +94,7 @@ def _report(out: Path, tracks: bool) -> None:
     print(f"wrote {md}, {html}")
 
 
-def cmd_campaign(args) -> int:
+def cmd_campaign(args: argparse.Namespace) -> int:
     from uavguide.campaign.plan import load_campaign, plan_campaign
     from uavguide.campaign.run import consolidate, read_results, run_campaign
 
@@ -119,16 +119,16 @@ def cmd_campaign(args) -> int:
     if not args.resume and ((out / "results.parquet").is_file() or (out / "parts").is_dir()):
         raise UavguideError(f"{out} already holds a campaign's results: --resume to complete it, or another --out")
     show = args.progress if args.progress is not None else sys.stderr.isatty()
-    from uavguide.cli.main import _restore_sigterm, _sigterm_interrupts
+    from uavguide.cli.main import restore_sigterm, sigterm_interrupts
 
     _say(f"campaign {campaign.name}: {len(plan.flights)} flights ({len(missions)} missions, {len(campaign.laws)} "
          f"laws, {campaign.runs} samples) -> {out}")
-    previous = _sigterm_interrupts()          # SIGTERM stops it like Ctrl-C: the finished flights are kept
+    previous = sigterm_interrupts()           # SIGTERM stops it like Ctrl-C: the finished flights are kept
     try:
         res = run_campaign(plan, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
                            keep_logs=args.keep_logs, progress=show, say=_say)
     finally:
-        _restore_sigterm(previous)
+        restore_sigterm(previous)
     rows = read_results(out)
     if res.interrupted:
         _say(f"interrupted: {len(rows)} of {res.total} flights have rows in {out / 'results.parquet'}; "
@@ -149,23 +149,13 @@ def cmd_campaign(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``uavguide campaign`` on its own (the same exit statuses and error lines as ``uavguide``)."""
-    p = argparse.ArgumentParser(prog="uavguide campaign", description=__doc__.splitlines()[0])
+    """``uavguide campaign`` on its own (the same exit statuses and error lines as ``uavguide``:
+    :func:`uavguide.cli.main.run_cli`)."""
+    p = argparse.ArgumentParser(prog="uavguide campaign", description=(__doc__ or "").splitlines()[0])
     add_arguments(p)
     args = p.parse_args(argv)
-    try:
-        return args.func(args)
-    except MissionError as exc:
-        for line in exc.problems:
-            print(f"error: {line}", file=sys.stderr)
-        print("nothing was flown.", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except UavguideError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    func: Callable[[argparse.Namespace], int] = args.func
+    return run_cli(lambda: func(args))
 
 
 if __name__ == "__main__":  # pragma: no cover

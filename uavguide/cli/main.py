@@ -2,7 +2,9 @@
 
 Exit status: 0 success, 1 a flight ended abnormally or could not be flown (``uavguide sim``
 reports the cause in one line; a benchmark missing its target is NOT an error, reported
-only), 2 bad input (mission file, options, log file).
+only), 2 bad input (mission file, options, log file), 130 interrupted, 141 the reader of
+standard output went away.  An error a command raises is mapped by :func:`exit_code_for`
+(one place, used by ``uavguide`` and ``uavguide campaign`` through :func:`run_cli`).
 """
 
 from __future__ import annotations
@@ -12,14 +14,63 @@ import json
 import math
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, TextIO
 
-from uavguide.errors import LogError, MissionError, UavguideError
+from uavguide.errors import LinkError, LogError, MissionError, PathError, SimError, UavguideError
+from uavguide.names import MODEL_NAMES, SITL_MODEL_NAMES
+
+if TYPE_CHECKING:
+    from uavguide.mission.schema import Mission
 
 EXIT_OK = 0
-EXIT_FLIGHT_FAILED = 1
+EXIT_FLIGHT_FAILED = 1        # a runtime failure: the flight, the simulator or the link
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130        # 128 + SIGINT: Ctrl-C, or SIGTERM (made to interrupt the same way)
 EXIT_BROKEN_PIPE = 141        # 128 + SIGPIPE, as a tool killed by a closed pipe
+
+
+def exit_code_for(exc: UavguideError) -> int:
+    """The exit status of an error a command raised (the classes of ``uavguide.errors``):
+
+    * ``SimError``, ``LinkError``: a failure while running -> :data:`EXIT_FLIGHT_FAILED` (1);
+    * ``MissionError``, ``PathError``, ``LogError``: bad input -> :data:`EXIT_BAD_INPUT` (2);
+    * any other ``UavguideError``: bad input too (2), e.g. a bad option value.
+    """
+    if isinstance(exc, (SimError, LinkError)):
+        return EXIT_FLIGHT_FAILED
+    if isinstance(exc, (MissionError, PathError, LogError)):
+        return EXIT_BAD_INPUT
+    return EXIT_BAD_INPUT
+
+
+def run_cli(command: Callable[[], int]) -> int:
+    """Run a command and turn what it raises into one-line messages on stderr and an exit
+    status (:func:`exit_code_for`; Ctrl-C 130; a closed stdout 141), never a traceback for
+    an error of ours.  A ``MissionError`` prints one line per problem."""
+    try:
+        return command()
+    except MissionError as exc:
+        for line in exc.problems:
+            print(f"error: {line}", file=sys.stderr)
+        print("nothing was flown.", file=sys.stderr)
+        return exit_code_for(exc)
+    except UavguideError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return exit_code_for(exc)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        # the reader went away (`uavguide missions | head`): not an error of ours, and no traceback;
+        # stdout is pointed at devnull so that the interpreter's final flush cannot raise again
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return EXIT_BROKEN_PIPE
 
 
 def _wind(text: str) -> tuple[float, float, float]:
@@ -95,7 +146,7 @@ def _progress_factory(enabled: bool):
     return factory
 
 
-def _print_table(summary: dict, file=None) -> None:
+def _print_table(summary: dict[str, Any], file: TextIO | None = None) -> None:
     file = sys.stdout if file is None else file
     head = f"{'run':<10} {'status':<14} {'xt rms':>8} {'xt max':>8} {'steady rms':>10} {'steady max':>10} " \
            f"{'alt rms':>8} {'roll sat':>8} {'rt factor':>9}"
@@ -117,7 +168,7 @@ def _print_table(summary: dict, file=None) -> None:
           f"{fmt(summary['guidance_step_us_p50'], '.1f')}/{fmt(summary['guidance_step_us_p99'], '.1f')} us)", file=file)
 
 
-def _warn_mission(mission) -> None:
+def _warn_mission(mission: Mission) -> None:
     """Load-time warnings on stderr (they also go to the log and summary.json)."""
     from uavguide.mission.checks import mission_warnings
 
@@ -134,13 +185,14 @@ def _warn_flight(summary: dict) -> None:
             print(f"warning: {w['code']}: {w['text']}", file=sys.stderr)
 
 
-def _raise_interrupt(signum, frame):
+def _raise_interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
-def _sigterm_interrupts():
+def sigterm_interrupts() -> Any:
     """Make SIGTERM raise KeyboardInterrupt (the simulation loop keeps the flight so far);
-    returns the previous handler, or None off the main thread (signals cannot be set there)."""
+    returns the previous handler (for :func:`restore_sigterm`), or None off the main thread
+    (signals cannot be set there)."""
     import signal
 
     try:
@@ -149,7 +201,8 @@ def _sigterm_interrupts():
         return None
 
 
-def _restore_sigterm(previous) -> None:
+def restore_sigterm(previous: Any) -> None:
+    """Put back the SIGTERM handler :func:`sigterm_interrupts` replaced (None: nothing to do)."""
     import signal
 
     if previous is not None:
@@ -210,7 +263,7 @@ def _fly_and_write(args, mission, out: Path, pool, live, opts, show) -> int:
     from uavguide.outputs import write_flight_outputs
     from uavguide.sim.runner import fly_mission
 
-    previous = _sigterm_interrupts()     # SIGTERM stops the flight like Ctrl-C: status "stopped"
+    previous = sigterm_interrupts()      # SIGTERM stops the flight like Ctrl-C: status "stopped"
     try:
         result = fly_mission(mission, opts, progress_factory=_progress_factory(show), log_sink=live)
     except MissionError:
@@ -226,7 +279,7 @@ def _fly_and_write(args, mission, out: Path, pool, live, opts, show) -> int:
         print(f"error: mission {mission.name}: flight failed: {cause}", file=sys.stderr)
         return EXIT_FLIGHT_FAILED
     finally:
-        _restore_sigterm(previous)
+        restore_sigterm(previous)
         live.close()             # a failed flight keeps its live log: a cut log, status log_cut
     if any(r.status == "stopped" for r in result.log.runs):
         print("stopped: the flight was interrupted; writing what was flown", file=sys.stderr)
@@ -391,7 +444,7 @@ def cmd_fly(args) -> int:
         mission = load_mission(args.mission)
     _warn_mission(mission)
     out = Path(args.log) if args.log else Path("runs") / f"{mission.name}-fly"
-    kwargs = {}
+    kwargs: dict[str, Any] = {}
     if args.pitch_offset_deg is not None:
         kwargs["pitch_offset_rad"] = math.radians(args.pitch_offset_deg)
     for name, value, hi in (("--target-system", args.target_system, 255),
@@ -438,7 +491,7 @@ def cmd_fly(args) -> int:
     if summary.get("flown") is False:
         print(f"status {summary.get('status')}: nothing was flown ({summary.get('reason')}); wrote {out}",
               file=sys.stderr)
-        return STATUS_EXIT.get(summary.get("status"), EXIT_FLIGHT_FAILED)
+        return _status_exit(summary.get("status"))
     if "runs" in summary and not args.quiet:
         _print_table(summary, file=report)
     status = summary.get("status")
@@ -446,7 +499,14 @@ def cmd_fly(args) -> int:
     if status == "link_lost":
         print(f"link lost at mission time {link.get('link_lost_at_s', ['?'])[-1]} s", file=sys.stderr)
     print(f"status {status}; wrote {out}", file=report)
-    return STATUS_EXIT.get(status, EXIT_FLIGHT_FAILED)
+    return _status_exit(status)
+
+
+def _status_exit(status: Any) -> int:
+    """The exit status of ``uavguide fly`` for a flight's summary status (1 for one it does not know)."""
+    from uavguide.link.supervisor import STATUS_EXIT
+
+    return STATUS_EXIT.get(status, EXIT_FLIGHT_FAILED) if isinstance(status, str) else EXIT_FLIGHT_FAILED
 
 
 def cmd_sitl(args) -> int:
@@ -631,8 +691,9 @@ def build_parser() -> argparse.ArgumentParser:
                                    "flight.mcap, summary.json and the plots (track.png, errors.png, "
                                    "attitude.png, wind.png; track3d.png for 3-D paths) to --out.")
     s.add_argument("mission", help="mission YAML file, or the name of a shipped mission (see 'uavguide missions')")
-    s.add_argument("--out", help="output folder (default runs/<mission name>)")
-    s.add_argument("--model", choices=["jsbsim", "reduced", "unicycle"],
+    s.add_argument("--out", help="output folder for flight.mcap, summary.json and the plots "
+                                 "(default runs/<mission name>)")
+    s.add_argument("--model", choices=list(MODEL_NAMES),
                    help="aircraft model (default: the mission's; missions default to jsbsim)")
     s.add_argument("--turbulence", choices=["none", "light", "moderate", "severe"],
                    help="MIL-F-8785C turbulence intensity, on every model (default: the mission's)")
@@ -648,7 +709,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "0: the log and the plots are written by this process alone). The files are the same")
     s.set_defaults(func=cmd_sim)
 
-    pl = sub.add_parser("plot", help="redraw track.png and errors.png from a flight log alone")
+    pl = sub.add_parser("plot", help="redraw a flight's plots (track.png, errors.png, attitude.png, wind.png; "
+                                     "track3d.png for 3-D paths) from its log alone",
+                        description="Draw the plots of LOG into --out: track.png, errors.png and attitude.png; "
+                                    "wind.png when the log holds the air data (a simulated flight's); track3d.png "
+                                    "for 3-D paths. Only the plots are written (no log, no summary.json).")
     pl.add_argument("log", help="a flight.mcap written by uavguide, or a .tlog, DataFlash .bin or PX4 .ulg")
     pl.add_argument("--mission", help="logs from other tools: the mission whose path to draw the flight against "
                                       "(placed at the log's origin)")
@@ -679,7 +744,7 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--duration", type=_positive, help="flight time in seconds (default: the mission's)")
     f.add_argument("--signing-key", help="MAVLink 2 signing key file (a passphrase, or 64 hex digits)")
     f.add_argument("--speedup", type=_positive, help="built-in SITL only: run the vehicle N times faster")
-    f.add_argument("--sitl-model", choices=["jsbsim", "reduced"], default="jsbsim",
+    f.add_argument("--sitl-model", choices=list(SITL_MODEL_NAMES), default="jsbsim",
                    help="built-in SITL only: the aircraft model (default jsbsim)")
     f.add_argument("--sitl-fault", action="append", default=[], metavar="SPEC",
                    help="built-in SITL only: inject a fault (repeatable; the language of 'uavguide sitl --fault')")
@@ -719,7 +784,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--mission", default="seed000_sinusoid",
                    help="mission whose initial state, wind and airframe the vehicle starts from "
                         "(default seed000_sinusoid)")
-    v.add_argument("--model", choices=["jsbsim", "reduced"], default="jsbsim", help="aircraft model")
+    v.add_argument("--model", choices=list(SITL_MODEL_NAMES), default="jsbsim", help="aircraft model")
     v.add_argument("--listen", default="udpin:127.0.0.1:14550", help="pymavlink URL to serve on")
     v.add_argument("--speedup", type=_positive, default=1.0, help="physics N times faster than the wall clock")
     v.add_argument("--autopilot", choices=["ardupilot", "px4"], default="ardupilot",
@@ -777,7 +842,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     bl = sub.add_parser("bench-link", help="benchmark the daemon's latency and loop jitter against the SITL vehicle")
     bl.add_argument("--seconds", type=_positive, default=30.0, help="flight time (real time), default 30")
-    bl.add_argument("--model", choices=["jsbsim", "reduced"], default="jsbsim", help="the SITL's model")
+    bl.add_argument("--model", choices=list(SITL_MODEL_NAMES), default="jsbsim", help="the SITL's model")
     bl.set_defaults(func=cmd_bench_link)
     return p
 
@@ -785,31 +850,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except MissionError as exc:
-        for line in exc.problems:
-            print(f"error: {line}", file=sys.stderr)
-        print("nothing was flown.", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except LogError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except UavguideError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:
-        # the reader went away (`uavguide missions | head`): not an error of ours, and no traceback;
-        # stdout is pointed at devnull so that the interpreter's final flush cannot raise again
-        try:
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, sys.stdout.fileno())
-        except (OSError, ValueError):
-            pass
-        return EXIT_BROKEN_PIPE
+    func: Callable[[argparse.Namespace], int] = args.func
+    return run_cli(lambda: func(args))
 
 
 if __name__ == "__main__":  # pragma: no cover

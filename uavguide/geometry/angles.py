@@ -5,7 +5,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 
+from uavguide.geometry.arrays import FloatArray
 from uavguide.geometry.constants import TWO_PI
 
 __all__ = ["TWO_PI", "clamp", "wrap_2pi", "wrap_pi", "wrap_pi_array"]
@@ -27,13 +29,14 @@ def wrap_2pi(angle_rad: float) -> float:
     return a if a < TWO_PI else 0.0
 
 
-def wrap_pi_array(a) -> np.ndarray:
+def wrap_pi_array(a: npt.ArrayLike) -> FloatArray:
     """:func:`wrap_pi` for arrays: angles wrapped to (-pi, pi], NaN stays NaN, and an angle
     already in range is returned bit for bit."""
-    a = np.asarray(a, dtype=float)
-    w = np.mod(a + math.pi, TWO_PI)
+    x = np.asarray(a, dtype=np.float64)
+    w = np.mod(x + math.pi, TWO_PI)
     w = np.where(w <= 0.0, w + TWO_PI, w) - math.pi
-    return np.where((a > -math.pi) & (a <= math.pi), a, w)
+    out: FloatArray = np.where((x > -math.pi) & (x <= math.pi), x, w)
+    return out
 
 
 def clamp(value: float, low: float, high: float) -> float:

@@ -12,8 +12,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 import pymap3d
 
+from uavguide.geometry.arrays import FloatArray
 from uavguide.geometry.constants import WGS84_A_M, WGS84_E2
 
 
@@ -26,14 +28,16 @@ def tangent_plane_radii_m(lat0_deg: float) -> tuple[float, float]:
     return WGS84_A_M * (1.0 - WGS84_E2) / w ** 3, WGS84_A_M / w * math.cos(lat0)
 
 
-def ned_to_geodetic(north_m, east_m, down_m, lat0_deg: float, lon0_deg: float, alt0_m: float):
+def ned_to_geodetic(north_m: npt.ArrayLike, east_m: npt.ArrayLike, down_m: npt.ArrayLike, lat0_deg: float,
+                    lon0_deg: float, alt0_m: float) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Return (lat_deg, lon_deg, alt_m) arrays for NED offsets from the home point."""
     lat, lon, alt = pymap3d.ned2geodetic(np.asarray(north_m, float), np.asarray(east_m, float),
                                          np.asarray(down_m, float), lat0_deg, lon0_deg, alt0_m)
     return np.asarray(lat), np.asarray(lon), np.asarray(alt)
 
 
-def geodetic_to_ned(lat_deg, lon_deg, alt_m, lat0_deg: float, lon0_deg: float, alt0_m: float):
+def geodetic_to_ned(lat_deg: npt.ArrayLike, lon_deg: npt.ArrayLike, alt_m: npt.ArrayLike, lat0_deg: float,
+                    lon0_deg: float, alt0_m: float) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Return (north_m, east_m, down_m) of geodetic points relative to the home point."""
     n, e, d = pymap3d.geodetic2ned(np.asarray(lat_deg, float), np.asarray(lon_deg, float),
                                    np.asarray(alt_m, float), lat0_deg, lon0_deg, alt0_m)

@@ -49,12 +49,15 @@ from __future__ import annotations
 
 import math
 from types import MappingProxyType
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
-from uavguide.commands import OuterLoopConfig, altitude_loop, attitude_command
-from uavguide.guidance.base import (MIN_HORIZONTAL_TANGENT, GuidanceLaw, ground_velocity_ne, horizontal_tangent,
-                                   query_polylines)
+from uavguide.commands import OuterLoopConfig, attitude_command
+from uavguide.geometry.constants import TWO_PI
+from uavguide.guidance.base import QueryLaw, ground_velocity_ne, horizontal_tangent
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
+
+if TYPE_CHECKING:
+    from uavguide.paths.query import PathQuery
 
 #: the constant of the landing curve's maximum curvature, |kappa|_max = (C_x / BETA)^(1/2)
 #: (eq. A6; the paper's beta = 18 x 5^(-5/2))
@@ -118,52 +121,37 @@ def bang_bang_rate(last_rate: float | None, angle_error_rad: float, target_rate:
     return last_rate + max(-step, min(step, safe - last_rate)), safe
 
 
-class BangBangLaw(GuidanceLaw):
+class BangBangLaw(QueryLaw):
     """Koh and Cho's bang-bang tracking with a landing curve, on a path query."""
 
     name = "bang_bang"
     extra_channels = MappingProxyType({"bang_bang": ("d_m", "landing_angle_rad", "landing_curvature_1_m",
                                                      "safe_rate_rad_s", "course_rate_rad_s", "s_m")})
 
-    def __init__(self, query, *, outer: OuterLoopConfig, landing_coefficient_1_m2: float,
-                 turn_rate_max_rad_s: float, turn_accel_max_rad_s2: float, path_is_3d: bool = False):
+    def __init__(self, query: PathQuery, *, outer: OuterLoopConfig, landing_coefficient_1_m2: float,
+                 turn_rate_max_rad_s: float, turn_accel_max_rad_s2: float, path_is_3d: bool = False) -> None:
         if not (landing_coefficient_1_m2 > 0 and turn_rate_max_rad_s > 0 and turn_accel_max_rad_s2 > 0):
             raise ValueError("landing_coefficient_1_m2, turn_rate_max_rad_s and turn_accel_max_rad_s2 must be > 0")
-        self.query = query
-        self.outer = outer
+        super().__init__(query, outer, path_is_3d)
         self.c_x = float(landing_coefficient_1_m2)
         self.omega_max = float(turn_rate_max_rad_s)
         self.alpha_max = float(turn_accel_max_rad_s2)
-        self.path_is_3d = path_is_3d
-        self._s_hint: float | None = None
-        self._altitude = altitude_loop(outer)
         self._last: tuple[float, float] | None = None      # (t_s, heading-rate command)
-        self._extra = (math.nan,) * 6
-        self._done = False
-
-    @property
-    def finished(self) -> bool:
-        return self._done
-
-    def extra_values(self) -> dict[str, tuple[float, ...]]:
-        return {"bang_bang": self._extra}
 
     def step(self, state: VehicleState) -> GuidanceOutput:
         px, py = state.north_m, state.east_m
         vx, vy, vg = ground_velocity_ne(state)
         course = math.atan2(vy, vx)
         va = max(state.airspeed_m_s, MIN_SPEED_M_S)
-        q = self.query.nearest(px, py, state.down_m, t_s=state.t_s, s_hint_m=self._s_hint)
-        self._s_hint = q.s_m
+        q = self._nearest(state)
         tx, ty, kappa, th = horizontal_tangent(q, vx, vy, vg)      # kappa per metre of horizontal arc
-        tz = q.tangent_ned[2]
         d = -(px - q.north_m) * ty + (py - q.east_m) * tx
         chi_p = math.atan2(ty, tx)
         lc = landing_curve(d, self.c_x)
         sgn = 1.0 if d > 0.0 else -1.0 if d < 0.0 else 0.0
         chi_t = chi_p - sgn * lc.angle_rad                                   # eq. 13
         omega_t = kappa * vg + sgn * vg * abs(lc.curvature_1_m)               # eq. 15a
-        err = math.remainder(chi_t - course, 2.0 * math.pi)
+        err = math.remainder(chi_t - course, TWO_PI)
         # course rate per heading rate in a constant wind
         k = va * max(math.cos(course - state.yaw_rad), MIN_COS_CRAB) / vg
         last = None
@@ -178,18 +166,10 @@ class BangBangLaw(GuidanceLaw):
         omega, safe = bang_bang_rate(last, err, omega_t, k * self.omega_max, k * self.alpha_max, dt)
         heading_rate = omega / k
         self._last = (state.t_s, heading_rate)
-        alt_ref = -q.down_m
-        climb_ref = -tz / th * vg if th > MIN_HORIZONTAL_TANGENT else 0.0
-        gamma, gamma_sat = self._altitude.step(state.t_s, alt_ref, -state.down_m, -state.v_down_m_s,
-                                               state.airspeed_m_s, climb_ref)
+        gamma, gamma_sat = self._hold_path_altitude(state, q, th, vg)
         cmd = attitude_command(self.outer, state, heading_rate, gamma, gamma_sat)
         diag = GuidanceDiagnostics(d, chi_t, omega, heading_rate, -err, False)
         self._extra = (d, lc.angle_rad, lc.curvature_1_m, safe, omega, q.s_m)
-        qq = self.query
-        if not qq.closed and qq.length_m is not None and q.s_m >= qq.length_m - 1e-6 \
-                and vx * tx + vy * ty > 0.0 and abs(d) < FINISH_CROSS_TRACK_M:
+        if self._at_open_end(q.s_m) and vx * tx + vy * ty > 0.0 and abs(d) < FINISH_CROSS_TRACK_M:
             self._done = True
         return GuidanceOutput(cmd, diag)
-
-    def segment_polylines(self, spacing_m: float = 1.0, max_points: int = 2000):
-        return query_polylines(self.query, self.path_is_3d, spacing_m, max_points)

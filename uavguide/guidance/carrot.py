@@ -44,16 +44,15 @@ clock (time from the state), no I/O.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-from uavguide.commands import (
-    OuterLoopConfig,
-    altitude_loop,
-    attitude_command,
-    heading_rate_for_course_rate,
-)
+from uavguide.commands import OuterLoopConfig, attitude_command, heading_rate_for_course_rate
 from uavguide.geometry.angles import wrap_pi
-from uavguide.guidance.base import GuidanceLaw, query_polylines
+from uavguide.guidance.base import QueryLaw
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
+
+if TYPE_CHECKING:
+    from uavguide.paths.query import PathPoint, PathQuery
 
 MIN_SPEED_M_S = 1e-3          # ground speed below this: the course is the heading
 MIN_DENOMINATOR_M_S = 1e-3    # V_a cos(chi - psi) below this: no wind correction of the rate
@@ -67,37 +66,23 @@ def carrot_gain_1_s(airspeed_m_s: float, look_ahead_m: float) -> float:
     return 2.0 * airspeed_m_s / look_ahead_m
 
 
-class CarrotLaw(GuidanceLaw):
+class CarrotLaw(QueryLaw):
     """Carrot chasing on a path query (``uavguide.paths.query.PathQuery``)."""
 
     name = "carrot"
     extra_channels = {"carrot": ("track_error_m", "carrot_north_m", "carrot_east_m", "los_rad", "s_m", "gain_1_s")}
 
-    def __init__(self, query, *, outer: OuterLoopConfig, look_ahead_m: float, gain_1_s: float,
-                 ground_speed_scheduled: bool = True, path_is_3d: bool = False):
+    def __init__(self, query: PathQuery, *, outer: OuterLoopConfig, look_ahead_m: float, gain_1_s: float,
+                 ground_speed_scheduled: bool = True, path_is_3d: bool = False) -> None:
         if not (look_ahead_m > 0 and gain_1_s > 0):
             raise ValueError("look_ahead_m and gain_1_s must be > 0")
-        self.query = query
-        self.outer = outer
+        super().__init__(query, outer, path_is_3d)
         self.look_ahead_m, self.gain_1_s = float(look_ahead_m), float(gain_1_s)
         self.ground_speed_scheduled = bool(ground_speed_scheduled)
-        self.path_is_3d = path_is_3d
-        self._s_hint: float | None = None
-        self._altitude = altitude_loop(outer)
-        self._extra = (math.nan,) * 6
-        self._done = False
 
-    @property
-    def finished(self) -> bool:
-        return self._done
-
-    def extra_values(self) -> dict[str, tuple[float, ...]]:
-        return {"carrot": self._extra}
-
-    def carrot(self, state: VehicleState):
+    def carrot(self, state: VehicleState) -> tuple[PathPoint, PathPoint]:
         """(nearest path point, carrot point) for ``state`` (advances the nearest-point hint)."""
-        q = self.query.nearest(state.north_m, state.east_m, state.down_m, t_s=state.t_s, s_hint_m=self._s_hint)
-        self._s_hint = q.s_m
+        q = self._nearest(state)
         return q, self.query.ahead(q, self.look_ahead_m, t_s=state.t_s)
 
     def step(self, state: VehicleState) -> GuidanceOutput:
@@ -123,19 +108,13 @@ class CarrotLaw(GuidanceLaw):
         heading_rate, rate_clamped = heading_rate_for_course_rate(course_rate, vg, va, chi, state.yaw_rad,
                                                                   out.roll_limit_rad)
         # altitude: the path's at the nearest point, its climb rate (down along the tangent) fed forward
-        tx, ty, tz = q.tangent_ned
+        tx, ty, _ = q.tangent_ned
         th = math.hypot(tx, ty)
-        climb_ref = -tz / th * vg if th > 1e-9 else 0.0
-        gamma, gamma_sat = self._altitude.step(state.t_s, -q.down_m, -state.down_m, -state.v_down_m_s,
-                                               state.airspeed_m_s, climb_ref)
+        gamma, gamma_sat = self._hold_path_altitude(state, q, th, vg, min_th=1e-9)
         cmd = attitude_command(out, state, heading_rate, gamma, gamma_sat, roll_saturated=rate_clamped)
         e = q.distance_m
         diag = GuidanceDiagnostics(e, los, course_rate, heading_rate, -course_err, singular)
         self._extra = (e, c.north_m, c.east_m, los, q.s_m, kappa)
-        if not self.query.closed and self.query.length_m is not None and q.s_m >= self.query.length_m - 1e-6 \
-                and vx * tx + vy * ty >= 0.0 and e < self.look_ahead_m:
+        if self._at_open_end(q.s_m) and vx * tx + vy * ty >= 0.0 and e < self.look_ahead_m:
             self._done = True
         return GuidanceOutput(cmd, diag)
-
-    def segment_polylines(self, spacing_m: float = 1.0, max_points: int = 2000):
-        return query_polylines(self.query, self.path_is_3d, spacing_m, max_points)

@@ -59,10 +59,15 @@ from __future__ import annotations
 
 import math
 
-from uavguide.commands import OuterLoopConfig, altitude_loop, attitude_command
-from uavguide.guidance.base import (MIN_HORIZONTAL_TANGENT, GuidanceLaw, ground_velocity_ne, horizontal_tangent,
-                                   query_polylines)
+from typing import TYPE_CHECKING
+
+from uavguide.commands import OuterLoopConfig, attitude_command
+from uavguide.geometry.constants import TWO_PI
+from uavguide.guidance.base import MIN_HORIZONTAL_TANGENT, QueryLaw, ground_velocity_ne, horizontal_tangent
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
+
+if TYPE_CHECKING:
+    from uavguide.paths.query import PathQuery
 
 MIN_SPEED_M_S = 0.1            # below this the velocity is the heading at this speed
 MIN_COS_CRAB = 0.3             # cos(chi - psi) is kept above this in the course -> heading rate
@@ -84,7 +89,7 @@ def frenet_errors(px: float, py: float, course_rad: float, fx: float, fy: float,
     dx, dy = px - fx, py - fy
     x1 = dx * tx + dy * ty
     x2 = -dx * ty + dy * tx
-    x3 = math.remainder(course_rad - math.atan2(ty, tx), 2.0 * math.pi)
+    x3 = math.remainder(course_rad - math.atan2(ty, tx), TWO_PI)
     return x1, x2, x3
 
 
@@ -107,47 +112,35 @@ def lyapunov(x1: float, x2: float, x3: float, speed_m_s: float, length_scale_m: 
     return 0.5 * ((x1 / L) ** 2 + (x2 / L) ** 2) + speed_m_s / L * (1.0 - math.cos(x3))
 
 
-class FrenetSerretLaw(GuidanceLaw):
+class FrenetSerretLaw(QueryLaw):
     """Satici et al.'s virtual-target law on a path query (``uavguide.paths.query.PathQuery``)."""
 
     name = "frenet_serret"
     extra_channels = {"frenet_serret": ("x1_m", "x2_m", "x3_rad", "s_m", "s_dot_m_s", "course_rate_rad_s",
                                         "lyapunov")}
 
-    def __init__(self, query, *, outer: OuterLoopConfig, lambda2: float = 3.5, lambda3_1_s: float = 0.3,
+    def __init__(self, query: PathQuery, *, outer: OuterLoopConfig, lambda2: float = 3.5, lambda3_1_s: float = 0.3,
                  length_scale_m: float = 60.0, capture_angle_rad: float | None = math.radians(60.0),
-                 path_is_3d: bool = False):
+                 path_is_3d: bool = False) -> None:
         if not (lambda2 > 0 and lambda3_1_s > 0 and length_scale_m > 0):
             raise ValueError("lambda2, lambda3_1_s and length_scale_m must be > 0")
         if capture_angle_rad is not None and not (0.0 < capture_angle_rad <= 0.5 * math.pi):
             raise ValueError("capture_angle_rad must be in (0, pi/2] or None")
-        self.query = query
-        self.outer = outer
+        super().__init__(query, outer, path_is_3d)
         self.lambda2, self.lambda3_1_s, self.length_scale_m = float(lambda2), float(lambda3_1_s), float(length_scale_m)
         self.capture_angle_rad = capture_angle_rad
-        self.path_is_3d = path_is_3d
         self._s: float | None = None
         self._s_dot = 0.0
         self._t: float | None = None
-        self._altitude = altitude_loop(outer)
-        self._extra = (math.nan,) * 7
-        self._done = False
-
-    @property
-    def finished(self) -> bool:
-        return self._done
 
     @property
     def s_m(self) -> float | None:
         """The virtual point's arc length (None before the first step)."""
         return self._s
 
-    def extra_values(self) -> dict[str, tuple[float, ...]]:
-        return {"frenet_serret": self._extra}
-
     def _advance(self, state: VehicleState) -> float:
         q = self.query
-        if self._s is None:
+        if self._s is None or self._t is None:        # (both None before the first step)
             # start at the nearest point of the path (the paper leaves the start open)
             self._s = q.nearest(state.north_m, state.east_m, state.down_m, t_s=state.t_s).s_m
         else:
@@ -167,25 +160,17 @@ class FrenetSerretLaw(GuidanceLaw):
         f = self.query.at(s, t_s=state.t_s)
         tx, ty, kappa, th = horizontal_tangent(f, vx, vy, vg)      # kappa per metre of horizontal arc
         th = max(th, MIN_HORIZONTAL_TANGENT)  # a vertical tangent: the arc-length rate stays finite
-        tz = f.tangent_ned[2]
         x1, x2, x3 = frenet_errors(px, py, course, f.north_m, f.east_m, tx, ty)
         lim = None if self.capture_angle_rad is None else self.lambda2 * vg * math.sin(self.capture_angle_rad)
         omega, s_dot_h = satici_controls(x1, x2, x3, kappa, vg, lambda2=self.lambda2, lambda3_1_s=self.lambda3_1_s,
                                          length_scale_m=self.length_scale_m, x2_limit_m=lim)
         self._s_dot = s_dot_h / th            # horizontal speed -> the query's arc length rate
         heading_rate = course_rate_to_heading_rate(omega, vg, state.airspeed_m_s, course, state.yaw_rad)
-        alt_ref = -f.down_m
-        climb_ref = -tz / th * vg if th > MIN_HORIZONTAL_TANGENT else 0.0
-        gamma, gamma_sat = self._altitude.step(state.t_s, alt_ref, -state.down_m, -state.v_down_m_s,
-                                               state.airspeed_m_s, climb_ref)
+        gamma, gamma_sat = self._hold_path_altitude(state, f, th, vg)
         cmd = attitude_command(self.outer, state, heading_rate, gamma, gamma_sat)
         course_ref = math.atan2(ty, tx)
         diag = GuidanceDiagnostics(x2, course_ref, omega, heading_rate, x3, False)
         self._extra = (x1, x2, x3, s, self._s_dot, omega, lyapunov(x1, x2, x3, vg, self.length_scale_m))
-        q = self.query
-        if not q.closed and q.length_m is not None and s >= q.length_m - 1e-6 and x1 >= 0.0:
+        if self._at_open_end(s) and x1 >= 0.0:
             self._done = True
         return GuidanceOutput(cmd, diag)
-
-    def segment_polylines(self, spacing_m: float = 1.0, max_points: int = 2000):
-        return query_polylines(self.query, self.path_is_3d, spacing_m, max_points)

@@ -81,8 +81,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
-from uavguide.commands import G_M_S2, OuterLoopConfig, altitude_loop, attitude_command
+from uavguide.commands import OuterLoopConfig, altitude_loop, attitude_command
+from uavguide.geometry.arrays import FloatArray
+from uavguide.geometry.constants import G_M_S2, TWO_PI
 from uavguide.guidance.base import GuidanceLaw
 from uavguide.paths.spec import Path2D
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
@@ -92,6 +95,9 @@ MIN_REL_SPEED_M_S = 1e-3     # |r_dot| below this: relative course undefined
 MIN_DENOMINATOR_M_S = 1e-3   # s m_r^T R^T m below this: eq. 18 not invertible
 
 PSI_KINDS = ("identity", "atan")
+
+#: ``GvfLaw.field``'s terms: (desired course (rad), u* (eq. 22), u (eq. 18; None in excess wind), delta)
+FieldTerms = tuple[float, float, float | None, float]
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,7 +110,7 @@ class GvfGains:
     psi: str = "identity"
     psi_scale: float = 1.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.psi not in PSI_KINDS:
             raise ValueError(f"psi must be one of {PSI_KINDS}, got {self.psi!r}")
 
@@ -123,7 +129,7 @@ class GvfLaw(GuidanceLaw):
 
     name = "gvf"
 
-    def __init__(self, path: Path2D, gains: GvfGains, outer: OuterLoopConfig):
+    def __init__(self, path: Path2D, gains: GvfGains, outer: OuterLoopConfig) -> None:
         self.path = path
         self.gains = gains
         self.outer = outer
@@ -143,7 +149,7 @@ class GvfLaw(GuidanceLaw):
         wn, we = st.v_north_m_s - f.velocity_north_m_s, st.v_east_m_s - f.velocity_east_m_s
         return c * dn + s * de, -s * dn + c * de, c * wn + s * we, -s * wn + c * we
 
-    def field(self, st: VehicleState):
+    def field(self, st: VehicleState) -> tuple[float, FieldTerms | None]:
         """Evaluate eqs. (8)-(24) at the state.
 
         Returns ``(e, terms)``: ``terms`` is None at a singular point, else
@@ -227,13 +233,14 @@ class GvfLaw(GuidanceLaw):
         target = self.excess_wind_heading(st)
         if target is None:
             return 0.0
-        u = -self.gains.k_delta * math.remainder(st.yaw_rad - target, 2.0 * math.pi)
+        u = -self.gains.k_delta * math.remainder(st.yaw_rad - target, TWO_PI)
         u_max = G_M_S2 * math.tan(self.outer.roll_limit_rad) / st.airspeed_m_s
         return max(-u_max, min(u_max, u))
 
     def step(self, state: VehicleState) -> GuidanceOutput:
         e, terms = self.field(state)
         singular = terms is None or terms[2] is None
+        u: float | None
         if terms is None:
             desired, u_star, u, delta = self._last_course, 0.0, 0.0, 0.0
             # |r_dot| ~ 0 with a defined field: wind at the airspeed (module docstring)
@@ -247,12 +254,12 @@ class GvfLaw(GuidanceLaw):
                                                -state.v_down_m_s, state.airspeed_m_s)
         cmd = attitude_command(self.outer, state, u, gamma, gamma_sat)
         # (tracking error, desired course, course rate u*, heading rate u, course error, singular)
-        diag = GuidanceDiagnostics(e, math.remainder(desired, 2 * math.pi), u_star, u, delta, singular)
+        diag = GuidanceDiagnostics(e, math.remainder(desired, TWO_PI), u_star, u, delta, singular)
         return GuidanceOutput(cmd, diag)
 
 
-def field_direction_ne(path: Path2D, k_n: float, north_m, east_m, t_s: float,
-                       psi: str = "identity", psi_scale: float = 1.0):
+def field_direction_ne(path: Path2D, k_n: float, north_m: npt.ArrayLike, east_m: npt.ArrayLike, t_s: float,
+                       psi: str = "identity", psi_scale: float = 1.0) -> tuple[FloatArray, FloatArray]:
     """Unit guiding direction m_d (eq. 12) in world (north, east) at the given points.
 
     Vectorised (arrays of one shape); for a moving frame the field is the one the

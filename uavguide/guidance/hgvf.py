@@ -44,13 +44,16 @@ part of F is below SINGULAR_F the course command holds the previous one.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
-from uavguide.commands import G_M_S2, OuterLoopConfig, attitude_command, heading_rate_for_course_rate
+from uavguide.commands import OuterLoopConfig, attitude_command, heading_rate_for_course_rate
 from uavguide.geometry.angles import clamp, wrap_pi
+from uavguide.geometry.arrays import FloatArray, Vec3Like
+from uavguide.geometry.constants import G_M_S2, TWO_PI
 from uavguide.guidance.base import GuidanceLaw
-from uavguide.paths.primitives3d import Helix3D
+from uavguide.paths.primitives3d import Helix3D, Primitive3D
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
 
 SINGULAR_F = 1e-9          # |F| (un-normalised) below this: field undefined
@@ -83,8 +86,8 @@ def surface_normalisation(units: str, airspeed_m_s: float, roll_limit_rad: float
     raise ValueError(f"unknown surface_units {units!r} (expected one of {', '.join(SURFACE_UNITS)})")
 
 
-def hgvf_field_raw(primitive, c, k_conv: float = 0.1, k_circ: float = 1.0, lam: int = +1, *,
-                   length_unit_m: float = 1.0, weighted: bool = True):
+def hgvf_field_raw(primitive: Primitive3D, c: Vec3Like, k_conv: float = 0.1, k_circ: float = 1.0, lam: int = +1, *,
+                   length_unit_m: float = 1.0, weighted: bool = True) -> tuple[FloatArray, float, float, float]:
     """Un-normalised field and error: (F (3,), error_m, a1_scaled, a2_scaled).
 
     ``error_m`` = sqrt((s1 a1)^2 + (s2 a2)^2): metres for lines (the distance to the line),
@@ -110,8 +113,8 @@ def hgvf_field_raw(primitive, c, k_conv: float = 0.1, k_circ: float = 1.0, lam: 
     return f, err, a1s, a2s
 
 
-def hgvf_field(primitive, c, k_conv: float = 0.1, k_circ: float = 1.0, lam: int = +1, *,
-               length_unit_m: float = 1.0, weighted: bool = True) -> np.ndarray:
+def hgvf_field(primitive: Primitive3D, c: Vec3Like, k_conv: float = 0.1, k_circ: float = 1.0, lam: int = +1, *,
+               length_unit_m: float = 1.0, weighted: bool = True) -> FloatArray:
     """Unit guiding direction F / |F| (3,) NED at c; lam = +1 circulates along the primitive's
     travel direction; ``length_unit_m``, ``weighted``: the surface units (``hgvf_field_raw``).
     At a singular point (|F| < SINGULAR_F) returns the start tangent."""
@@ -145,8 +148,8 @@ class PathManager:
     pi is then cut short because its end half-plane already holds near its start.
     """
 
-    def __init__(self, primitives: list, closed: bool, *, virtual_waypoints: bool = True,
-                 progress_check: bool = True, loop_start: int = 0):
+    def __init__(self, primitives: Sequence[Primitive3D], closed: bool, *, virtual_waypoints: bool = True,
+                 progress_check: bool = True, loop_start: int = 0) -> None:
         if not primitives:
             raise ValueError("at least one primitive is needed")
         if not 0 <= loop_start < len(primitives):
@@ -171,7 +174,7 @@ class PathManager:
         self._last_wrapped = 0.0
 
     @property
-    def active(self):
+    def active(self) -> Primitive3D:
         return self.primitives[self.active_index]
 
     @property
@@ -184,7 +187,7 @@ class PathManager:
         first update."""
         return self._progress
 
-    def _track_progress(self, c) -> None:
+    def _track_progress(self, c: Vec3Like) -> None:
         prim = self.active
         if not isinstance(prim, Helix3D):
             self._progress = None
@@ -193,10 +196,10 @@ class PathManager:
         if self._progress is None:
             self._progress = w
         else:
-            self._progress += math.remainder(w - self._last_wrapped, 2.0 * math.pi)
+            self._progress += math.remainder(w - self._last_wrapped, TWO_PI)
         self._last_wrapped = w
 
-    def update(self, c) -> bool:
+    def update(self, c: Vec3Like) -> bool:
         """Advance with the vehicle position c (NED metres); True if a half-plane was passed."""
         c = np.asarray(c, float)
         self._track_progress(c)
@@ -241,10 +244,10 @@ class HgvfLaw(GuidanceLaw):
     name = "hgvf"
     extra_channels = {"hgvf": ("active_index", "course_cmd_rad", "flight_path_cmd_rad", "finished")}
 
-    def __init__(self, primitives: list, *, closed: bool, outer: OuterLoopConfig,
+    def __init__(self, primitives: Sequence[Primitive3D], *, closed: bool, outer: OuterLoopConfig,
                  k_conv: float = 0.1, k_circ: float = 1.0, course_gain: float = 1.0,
                  airspeed_m_s: float | None = None, virtual_waypoints: bool = True, loop_start: int = 0,
-                 surface_units: str = "metres", length_unit_m: float = 1.0, weighted_surfaces: bool = True):
+                 surface_units: str = "metres", length_unit_m: float = 1.0, weighted_surfaces: bool = True) -> None:
         if surface_units not in SURFACE_UNITS:
             raise ValueError(f"unknown surface_units {surface_units!r} (expected one of {', '.join(SURFACE_UNITS)})")
         if not (math.isfinite(length_unit_m) and length_unit_m > 0.0):
@@ -275,7 +278,7 @@ class HgvfLaw(GuidanceLaw):
     def active_index(self) -> int:
         return self.manager.active_index
 
-    def _course(self, prim, c) -> float | None:
+    def _course(self, prim: Primitive3D, c: FloatArray) -> float | None:
         f = hgvf_field_raw(prim, c, self.k_conv, self.k_circ, length_unit_m=self.length_unit_m,
                            weighted=self.weighted_surfaces)[0]
         if math.hypot(f[0], f[1]) < SINGULAR_F:
@@ -336,7 +339,7 @@ class HgvfLaw(GuidanceLaw):
         """The ``extra_channels`` values of the last step."""
         return {"hgvf": self._last_extra}
 
-    def segment_polylines(self, spacing_m: float = 1.0, max_points: int | None = None) -> list[np.ndarray]:
+    def segment_polylines(self, spacing_m: float = 1.0, max_points: int | None = None) -> list[FloatArray]:
         """Each primitive sampled uniformly in arc length, (N_i, 3) NED metres, at most
         ``spacing_m`` apart; when a segment would then have more than ``max_points`` points,
         the spacing grows to fit the longest."""
@@ -346,7 +349,7 @@ class HgvfLaw(GuidanceLaw):
             segs = [p.sample(max(spacing_m, longest / (max_points - 2))) for p in self.primitives]
         return segs
 
-    def polyline_ned(self, spacing_m: float = 1.0) -> np.ndarray:
+    def polyline_ned(self, spacing_m: float = 1.0) -> FloatArray:
         """All primitives sampled in order, (N, 3) NED metres (shared joints not repeated)."""
         segs = self.segment_polylines(spacing_m)
         parts = [segs[0]]

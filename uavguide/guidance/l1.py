@@ -43,7 +43,9 @@ import math
 from collections.abc import Sequence
 
 from uavguide.commands import OuterLoopConfig, altitude_loop, attitude_command
-from uavguide.guidance.base import GuidanceLaw, ground_velocity_ne
+from uavguide.geometry.arrays import FloatArray
+from uavguide.geometry.constants import TWO_PI
+from uavguide.guidance.base import GuidanceLaw, Vec2Like, ground_velocity_ne
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
 
 L1_MIN_M = 1.0                  # the look-ahead never shrinks below this (m): stopped in a headwind
@@ -77,7 +79,8 @@ class Leg:
 
     __slots__ = ("ax", "ay", "bx", "by", "tx", "ty", "length_m", "alt_a_m", "alt_b_m", "infinite")
 
-    def __init__(self, a_ne_m, b_ne_m, alt_a_m: float, alt_b_m: float, infinite: bool = False):
+    def __init__(self, a_ne_m: Vec2Like, b_ne_m: Vec2Like, alt_a_m: float, alt_b_m: float,
+                 infinite: bool = False) -> None:
         self.ax, self.ay = float(a_ne_m[0]), float(a_ne_m[1])
         self.bx, self.by = float(b_ne_m[0]), float(b_ne_m[1])
         dx, dy = self.bx - self.ax, self.by - self.ay
@@ -94,7 +97,7 @@ class Loiter:
 
     __slots__ = ("cx", "cy", "radius_m", "sense", "altitude_m")
 
-    def __init__(self, center_ne_m, radius_m: float, clockwise: bool, altitude_m: float):
+    def __init__(self, center_ne_m: Vec2Like, radius_m: float, clockwise: bool, altitude_m: float) -> None:
         if not radius_m > 0:
             raise ValueError(f"a loiter radius must be > 0, got {radius_m}")
         self.cx, self.cy = float(center_ne_m[0]), float(center_ne_m[1])
@@ -111,11 +114,15 @@ class L1Law(GuidanceLaw):
 
     def __init__(self, segments: Sequence[Leg] | Loiter, *, outer: OuterLoopConfig, period_s: float = 17.0,
                  damping: float = 0.75, xtrack_i: float = 0.02, closed: bool = False,
-                 waypoint_radius_m: float = 0.0):
+                 waypoint_radius_m: float = 0.0) -> None:
         if not (period_s > 0 and damping > 0 and xtrack_i >= 0 and waypoint_radius_m >= 0):
             raise ValueError("period_s and damping must be > 0, xtrack_i and waypoint_radius_m >= 0")
-        self.loiter = segments if isinstance(segments, Loiter) else None
-        self.legs = [] if self.loiter is not None else list(segments)
+        self.loiter: Loiter | None
+        self.legs: list[Leg]
+        if isinstance(segments, Loiter):
+            self.loiter, self.legs = segments, []
+        else:
+            self.loiter, self.legs = None, list(segments)
         if self.loiter is None and not self.legs:
             raise ValueError("L1 needs at least one leg or a loiter")
         self.outer = outer
@@ -154,7 +161,8 @@ class L1Law(GuidanceLaw):
             if self.index == 0 and self.closed:
                 return                 # one switch per step on a loop
 
-    def _leg_accel(self, leg: Leg, px, py, vx, vy, vg, l1, dt) -> tuple[float, float, float]:
+    def _leg_accel(self, leg: Leg, px: float, py: float, vx: float, vy: float, vg: float, l1: float,
+                   dt: float) -> tuple[float, float, float]:
         """(lateral acceleration, nu, cross-track error) on a leg."""
         rx, ry = px - leg.ax, py - leg.ay
         dist_a = math.hypot(rx, ry)
@@ -181,7 +189,8 @@ class L1Law(GuidanceLaw):
             nu = nu1 + self._integral + nu2
         return l1_lateral_acceleration_m_s2(nu, vg, l1, self.damping), nu, xtrack
 
-    def _loiter_accel(self, lo: Loiter, px, py, vx, vy, vg, l1) -> tuple[float, float, float]:
+    def _loiter_accel(self, lo: Loiter, px: float, py: float, vx: float, vy: float, vg: float,
+                      l1: float) -> tuple[float, float, float]:
         """(lateral acceleration, nu of the capture, radial error) on the loiter circle."""
         rx, ry = px - lo.cx, py - lo.cy
         r = math.hypot(rx, ry)
@@ -193,7 +202,7 @@ class L1Law(GuidanceLaw):
         lv_cap = -(vx * ux + vy * uy)                # speed towards the centre
         nu = math.atan2(xv_cap, lv_cap)
         a_cap = l1_lateral_acceleration_m_s2(nu, vg, l1, self.damping)
-        omega = 2.0 * math.pi / self.period_s
+        omega = TWO_PI / self.period_s
         kx, kv = omega * omega, 2.0 * self.damping * omega
         err = r - lo.radius_m
         a_pd = err * kx - lv_cap * kv
@@ -236,19 +245,19 @@ class L1Law(GuidanceLaw):
                                                state.airspeed_m_s, climb_ref)
         cmd = attitude_command(self.outer, state, heading_rate, gamma, gamma_sat)
         course = math.atan2(vy, vx)
-        diag = GuidanceDiagnostics(err, math.remainder(course_ref, 2.0 * math.pi), accel / vg,
-                                   heading_rate, math.remainder(course - course_ref, 2.0 * math.pi), False)
+        diag = GuidanceDiagnostics(err, math.remainder(course_ref, TWO_PI), accel / vg,
+                                   heading_rate, math.remainder(course - course_ref, TWO_PI), False)
         self._extra = (float(self.index), l1, nu, accel, self._integral)
         return GuidanceOutput(cmd, diag)
 
-    def segment_polylines(self, spacing_m: float = 1.0, max_points: int = 2000):
+    def segment_polylines(self, spacing_m: float = 1.0, max_points: int = 2000) -> list[FloatArray] | None:
         """Waypoint legs as flown: straight 3-D segments (N, E, down), altitude interpolated
         along each; None for a line or a loiter (the metrics rebuild those from the path spec)."""
         if self.loiter is not None or self.legs[0].infinite:
             return None
         import numpy as np
 
-        out = []
+        out: list[FloatArray] = []
         for leg in self.legs:
             n = int(min(max_points, max(2, math.ceil(leg.length_m / spacing_m) + 1)))
             f = np.linspace(0.0, 1.0, n)

@@ -43,11 +43,16 @@ from __future__ import annotations
 
 import math
 
-from uavguide.commands import OuterLoopConfig, altitude_loop, attitude_command
-from uavguide.guidance.base import (MIN_HORIZONTAL_TANGENT, GuidanceLaw, ground_velocity_ne, horizontal_tangent,
-                                   query_polylines)
+from typing import TYPE_CHECKING
+
+from uavguide.commands import OuterLoopConfig, attitude_command
+from uavguide.geometry.constants import TWO_PI
+from uavguide.guidance.base import QueryLaw, ground_velocity_ne, horizontal_tangent
 from uavguide.guidance.frenet_serret import course_rate_to_heading_rate
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
+
+if TYPE_CHECKING:
+    from uavguide.paths.query import PathQuery
 
 MIN_SPEED_M_S = 0.1             # below this the velocity is the heading at this speed
 MIN_CENTRE_FACTOR = 0.2         # 1 - kappa d kept >= this (eq. 5.21: V_c indeterminate at the centre)
@@ -58,12 +63,12 @@ def path_errors(px: float, py: float, course_rad: float, cx: float, cy: float, t
     """(d, theta - phi): the signed distance from the path point (cx, cy) with unit tangent
     (tx, ty) (> 0 right of travel) and the course error, wrapped to +-pi."""
     d = -(px - cx) * ty + (py - cy) * tx
-    return d, math.remainder(course_rad - math.atan2(ty, tx), 2.0 * math.pi)
+    return d, math.remainder(course_rad - math.atan2(ty, tx), TWO_PI)
 
 
 def gains(period_s: float, damping: float, airspeed_m_s: float) -> tuple[float, float]:
     """(k_d in 1/m^2, k_e in 1/s) for the linearised natural period and damping at ``airspeed_m_s``."""
-    w = 2.0 * math.pi / period_s
+    w = TWO_PI / period_s
     return w * w / (airspeed_m_s * airspeed_m_s), 2.0 * damping * w
 
 
@@ -76,60 +81,37 @@ def turn_rate(d_m: float, e_rad: float, kappa_1_m: float, speed_m_s: float, k_d:
     return kappa_1_m * vc - k_d * speed_m_s * sig - k_e * math.sin(e_rad), vc
 
 
-class NonlinearDubinsLaw(GuidanceLaw):
+class NonlinearDubinsLaw(QueryLaw):
     """Tsourdos et al.'s (d, theta - phi) path following on a path query."""
 
     name = "nonlinear_dubins"
     extra_channels = {"nonlinear_dubins": ("d_m", "e_rad", "v_c_m_s", "course_rate_rad_s", "s_m")}
 
-    def __init__(self, query, *, outer: OuterLoopConfig, period_s: float = 15.0, damping: float = 0.8,
-                 capture_angle_rad: float | None = math.radians(60.0), path_is_3d: bool = False):
+    def __init__(self, query: PathQuery, *, outer: OuterLoopConfig, period_s: float = 15.0, damping: float = 0.8,
+                 capture_angle_rad: float | None = math.radians(60.0), path_is_3d: bool = False) -> None:
         if not (period_s > 0 and damping > 0):
             raise ValueError("period_s and damping must be > 0")
         if capture_angle_rad is not None and not (0.0 < capture_angle_rad <= 0.5 * math.pi):
             raise ValueError("capture_angle_rad must be in (0, pi/2] or None")
-        self.query = query
-        self.outer = outer
+        super().__init__(query, outer, path_is_3d)
         self.period_s, self.damping = float(period_s), float(damping)
         self.k_d, self.k_e = gains(self.period_s, self.damping, outer.airspeed_cmd_m_s)
         self.capture_angle_rad = capture_angle_rad
-        self.path_is_3d = path_is_3d
-        self._s_hint: float | None = None
-        self._altitude = altitude_loop(outer)
-        self._extra = (math.nan,) * 5
-        self._done = False
-
-    @property
-    def finished(self) -> bool:
-        return self._done
-
-    def extra_values(self) -> dict[str, tuple[float, ...]]:
-        return {"nonlinear_dubins": self._extra}
 
     def step(self, state: VehicleState) -> GuidanceOutput:
         px, py = state.north_m, state.east_m
         vx, vy, vg = ground_velocity_ne(state)
         course = math.atan2(vy, vx)
-        q = self.query.nearest(px, py, state.down_m, t_s=state.t_s, s_hint_m=self._s_hint)
-        self._s_hint = q.s_m
+        q = self._nearest(state)
         tx, ty, kappa, th = horizontal_tangent(q, vx, vy, vg)      # kappa per metre of horizontal arc
-        tz = q.tangent_ned[2]
         d, e = path_errors(px, py, course, q.north_m, q.east_m, tx, ty)
         d_b = None if self.capture_angle_rad is None else self.k_e * math.sin(self.capture_angle_rad) / (self.k_d * vg)
         omega, vc = turn_rate(d, e, kappa, vg, self.k_d, self.k_e, d_b)
         heading_rate = course_rate_to_heading_rate(omega, vg, state.airspeed_m_s, course, state.yaw_rad)
-        alt_ref = -q.down_m
-        climb_ref = -tz / th * vg if th > MIN_HORIZONTAL_TANGENT else 0.0
-        gamma, gamma_sat = self._altitude.step(state.t_s, alt_ref, -state.down_m, -state.v_down_m_s,
-                                               state.airspeed_m_s, climb_ref)
+        gamma, gamma_sat = self._hold_path_altitude(state, q, th, vg)
         cmd = attitude_command(self.outer, state, heading_rate, gamma, gamma_sat)
         diag = GuidanceDiagnostics(d, math.atan2(ty, tx), omega, heading_rate, e, False)
         self._extra = (d, e, vc, omega, q.s_m)
-        qq = self.query
-        if not qq.closed and qq.length_m is not None and q.s_m >= qq.length_m - 1e-6 and math.cos(e) > 0 \
-                and abs(d) < 3.0 * (d_b if d_b is not None else 10.0):
+        if self._at_open_end(q.s_m) and math.cos(e) > 0 and abs(d) < 3.0 * (d_b if d_b is not None else 10.0):
             self._done = True
         return GuidanceOutput(cmd, diag)
-
-    def segment_polylines(self, spacing_m: float = 1.0, max_points: int = 2000):
-        return query_polylines(self.query, self.path_is_3d, spacing_m, max_points)

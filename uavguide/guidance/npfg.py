@@ -43,9 +43,15 @@ from __future__ import annotations
 
 import math
 
-from uavguide.commands import OuterLoopConfig, altitude_loop, attitude_command
-from uavguide.guidance.base import GuidanceLaw, ground_velocity_ne, query_polylines
+from typing import TYPE_CHECKING
+
+from uavguide.commands import OuterLoopConfig, attitude_command
+from uavguide.geometry.constants import TWO_PI
+from uavguide.guidance.base import QueryLaw, ground_velocity_ne
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
+
+if TYPE_CHECKING:
+    from uavguide.paths.query import PathQuery
 
 FEASIBILITY_BUFFER_M_S = 1.5     # the bearing-feasibility ramp (m/s of airspeed margin)
 MIN_SPEED_M_S = 0.1              # below this the velocity is the heading at this speed
@@ -81,7 +87,8 @@ def bearing_feasibility(wind_cross_m_s: float, wind_along_m_s: float, airspeed_m
     return max(0.0, min(1.0, margin / FEASIBILITY_BUFFER_M_S))
 
 
-def air_velocity_reference(bx: float, by: float, wx: float, wy: float, airspeed_m_s: float) -> tuple[float, float, float]:
+def air_velocity_reference(bx: float, by: float, wx: float, wy: float,
+                           airspeed_m_s: float) -> tuple[float, float, float]:
     """(a_N, a_E, feasibility): the air velocity (magnitude V_a) that flies the ground bearing
     b (unit) in the wind w, or the least-drift one where b is infeasible (module docstring)."""
     va = airspeed_m_s
@@ -108,43 +115,29 @@ def air_velocity_reference(bx: float, by: float, wx: float, wy: float, airspeed_
     return ax, ay, f
 
 
-class NpfgLaw(GuidanceLaw):
+class NpfgLaw(QueryLaw):
     """NPFG on a path query (``uavguide.paths.query.PathQuery``)."""
 
     name = "npfg"
     extra_channels = {"npfg": ("track_error_m", "track_error_bound_m", "look_ahead_rad", "feasibility",
                                "lateral_accel_m_s2", "s_m")}
 
-    def __init__(self, query, *, outer: OuterLoopConfig, period_s: float = 10.0, damping: float = 0.7,
-                 path_is_3d: bool = False):
+    def __init__(self, query: PathQuery, *, outer: OuterLoopConfig, period_s: float = 10.0, damping: float = 0.7,
+                 path_is_3d: bool = False) -> None:
         if not (period_s > 0 and damping > 0):
             raise ValueError("period_s and damping must be > 0")
-        self.query = query
-        self.path_is_3d = path_is_3d
-        self.outer = outer
+        super().__init__(query, outer, path_is_3d)
         self.period_s, self.damping = float(period_s), float(damping)
         self.k_p = 4.0 * math.pi * self.damping / self.period_s
         self.time_constant_s = self.period_s * self.damping
-        self._s_hint: float | None = None
-        self._altitude = altitude_loop(outer)
-        self._extra = (math.nan,) * 6
-        self._done = False
         self._climb = (None, None)      # (s, altitude) of the last step: the path's climb rate
-
-    @property
-    def finished(self) -> bool:
-        return self._done
-
-    def extra_values(self) -> dict[str, tuple[float, ...]]:
-        return {"npfg": self._extra}
 
     def step(self, state: VehicleState) -> GuidanceOutput:
         px, py = state.north_m, state.east_m
         vx, vy, vg = ground_velocity_ne(state)
         wx, wy = state.wind_north_m_s, state.wind_east_m_s
         va = max(state.airspeed_m_s, MIN_SPEED_M_S)
-        q = self.query.nearest(px, py, state.down_m, t_s=state.t_s, s_hint_m=self._s_hint)
-        self._s_hint = q.s_m
+        q = self._nearest(state)
         tx, ty = q.tangent_ned[0], q.tangent_ned[1]
         th = math.hypot(tx, ty)
         if th > 0.0:
@@ -178,20 +171,13 @@ class NpfgLaw(GuidanceLaw):
         accel = a_fb + s * s * a_ff
         heading_rate = accel / va
         # altitude: the path's, with its climb rate (down along the tangent) fed forward
-        alt_ref = -q.down_m
-        climb_ref = -q.tangent_ned[2] / th * vg if th > 1e-9 else 0.0
-        gamma, gamma_sat = self._altitude.step(state.t_s, alt_ref, -state.down_m, -state.v_down_m_s,
-                                               state.airspeed_m_s, climb_ref)
+        gamma, gamma_sat = self._hold_path_altitude(state, q, th, vg, min_th=1e-9)
         cmd = attitude_command(self.outer, state, heading_rate, gamma, gamma_sat)
         course_ref = math.atan2(by, bx)
         course = math.atan2(vy, vx)
         diag = GuidanceDiagnostics(e, course_ref, accel / vg, heading_rate,
-                                   math.remainder(course - course_ref, 2.0 * math.pi), False)
+                                   math.remainder(course - course_ref, TWO_PI), False)
         self._extra = (e, e_b, th_l, feas, accel, q.s_m)
-        if not self.query.closed and self.query.length_m is not None and q.s_m >= self.query.length_m - 1e-6 \
-                and vx * tx + vy * ty >= 0.0 and e < e_b:
+        if self._at_open_end(q.s_m) and vx * tx + vy * ty >= 0.0 and e < e_b:
             self._done = True
         return GuidanceOutput(cmd, diag)
-
-    def segment_polylines(self, spacing_m: float = 1.0, max_points: int = 2000):
-        return query_polylines(self.query, self.path_is_3d, spacing_m, max_points)

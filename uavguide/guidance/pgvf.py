@@ -114,6 +114,8 @@ import numpy as np
 
 from uavguide.commands import OuterLoopConfig, attitude_command
 from uavguide.geometry.angles import clamp
+from uavguide.geometry.arrays import FloatArray, Vec3Like
+from uavguide.geometry.constants import TWO_PI
 from uavguide.guidance.base import GuidanceLaw
 from uavguide.paths.parametric3d import ParametricCurve3D
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
@@ -137,7 +139,8 @@ def scaled_gains(curve: ParametricCurve3D, approach_distance_m: float = DEFAULT_
     return (k, k, k)
 
 
-def field4(curve: ParametricCurve3D, x_ned_m, w: float, L: float, beta: float, k, direction: int = 1):
+def field4(curve: ParametricCurve3D, x_ned_m: Vec3Like, w: float, L: float, beta: float, k: Sequence[float],
+           direction: int = 1) -> FloatArray:
     """The 4-D field chi(x, w) (module docstring), as a numpy (4,) array."""
     f, d1, _ = curve.eval(float(w))
     s = float(direction)
@@ -181,7 +184,7 @@ class ParametricGvfLaw(GuidanceLaw):
         self.last_chi: tuple[float, float, float, float] | None = None
 
     # ------------------------------------------------------------------ field
-    def field(self, x_ned_m, w: float) -> np.ndarray:
+    def field(self, x_ned_m: Vec3Like, w: float) -> FloatArray:
         """chi(x, w) in R^4 with this law's gains."""
         return field4(self.curve, x_ned_m, w, self.L, self.beta, self.k, self.direction)
 
@@ -193,7 +196,7 @@ class ParametricGvfLaw(GuidanceLaw):
         x = (state.north_m, state.east_m, state.down_m)
         if self.w is None:
             self.w = float(self.w0) if self.w0 is not None else self.curve.nearest_w(x)
-        else:
+        elif self._t_prev is not None:               # (set with w by every step)
             dt = state.t_s - self._t_prev
             if dt > 0.0:
                 self.w += self._w_dot * dt
@@ -208,7 +211,7 @@ class ParametricGvfLaw(GuidanceLaw):
         L2b = L * L * beta
         chi = [L * (s * L2b * d1[i] - k[i] * phi[i]) for i in range(3)]
         chi.append(L * (s * L * L + beta * sum(k[i] * phi[i] * d1[i] for i in range(3))))
-        self.last_chi = tuple(chi)
+        self.last_chi = (chi[0], chi[1], chi[2], chi[3])
         # chi never vanishes (|chi| >= |wedge| = L^3 sqrt(1 + beta^2 |f'|^2)); see docstring
         assert chi[0] * chi[0] + chi[1] * chi[1] + chi[2] * chi[2] + chi[3] * chi[3] > 0.0
 
@@ -231,7 +234,7 @@ class ParametricGvfLaw(GuidanceLaw):
             xd = (state.v_north_m_s, state.v_east_m_s, state.v_down_m_s)
             cd = [L * (s * L2b * d2[i] * w_dot - k[i] * L * (xd[i] - d1[i] * w_dot)) for i in range(2)]
             omega_d = (chi[0] * cd[1] - chi[1] * cd[0]) / (h * h)
-        delta = math.remainder(course - desired, 2.0 * math.pi)
+        delta = math.remainder(course - desired, TWO_PI)
         u_star = omega_d - self.k_psi * delta
         denom = state.airspeed_m_s * math.cos(course - state.yaw_rad)
         u = u_star * vg / denom if denom > MIN_DENOMINATOR_M_S and vg > 0.0 else u_star
@@ -243,7 +246,7 @@ class ParametricGvfLaw(GuidanceLaw):
         cmd = attitude_command(out, state, u, gamma, gamma != gamma_raw)
         diag = GuidanceDiagnostics(
             tracking_error=math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]),
-            desired_course_rad=math.remainder(desired, 2.0 * math.pi), course_rate_cmd_rad_s=u_star,
+            desired_course_rad=math.remainder(desired, TWO_PI), course_rate_cmd_rad_s=u_star,
             heading_rate_cmd_rad_s=u, course_error_rad=delta, singular=singular)
         return GuidanceOutput(cmd, diag)
 
@@ -253,7 +256,7 @@ class ParametricGvfLaw(GuidanceLaw):
         n, e, d = self._target
         return {"pgvf": (math.nan if self.w is None else self.w, n, e, d)}
 
-    def segment_polylines(self, spacing_m: float = 1.0, max_points: int = 2000) -> list[np.ndarray]:
+    def segment_polylines(self, spacing_m: float = 1.0, max_points: int = 2000) -> list[FloatArray]:
         """The curve as one segment, sampled uniformly in its parameter (exact points of the
         curve), at most about ``spacing_m`` apart and at most ``max_points`` points; a closed
         curve's first point is repeated at the end."""
@@ -267,7 +270,7 @@ class ParametricGvfLaw(GuidanceLaw):
         seg = np.asarray(curve.sample(n if closed else n + 1), float)
         return [np.vstack([seg, seg[:1]]) if closed else seg]
 
-    def polyline_ned(self, spacing_m: float = 1.0) -> np.ndarray:
+    def polyline_ned(self, spacing_m: float = 1.0) -> FloatArray:
         """(N, 3) points along one period of the curve (or its w_range), ~``spacing_m`` apart
         by arc length; a closed curve's polyline repeats its first point at the end."""
         if not spacing_m > 0:

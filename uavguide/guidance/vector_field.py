@@ -49,7 +49,7 @@ import math
 
 from uavguide.commands import OuterLoopConfig, altitude_loop, attitude_command, heading_rate_for_course_rate
 from uavguide.geometry.angles import wrap_pi
-from uavguide.guidance.base import GuidanceLaw
+from uavguide.guidance.base import GuidanceLaw, Vec2Like
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
 
 MIN_SPEED_M_S = 1e-3          # ground speed below this: the course is the heading
@@ -74,7 +74,7 @@ class StraightLine:
 
     __slots__ = ("rn", "re", "chi_q", "qn", "qe", "altitude_m")
 
-    def __init__(self, point_ne_m, course_rad: float, altitude_m: float):
+    def __init__(self, point_ne_m: Vec2Like, course_rad: float, altitude_m: float) -> None:
         self.rn, self.re = float(point_ne_m[0]), float(point_ne_m[1])
         self.chi_q = wrap_pi(float(course_rad))
         self.qn, self.qe = math.cos(self.chi_q), math.sin(self.chi_q)
@@ -86,7 +86,7 @@ class Orbit:
 
     __slots__ = ("cn", "ce", "radius_m", "sense", "altitude_m")
 
-    def __init__(self, center_ne_m, radius_m: float, clockwise: bool, altitude_m: float):
+    def __init__(self, center_ne_m: Vec2Like, radius_m: float, clockwise: bool, altitude_m: float) -> None:
         if not radius_m > 0:
             raise ValueError(f"an orbit radius must be > 0, got {radius_m}")
         self.cn, self.ce = float(center_ne_m[0]), float(center_ne_m[1])
@@ -103,7 +103,7 @@ class VectorFieldLaw(GuidanceLaw):
 
     def __init__(self, path: StraightLine | Orbit, *, outer: OuterLoopConfig, chi_inf_rad: float = math.radians(60.0),
                  k_path_1_m: float = 0.025, k_orbit: float = 4.0, course_gain_1_s: float = 1.0,
-                 feed_forward: bool = True):
+                 feed_forward: bool = True) -> None:
         if not (0.0 < chi_inf_rad <= HALF_PI and k_path_1_m > 0 and k_orbit > 0 and course_gain_1_s > 0):
             raise ValueError("need 0 < chi_inf_rad <= pi/2 and k_path_1_m, k_orbit, course_gain_1_s > 0")
         if not isinstance(path, (StraightLine, Orbit)):

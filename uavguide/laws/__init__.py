@@ -13,11 +13,16 @@ from __future__ import annotations
 
 import importlib
 import pkgutil
-from typing import Annotated, Any, Union
+from typing import TYPE_CHECKING, Annotated, Any, Union
 
 from pydantic import BeforeValidator, Field
 
 from uavguide.laws.base import PATHS_2D, REGISTERED, LawConfig, register  # noqa: F401
+
+if TYPE_CHECKING:
+    from uavguide.commands import OuterLoopConfig
+    from uavguide.guidance.base import GuidanceLaw
+    from uavguide.mission.schema import Mission
 
 DEFAULT_LAW = "gvf"
 
@@ -37,9 +42,14 @@ def _default_law(v: Any) -> Any:
     return v
 
 
-#: the mission's ``guidance`` block: one model per law, tagged by ``law``
-GuidanceConfig = Annotated[Union[tuple(LAWS.values())], Field(discriminator="law"),  # type: ignore[valid-type]
-                           BeforeValidator(_default_law)]
+#: the mission's ``guidance`` block: one model per law, tagged by ``law``.  The union is built
+#: from the registry at import time, which a type checker cannot follow: to it the block is a
+#: ``LawConfig`` (what every member is)
+if TYPE_CHECKING:
+    GuidanceConfig = LawConfig
+else:
+    GuidanceConfig = Annotated[Union[tuple(LAWS.values())], Field(discriminator="law"),
+                               BeforeValidator(_default_law)]
 
 
 def law_config(name: str) -> type[LawConfig]:
@@ -50,7 +60,7 @@ def law_config(name: str) -> type[LawConfig]:
         raise KeyError(f"no guidance law {name!r} (laws: {', '.join(LAW_NAMES)})") from None
 
 
-def outer_loop_config(mission: Any, pitch_offset_rad: float = 0.0):
+def outer_loop_config(mission: Mission, pitch_offset_rad: float = 0.0) -> OuterLoopConfig:
     """The mission's outer loops (``uavguide.commands.OuterLoopConfig``); ``pitch_offset_rad``
     is the aircraft's trim angle of attack."""
     from uavguide.commands import OuterLoopConfig
@@ -64,14 +74,14 @@ def outer_loop_config(mission: Any, pitch_offset_rad: float = 0.0):
         pitch_offset_rad=pitch_offset_rad, min_airspeed_m_s=af.min_airspeed_resolved_m_s)
 
 
-def build_law(mission: Any, pitch_offset_rad: float = 0.0, initial: Any = None):
+def build_law(mission: Mission, pitch_offset_rad: float = 0.0, initial: Any = None) -> GuidanceLaw:
     """The mission's law (a ``GuidanceLaw``); ``pitch_offset_rad`` is the aircraft's trim angle
     of attack; ``initial`` (the run's initial state) is needed to plan a Dubins-airplane
     guidance path."""
     return mission.guidance.build(mission, outer_loop_config(mission, pitch_offset_rad), initial)
 
 
-def guidance_meta(mission: Any) -> dict[str, Any]:
+def guidance_meta(mission: Mission) -> dict[str, Any]:
     """What a flight log records as ``guidance``: the law's model, every gain filled in."""
     return mission.guidance.log_meta()
 

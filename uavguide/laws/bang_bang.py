@@ -26,12 +26,17 @@ Paths on a moving frame are refused (the law has no frame-velocity term).
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import Field
 
-from uavguide.laws.base import PATHS_2D, LawConfig, register
+from uavguide.geometry.constants import G_M_S2
+from uavguide.laws.base import LawConfig, register, resolved
 from uavguide.mission.fields import Num, Positive
+from uavguide.names import PATH_TYPES_2D, PATH_TYPES_3D
+
+if TYPE_CHECKING:
+    from uavguide.mission.schema import Mission
 
 DEFAULT_TURN_ACCEL_MARGIN = 0.1
 
@@ -43,8 +48,9 @@ class BangBangConfig(LawConfig):
     turn_accel_max_rad_s2 (null: turn_accel_margin (0.1) x g roll-rate limit / V_a),
     design_ground_speed_m_s (null: V_a + the mean wind)."""
 
-    path_types = PATHS_2D + ("primitives", "waypoints", "parametric")
-    summary = "Bang-bang turn-rate tracking of a cubic landing curve under turn rate and acceleration limits (Koh and Cho)"
+    path_types = PATH_TYPES_2D + PATH_TYPES_3D
+    summary = ("Bang-bang turn-rate tracking of a cubic landing curve under turn rate and acceleration limits "
+               "(Koh and Cho)")
 
     law: Literal["bang_bang"] = "bang_bang"
     landing_coefficient_1_m2: Positive | None = None
@@ -53,11 +59,10 @@ class BangBangConfig(LawConfig):
     turn_accel_margin: Annotated[Num, Field(gt=0, le=1)] = DEFAULT_TURN_ACCEL_MARGIN
     design_ground_speed_m_s: Positive | None = None
 
-    def resolve(self, mission: Any) -> BangBangConfig:
+    def resolve(self, mission: Mission) -> BangBangConfig:
         if None not in (self.landing_coefficient_1_m2, self.turn_rate_max_rad_s, self.turn_accel_max_rad_s2,
                         self.design_ground_speed_m_s):
             return self
-        from uavguide.commands import G_M_S2
         from uavguide.guidance.bang_bang import landing_coefficient
 
         af = mission.airframe
@@ -78,13 +83,13 @@ class BangBangConfig(LawConfig):
         return self.model_copy(update={"landing_coefficient_1_m2": c_x, "turn_rate_max_rad_s": w_max,
                                        "turn_accel_max_rad_s2": a_max, "design_ground_speed_m_s": vt})
 
-    def build(self, mission: Any, outer: Any, initial: Any = None):
+    def build(self, mission: Mission, outer: Any, initial: Any = None):
         from uavguide.guidance.bang_bang import BangBangLaw
         from uavguide.laws.npfg import path_query_for
 
         cfg = self.resolve(mission)           # itself when every gain is filled in
         return BangBangLaw(path_query_for(mission, initial), outer=outer,
-                           landing_coefficient_1_m2=cfg.landing_coefficient_1_m2,
-                           turn_rate_max_rad_s=cfg.turn_rate_max_rad_s,
-                           turn_accel_max_rad_s2=cfg.turn_accel_max_rad_s2,
-                           path_is_3d=mission.path.type in ("primitives", "waypoints", "parametric"))
+                           landing_coefficient_1_m2=resolved(cfg.landing_coefficient_1_m2),
+                           turn_rate_max_rad_s=resolved(cfg.turn_rate_max_rad_s),
+                           turn_accel_max_rad_s2=resolved(cfg.turn_accel_max_rad_s2),
+                           path_is_3d=mission.path.type in PATH_TYPES_3D)

@@ -18,16 +18,22 @@ Adding a law is one module in this package that defines its model with
 
 from __future__ import annotations
 
-from typing import Annotated, Any, ClassVar, TypeVar
+from typing import TYPE_CHECKING, Annotated, Any, ClassVar, TypeVar
 
 from pydantic import Field
 
 from uavguide.mission.fields import NonNegative, Num, Positive, StrictModel
+from uavguide.names import PATH_TYPES_2D
 
-#: the 2-D implicit path types (``uavguide.paths.implicit2d``)
-PATHS_2D = ("line", "circle", "ellipse", "sinusoid", "cassini", "figure8", "expression")
+if TYPE_CHECKING:
+    from uavguide.mission.schema import Mission
+
+#: the 2-D implicit path types (``uavguide.paths.implicit2d``): ``uavguide.names.PATH_TYPES_2D``
+PATHS_2D = PATH_TYPES_2D
 
 C = TypeVar("C", bound="LawConfig")
+T = TypeVar("T")
+P = TypeVar("P")
 REGISTERED: dict[str, type["LawConfig"]] = {}
 
 
@@ -57,11 +63,11 @@ class LawConfig(StrictModel):
     def dt_s(self) -> float:
         return 1.0 / self.rate_hz
 
-    def resolve(self: C, mission: Any) -> C:
+    def resolve(self: C, mission: Mission) -> C:
         """This model with every gain left out filled in for ``mission`` (default: as is)."""
         return self
 
-    def build(self, mission: Any, outer: Any, initial: Any = None) -> Any:
+    def build(self, mission: Mission, outer: Any, initial: Any = None) -> Any:
         """The law for ``mission`` (``outer``: the OuterLoopConfig; ``initial``: the run's
         initial state, for laws that plan from it).  Called on the resolved model."""
         raise NotImplementedError
@@ -74,6 +80,22 @@ class LawConfig(StrictModel):
     def log_meta(self) -> dict[str, Any]:
         """What the log records of this law: every field, JSON-able."""
         return self.model_dump(mode="json")
+
+
+def resolved(value: T | None) -> T:
+    """A gain that ``resolve`` fills in, as ``build`` (called on the resolved model) reads it."""
+    if value is None:
+        raise TypeError("a gain left out reached build(): build the model resolve(mission) returned")
+    return value
+
+
+def path_as(mission: Mission, kind: type[P]) -> P:
+    """The mission's path as the path model ``kind`` (``uavguide.mission.schema``): what the law's
+    ``path_types`` promise it, since loading refuses any other pairing of law and path."""
+    path = mission.path
+    if not isinstance(path, kind):
+        raise TypeError(f"a {path.type} path where a {kind.__name__} was expected")
+    return path
 
 
 def register(cls: type[C]) -> type[C]:

@@ -23,12 +23,16 @@ Paths on a moving frame are refused (the law has no frame-velocity term).
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
-from uavguide.laws.base import PATHS_2D, LawConfig, register
+from uavguide.geometry.constants import G_M_S2
+from uavguide.laws.base import LawConfig, register, resolved
 from uavguide.mission.fields import Positive
+from uavguide.names import PATH_TYPES_2D, PATH_TYPES_3D
 
-G_M_S2 = 9.80665
+if TYPE_CHECKING:
+    from uavguide.mission.schema import Mission
+
 LOOK_AHEAD_TURN_RADII = 2.0
 
 
@@ -37,7 +41,7 @@ class CarrotConfig(LawConfig):
     """carrot (Tsourdos, Shanmugavel and White; Sujit, Saripalli and Sousa): look_ahead_m (2 minimum
     turn radii), gain_1_s (2 Va / look_ahead_m), ground_speed_scheduled (true)."""
 
-    path_types = PATHS_2D + ("primitives", "waypoints", "parametric")
+    path_types = PATH_TYPES_2D + PATH_TYPES_3D
     summary = ("carrot chasing: steer the course at a virtual target a look-ahead ahead along the path "
                "(Tsourdos et al. 2011)")
 
@@ -46,7 +50,7 @@ class CarrotConfig(LawConfig):
     gain_1_s: Positive | None = None
     ground_speed_scheduled: bool = True
 
-    def resolve(self, mission: Any) -> "CarrotConfig":
+    def resolve(self, mission: Mission) -> "CarrotConfig":
         from uavguide.guidance.carrot import carrot_gain_1_s
 
         af = mission.airframe
@@ -56,10 +60,10 @@ class CarrotConfig(LawConfig):
         gain = self.gain_1_s if self.gain_1_s is not None else carrot_gain_1_s(af.airspeed_m_s, delta)
         return self.model_copy(update={"look_ahead_m": delta, "gain_1_s": gain})
 
-    def build(self, mission: Any, outer: Any, initial: Any = None):
+    def build(self, mission: Mission, outer: Any, initial: Any = None):
         from uavguide.guidance.carrot import CarrotLaw
         from uavguide.laws.npfg import path_query_for
 
-        return CarrotLaw(path_query_for(mission, initial), outer=outer, look_ahead_m=self.look_ahead_m,
-                         gain_1_s=self.gain_1_s, ground_speed_scheduled=self.ground_speed_scheduled,
-                         path_is_3d=mission.path.type in ("primitives", "waypoints", "parametric"))
+        return CarrotLaw(path_query_for(mission, initial), outer=outer, look_ahead_m=resolved(self.look_ahead_m),
+                         gain_1_s=resolved(self.gain_1_s), ground_speed_scheduled=self.ground_speed_scheduled,
+                         path_is_3d=mission.path.type in PATH_TYPES_3D)

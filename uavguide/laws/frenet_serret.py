@@ -16,12 +16,16 @@ are refused (the law has no frame-velocity term).
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import Field
 
-from uavguide.laws.base import PATHS_2D, LawConfig, register
+from uavguide.laws.base import LawConfig, register
 from uavguide.mission.fields import FieldProblems, Num, Positive
+from uavguide.names import PATH_TYPES_2D, PATH_TYPES_3D
+
+if TYPE_CHECKING:
+    from uavguide.mission.schema import Mission
 
 
 @register
@@ -29,7 +33,7 @@ class FrenetSerretConfig(LawConfig):
     """frenet_serret (Satici et al., Theorem 1): lambda2 (3.5), lambda3_1_s (0.3), length_scale_m
     (60: the paper's law in units of L), capture_angle_deg (60; null: the paper's unclamped law)."""
 
-    path_types = PATHS_2D + ("primitives", "waypoints", "parametric")
+    path_types = PATH_TYPES_2D + PATH_TYPES_3D
     summary = "Frenet-Serret virtual-target path following with a moving point on the curve (Satici et al.)"
 
     law: Literal["frenet_serret"] = "frenet_serret"
@@ -38,7 +42,7 @@ class FrenetSerretConfig(LawConfig):
     length_scale_m: Positive = 60.0
     capture_angle_deg: Annotated[Num, Field(gt=0, le=90)] | None = 60.0
 
-    def resolve(self, mission: Any) -> "FrenetSerretConfig":
+    def resolve(self, mission: Mission) -> "FrenetSerretConfig":
         problems = []
         va = mission.airframe.airspeed_m_s
         if self.lambda3_1_s / self.lambda2 > va / self.length_scale_m:
@@ -50,7 +54,7 @@ class FrenetSerretConfig(LawConfig):
             raise FieldProblems(problems)
         return self
 
-    def build(self, mission: Any, outer: Any, initial: Any = None):
+    def build(self, mission: Mission, outer: Any, initial: Any = None):
         from uavguide.guidance.frenet_serret import FrenetSerretLaw
         from uavguide.laws.npfg import path_query_for
 
@@ -58,4 +62,4 @@ class FrenetSerretConfig(LawConfig):
         return FrenetSerretLaw(path_query_for(mission, initial), outer=outer, lambda2=self.lambda2,
                                lambda3_1_s=self.lambda3_1_s, length_scale_m=self.length_scale_m,
                                capture_angle_rad=cap,
-                               path_is_3d=mission.path.type in ("primitives", "waypoints", "parametric"))
+                               path_is_3d=mission.path.type in PATH_TYPES_3D)

@@ -20,16 +20,20 @@ constant, slower than the roll loop (0.57 s to 90 % on the reduced model).
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from uavguide.laws.base import PATHS_2D, LawConfig, register
+from uavguide.geometry.constants import G_M_S2
+from uavguide.laws.base import LawConfig, register, resolved
 from uavguide.mission.fields import FieldProblems, Positive
+from uavguide.names import PATH_TYPES_2D
+
+if TYPE_CHECKING:
+    from uavguide.mission.schema import Mission
 
 APPROACH_TURN_RADII = 4.0
 DEFAULT_K_DELTA = 1.0
-G_M_S2 = 9.80665
 
 
 @register
@@ -38,7 +42,7 @@ class GvfConfig(LawConfig):
     k_delta (1/s), psi: the error map e = psi(phi), identity or atan (e = s atan(phi / s),
     s = psi_scale)."""
 
-    path_types = PATHS_2D
+    path_types = PATH_TYPES_2D
     flies_moving_frames = True
     summary = "2-D guiding vector field on implicit curves, with wind and moving frames (Kapitanyuk et al.)"
 
@@ -48,17 +52,17 @@ class GvfConfig(LawConfig):
     psi: Literal["identity", "atan"] = "identity"
     psi_scale: Positive = 1.0
 
-    def resolve(self, mission: Any) -> "GvfConfig":
+    def resolve(self, mission: Mission) -> "GvfConfig":
         if self.k_n is not None:
             return self
         return self.model_copy(update={"k_n": default_k_n(mission, self.psi, self.psi_scale)})
 
-    def build(self, mission: Any, outer: Any, initial: Any = None):
+    def build(self, mission: Mission, outer: Any, initial: Any = None):
         from uavguide.guidance.gvf import GvfGains, GvfLaw
         from uavguide.paths.spec import path_from_spec
 
-        return GvfLaw(path_from_spec(mission.path_spec()), GvfGains(self.k_n, self.k_delta, self.psi, self.psi_scale),
-                      outer)
+        return GvfLaw(path_from_spec(mission.path_spec()),
+                      GvfGains(resolved(self.k_n), self.k_delta, self.psi, self.psi_scale), outer)
 
 
     def field_ne(self, path2d: Any, north_m: Any, east_m: Any, t_s: float):
@@ -69,7 +73,7 @@ class GvfConfig(LawConfig):
         return field_direction_ne(path2d, self.k_n, north_m, east_m, t_s, psi=self.psi, psi_scale=self.psi_scale)
 
 
-def default_k_n(mission: Any, psi: str = "identity", psi_scale: float = 1.0) -> float:
+def default_k_n(mission: Mission, psi: str = "identity", psi_scale: float = 1.0) -> float:
     """The module docstring's k_n for ``mission``'s path and airframe."""
     from uavguide.metrics import _hint_box
     from uavguide.paths.spec import path_from_spec
@@ -90,11 +94,11 @@ def default_k_n(mission: Any, psi: str = "identity", psi_scale: float = 1.0) -> 
         g = np.hypot(gx, gy)
         ok = g > 1e-9
         pts, nx, ny = pts[ok], gx[ok] / g[ok], gy[ok] / g[ok]
-        e = []
+        sides = []
         for side in (1.0, -1.0):
             phi = np.asarray(path.curve.eval( pts[:, 0] + side * d0 * nx, pts[:, 1] + side * d0 * ny)[0], float)
-            e.append(np.abs(phi if psi == "identity" else psi_scale * np.arctan(phi / psi_scale)))
-        e = np.concatenate(e)
+            sides.append(np.abs(phi if psi == "identity" else psi_scale * np.arctan(phi / psi_scale)))
+        e = np.concatenate(sides)
         e = e[np.isfinite(e) & (e > 0.0)]
         if e.size:
             return float(1.0 / np.median(e))

@@ -14,11 +14,14 @@ saturates there).  A leg steeper than the airframe's flight-path limit is refuse
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
-from uavguide.laws.base import LawConfig, register
+from uavguide.laws.base import LawConfig, path_as, register
 from uavguide.laws.hgvf import SurfaceUnits, normalisation_for
 from uavguide.mission.fields import FieldProblems, Positive
+
+if TYPE_CHECKING:
+    from uavguide.mission.schema import Mission, WaypointsPath
 
 
 @register
@@ -36,10 +39,13 @@ class GvfWaypointsConfig(LawConfig):
     course_gain: Positive = 1.0
     surface_units: SurfaceUnits = "metres"
 
-    def resolve(self, mission: Any) -> "GvfWaypointsConfig":
+    def resolve(self, mission: Mission) -> "GvfWaypointsConfig":
+        from uavguide.mission.schema import WaypointsPath
+
         limit = mission.airframe.flight_path_limit_rad
-        wps = mission.path.waypoints_m
-        for i, (a, b) in enumerate(_pairs(mission.path)):
+        path = path_as(mission, WaypointsPath)
+        wps = path.waypoints_m
+        for i, (a, b) in enumerate(_pairs(path)):
             gamma = math.atan2(b[2] - a[2], math.hypot(b[0] - a[0], b[1] - a[1]))
             if abs(gamma) > limit:
                 j = (i + 1) % len(wps)
@@ -49,28 +55,30 @@ class GvfWaypointsConfig(LawConfig):
                                       "flies straight legs)")])
         return self
 
-    def build(self, mission: Any, outer: Any, initial: Any = None):
+    def build(self, mission: Mission, outer: Any, initial: Any = None):
         from uavguide.guidance.hgvf import HgvfLaw
+        from uavguide.mission.schema import WaypointsPath
         from uavguide.paths.primitives3d import Line3D
 
+        path = path_as(mission, WaypointsPath)
         legs = []
-        for a, b in _pairs(mission.path):
+        for a, b in _pairs(path):
             dn, de, dh = b[0] - a[0], b[1] - a[1], b[2] - a[2]
             horizontal = math.hypot(dn, de)
             legs.append(Line3D((a[0], a[1], -a[2]), math.atan2(de, dn), math.atan2(dh, horizontal),
                                math.hypot(horizontal, dh)))
         length_m, weighted = normalisation_for(self.surface_units, mission)
-        law = HgvfLaw(legs, closed=mission.path.closed, outer=outer, k_conv=self.k_conv, k_circ=self.k_circ,
+        law = HgvfLaw(legs, closed=path.closed, outer=outer, k_conv=self.k_conv, k_circ=self.k_circ,
                       course_gain=self.course_gain, surface_units=self.surface_units, length_unit_m=length_m,
                       weighted_surfaces=weighted)
         law.name = "gvf_waypoints"       # the HGVF's field and manager, on straight legs only
         return law
 
 
-def _pairs(path) -> list[tuple[tuple[float, float, float], tuple[float, float, float]]]:
+def _pairs(path: WaypointsPath) -> list[tuple[tuple[float, float, float], tuple[float, float, float]]]:
     """Consecutive waypoints (N, E, altitude), the last back to the first on a closed path;
     repeated waypoints are skipped (a leg needs a length)."""
-    wps = [tuple(float(v) for v in w) for w in path.waypoints_m]
+    wps = [(float(n), float(e), float(alt)) for n, e, alt in path.waypoints_m]
     if path.closed and len(wps) > 2:
         wps = wps + [wps[0]]
     return [(a, b) for a, b in zip(wps, wps[1:]) if math.hypot(b[0] - a[0], b[1] - a[1]) > 1e-6]

@@ -15,10 +15,13 @@ in "seconds"; in "metres" it limit-cycles there.
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
-from uavguide.laws.base import LawConfig, register
+from uavguide.laws.base import LawConfig, path_as, register
 from uavguide.mission.fields import Positive
+
+if TYPE_CHECKING:
+    from uavguide.mission.schema import Mission
 
 
 @register
@@ -35,7 +38,7 @@ class HgvfConfig(LawConfig):
     course_gain: Positive = 1.0
     surface_units: SurfaceUnits = "metres"
 
-    def build(self, mission: Any, outer: Any, initial: Any = None):
+    def build(self, mission: Mission, outer: Any, initial: Any = None):
         from uavguide.guidance.hgvf import HgvfLaw
 
         primitives, closed, loop_start = primitives_for(mission, initial)
@@ -58,42 +61,44 @@ def normalisation_for(units: str, mission: Any) -> tuple[float, bool]:
     return surface_normalisation(units, af.airspeed_m_s, af.roll_limit_rad)
 
 
-def primitives_for(mission: Any, initial: Any = None):
+def primitives_for(mission: Mission, initial: Any = None):
     """(primitives, closed, loop_start) of a 3-D ``primitives`` or ``waypoints`` path;
     a guidance path from the initial pose is flown once, then a closed path loops from
     ``loop_start``."""
+    from uavguide.mission.schema import PrimitivesPath, WaypointsPath
     from uavguide.paths.primitives3d import Helix3D, Line3D
 
     path = mission.path
-    if path.type == "primitives":
-        prims = []
+    if isinstance(path, PrimitivesPath):
+        prims: list[Line3D | Helix3D] = []
         for seg in path.segments:
             if seg.kind == "line":
                 n, e, alt = seg.start_m
                 prims.append(Line3D((n, e, -alt), math.radians(seg.course_deg), math.radians(seg.flight_path_deg),
                                     seg.length_m))
             else:
-                prims.append(Helix3D(tuple(seg.center_m), seg.radius_m, seg.direction,
+                prims.append(Helix3D(seg.center_m, seg.radius_m, seg.direction,
                                      math.radians(seg.start_angle_deg), -seg.start_altitude_m,
                                      math.radians(seg.flight_path_deg), math.radians(seg.turn_deg)))
         return prims, path.closed, 0
     from uavguide.paths import dubins_airplane as dub
 
+    wp = path_as(mission, WaypointsPath)
     af = mission.airframe
-    radius = path.turn_radius_m or dub.min_turn_radius_m(af.airspeed_m_s, af.roll_limit_rad)
-    wps = [(n, e, -alt) for n, e, alt in path.waypoints_m]
-    headings = None if path.headings_deg is None else [math.radians(h) for h in path.headings_deg]
-    prims = list(dub.plan_waypoints(wps, radius_m=radius, max_climb_rad=af.flight_path_limit_rad * path.climb_margin,
-                                    headings_rad=headings, closed=path.closed))
+    radius = wp.turn_radius_m or dub.min_turn_radius_m(af.airspeed_m_s, af.roll_limit_rad)
+    wps = [(n, e, -alt) for n, e, alt in wp.waypoints_m]
+    headings = None if wp.headings_deg is None else [math.radians(h) for h in wp.headings_deg]
+    prims = list(dub.plan_waypoints(wps, radius_m=radius, max_climb_rad=af.flight_path_limit_rad * wp.climb_margin,
+                                    headings_rad=headings, closed=wp.closed))
     loop_start = 0
-    if path.guidance_path and initial is not None:
+    if wp.guidance_path and initial is not None:
         first = prims[0]
         lead = dub.plan((initial.north_m, initial.east_m, -initial.altitude_m), initial.heading_rad,
                         tuple(first.start_ned_m), _start_course(first), radius_m=radius,
-                        max_climb_rad=af.flight_path_limit_rad * path.climb_margin)
+                        max_climb_rad=af.flight_path_limit_rad * wp.climb_margin)
         loop_start = len(lead.primitives)
         prims = list(lead.primitives) + prims
-    return prims, path.closed, loop_start
+    return prims, wp.closed, loop_start
 
 
 def _start_course(prim) -> float:

@@ -12,12 +12,14 @@ finish line through the waypoint) defaults to the minimum turn radius Va^2 / (g 
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
-from uavguide.laws.base import LawConfig, register
+from uavguide.geometry.constants import G_M_S2
+from uavguide.laws.base import LawConfig, path_as, register
 from uavguide.mission.fields import NonNegative, Positive
 
-G_M_S2 = 9.80665
+if TYPE_CHECKING:
+    from uavguide.mission.schema import Mission
 
 
 @register
@@ -35,25 +37,27 @@ class L1Config(LawConfig):
     xtrack_i: NonNegative = 0.02
     waypoint_radius_m: NonNegative | None = None
 
-    def resolve(self, mission: Any) -> "L1Config":
+    def resolve(self, mission: Mission) -> "L1Config":
         if self.waypoint_radius_m is not None:
             return self
         af = mission.airframe
-        return self.model_copy(update={"waypoint_radius_m": af.airspeed_m_s ** 2 / (G_M_S2 * math.tan(af.roll_limit_rad))})
+        radius = af.airspeed_m_s ** 2 / (G_M_S2 * math.tan(af.roll_limit_rad))
+        return self.model_copy(update={"waypoint_radius_m": radius})
 
-    def build(self, mission: Any, outer: Any, initial: Any = None):
+    def build(self, mission: Mission, outer: Any, initial: Any = None):
         from uavguide.guidance.l1 import L1Law, Leg, Loiter
+        from uavguide.mission.schema import CirclePath, LinePath, WaypointsPath
 
         path = mission.path
         gains = dict(outer=outer, period_s=self.period_s, damping=self.damping, xtrack_i=self.xtrack_i,
                      waypoint_radius_m=self.waypoint_radius_m)
-        if path.type == "waypoints":
+        if isinstance(path, WaypointsPath):
             wps = [tuple(w) for w in path.waypoints_m]
             pairs = list(zip(wps, wps[1:])) + ([(wps[-1], wps[0])] if path.closed and len(wps) > 2 else [])
             legs = [Leg(a[:2], b[:2], a[2], b[2]) for a, b in pairs]
             return L1Law(legs, closed=path.closed, **gains)
-        world = _world(path.frame)
-        if path.type == "line":
+        if isinstance(path, LinePath):
+            world = _world(path.frame)
             a = path.angle_rad + path.frame.rotation_rad
             if path.direction < 0:
                 a += math.pi
@@ -61,8 +65,10 @@ class L1Config(LawConfig):
             return L1Law([Leg(p0, (p0[0] + math.cos(a), p0[1] + math.sin(a)), path.altitude_m, path.altitude_m,
                               infinite=True)], **gains)
         # circle: direction +1 is counter-clockwise seen from above
-        return L1Law(Loiter(world(*path.center_m), path.radius_m, clockwise=path.direction < 0,
-                            altitude_m=path.altitude_m), **gains)
+        circle = path_as(mission, CirclePath)
+        world = _world(circle.frame)
+        return L1Law(Loiter(world(*circle.center_m), circle.radius_m, clockwise=circle.direction < 0,
+                            altitude_m=circle.altitude_m), **gains)
 
 
 def _world(frame):

@@ -14,12 +14,15 @@ Paths on a moving frame are refused.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import Field
 
 from uavguide.laws.base import LawConfig, register
 from uavguide.mission.fields import Num, Positive
+
+if TYPE_CHECKING:
+    from uavguide.mission.schema import Mission
 
 
 @register
@@ -35,7 +38,7 @@ class NonlinearDubinsConfig(LawConfig):
     damping: Positive = 0.8
     capture_angle_deg: Annotated[Num, Field(gt=0, le=90)] | None = 60.0
 
-    def build(self, mission: Any, outer: Any, initial: Any = None):
+    def build(self, mission: Mission, outer: Any, initial: Any = None):
         from uavguide.guidance.nonlinear_dubins import NonlinearDubinsLaw
         from uavguide.laws.npfg import path_query_for
 

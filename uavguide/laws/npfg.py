@@ -10,10 +10,14 @@ is traced within a box around the initial states, as far as the flight can go
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
-from uavguide.laws.base import PATHS_2D, LawConfig, register
+from uavguide.laws.base import LawConfig, register
 from uavguide.mission.fields import Positive
+from uavguide.names import PATH_TYPES_2D, PATH_TYPES_3D
+
+if TYPE_CHECKING:
+    from uavguide.mission.schema import Mission
 
 MAX_TRACE_HALF_M = 5000.0
 
@@ -22,21 +26,21 @@ MAX_TRACE_HALF_M = 5000.0
 class NpfgConfig(LawConfig):
     """npfg (PX4, Stastny and Siegwart): period_s (10), damping (0.7)."""
 
-    path_types = PATHS_2D + ("primitives", "waypoints", "parametric")
+    path_types = PATH_TYPES_2D + PATH_TYPES_3D
     summary = "PX4's nonlinear path-following guidance with bearing feasibility in wind (Stastny and Siegwart)"
 
     law: Literal["npfg"] = "npfg"
     period_s: Positive = 10.0
     damping: Positive = 0.7
 
-    def build(self, mission: Any, outer: Any, initial: Any = None):
+    def build(self, mission: Mission, outer: Any, initial: Any = None):
         from uavguide.guidance.npfg import NpfgLaw
 
         return NpfgLaw(path_query_for(mission, initial), outer=outer, period_s=self.period_s, damping=self.damping,
-                       path_is_3d=mission.path.type in ("primitives", "waypoints", "parametric"))
+                       path_is_3d=mission.path.type in PATH_TYPES_3D)
 
 
-def path_query_for(mission: Any, initial: Any = None):
+def path_query_for(mission: Mission, initial: Any = None):
     """The path query of ``mission``'s path (3-D paths as the HGVF would fly them)."""
     from uavguide.paths import query as Q
 

@@ -7,10 +7,13 @@ field turns 45 degrees towards it at 30 m (``guidance.pgvf.scaled_gains``), k_ps
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
-from uavguide.laws.base import LawConfig, register
+from uavguide.laws.base import LawConfig, path_as, register, resolved
 from uavguide.mission.fields import Positive
+
+if TYPE_CHECKING:
+    from uavguide.mission.schema import Mission
 
 
 @register
@@ -26,19 +29,22 @@ class PgvfConfig(LawConfig):
     k: tuple[Positive, Positive, Positive] | None = None
     k_psi: Positive | None = None
 
-    def resolve(self, mission: Any) -> "PgvfConfig":
+    def resolve(self, mission: Mission) -> "PgvfConfig":
         from uavguide.guidance.pgvf import PAPER_BETA, PAPER_L, scaled_gains
+        from uavguide.mission.schema import ParametricPath
         from uavguide.paths.parametric3d import build_parametric
 
         L = self.L if self.L is not None else PAPER_L
         beta = self.beta if self.beta is not None else PAPER_BETA
-        k = self.k if self.k is not None else scaled_gains(build_parametric(mission.path.curve), L=L, beta=beta)
+        k = self.k if self.k is not None else scaled_gains(build_parametric(path_as(mission, ParametricPath).curve),
+                                                                L=L, beta=beta)
         return self.model_copy(update={"L": L, "beta": beta, "k": tuple(float(v) for v in k),
                                        "k_psi": self.k_psi if self.k_psi is not None else 1.0})
 
-    def build(self, mission: Any, outer: Any, initial: Any = None):
+    def build(self, mission: Mission, outer: Any, initial: Any = None):
         from uavguide.guidance.pgvf import ParametricGvfLaw
+        from uavguide.mission.schema import ParametricPath
         from uavguide.paths.parametric3d import build_parametric
 
-        return ParametricGvfLaw(build_parametric(mission.path.curve), outer=outer, L=self.L, beta=self.beta,
-                                k=self.k, k_psi=self.k_psi)
+        return ParametricGvfLaw(build_parametric(path_as(mission, ParametricPath).curve), outer=outer,
+                                L=resolved(self.L), beta=resolved(self.beta), k=self.k, k_psi=resolved(self.k_psi))

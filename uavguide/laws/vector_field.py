@@ -12,12 +12,15 @@ Paths on a moving frame are refused.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import Field
 
-from uavguide.laws.base import LawConfig, register
+from uavguide.laws.base import LawConfig, path_as, register
 from uavguide.mission.fields import Num, Positive
+
+if TYPE_CHECKING:
+    from uavguide.mission.schema import Mission
 
 
 @register
@@ -35,18 +38,22 @@ class VectorFieldConfig(LawConfig):
     course_gain_1_s: Annotated[Num, Field(gt=0, le=100)] = 1.0
     feed_forward: bool = True
 
-    def build(self, mission: Any, outer: Any, initial: Any = None):
+    def build(self, mission: Mission, outer: Any, initial: Any = None):
         from uavguide.guidance.vector_field import Orbit, StraightLine, VectorFieldLaw
         from uavguide.laws.l1 import _world
+        from uavguide.mission.schema import CirclePath, LinePath
 
         path = mission.path
-        world = _world(path.frame)
-        if path.type == "line":
+        geom: StraightLine | Orbit
+        if isinstance(path, LinePath):
+            world = _world(path.frame)
             a = path.angle_rad + path.frame.rotation_rad + (math.pi if path.direction < 0 else 0.0)
             geom = StraightLine(world(*path.point_m), a, path.altitude_m)
         else:
-            geom = Orbit(world(*path.center_m), path.radius_m, clockwise=path.direction < 0,
-                         altitude_m=path.altitude_m)
+            circle = path_as(mission, CirclePath)
+            world = _world(circle.frame)
+            geom = Orbit(world(*circle.center_m), circle.radius_m, clockwise=circle.direction < 0,
+                         altitude_m=circle.altitude_m)
         return VectorFieldLaw(geom, outer=outer, chi_inf_rad=math.radians(self.chi_inf_deg),
                               k_path_1_m=self.k_path_1_m, k_orbit=self.k_orbit,
                               course_gain_1_s=self.course_gain_1_s, feed_forward=self.feed_forward)

@@ -138,7 +138,7 @@ import os
 import threading
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable, cast
 
 import numpy as np
 
@@ -153,6 +153,11 @@ from uavguide.link.telemetry import TelemetryDecoder
 from uavguide.log.mavlink_fields import message_fields
 from uavguide.mission.checks import mission_warnings
 from uavguide.types import AttitudeCommand
+
+if TYPE_CHECKING:
+    from uavguide.link.connection import SourceFilter
+    from uavguide.link.progress import ProgressLine
+    from uavguide.log.mcap_log import GuardedWriter
 
 DEFAULT_PITCH_OFFSET_RAD = math.radians(2.25)   # trim alpha of the Paparazzi-class airframe
 STREAM_ACK_WAIT_S = 1.0
@@ -255,7 +260,8 @@ class Companion:
         if geofence_alt_band_m is None and fence is not None:
             geofence_alt_band_m = (fence.min_altitude_m, fence.max_altitude_m)
         self.geofence_radius_m = geofence_radius_m
-        self.geofence_alt_band_m = tuple(geofence_alt_band_m) if geofence_alt_band_m else None
+        self.geofence_alt_band_m = cast("tuple[float, float] | None",
+                                        tuple(geofence_alt_band_m) if geofence_alt_band_m else None)
         self.limits = limits or P.CommandLimits(roll_limit_rad=mission.airframe.roll_limit_rad)
         # the run's planned start: a waypoints path's Dubins-airplane guidance path begins there
         # (without it the law would start at the first waypoint's leg wherever the aircraft is)
@@ -268,7 +274,7 @@ class Companion:
         self.verbose = bool(verbose)         # say every event, not only those meant for the console
         self.baud = int(baud)
         self.progress = progress             # gets the progress line about once a second
-        self._progress_line = None
+        self._progress_line: ProgressLine | None = None
         self.log_mavlink_in = log_mavlink_in
         self.log_dir = Path(log_dir) if log_dir is not None else None
         h = mission.home
@@ -287,12 +293,12 @@ class Companion:
                                      geofence=Geofence(self.geofence_radius_m, self.geofence_alt_band_m))
         self.decoder = TelemetryDecoder(target_system, (h.lat_deg, h.lon_deg, h.alt_msl_m) if home == "mission"
                                         else None, vehicle_component=self.target_component)
-        self.source_filter = None
+        self.source_filter: SourceFilter | None = None
         self.fallback_thrust = float(mission.airframe.thrust_trim)
-        self.conn = None
-        self.writer = None
-        self.tlog = None                             # flight.tlog: every message in and out (MAVProxy format)
-        self._path_lines = None                      # the planned path for the log's map and 3-D scene
+        self.conn: Any = None                       # the pymavlink connection (untyped), once open
+        self.writer: GuardedWriter | None = None
+        self.tlog: GuardedWriter | None = None       # flight.tlog: every message in and out (MAVProxy format)
+        self._path_lines: list[np.ndarray] | None = None    # the planned path for the log's map and 3-D scene
         self.log_failure: str | None = None         # LOG_FAILED reason, once the log broke
         self.wall_s = 0.0                           # wall time of the whole run (s), once it ended
         # counters
@@ -651,7 +657,8 @@ class Companion:
         if self.source_filter is not None:
             src = self.source_filter.last_source
             self.source_filter.lock(src)
-        where = f" from {src[0]}:{src[1]}" if src is not None and self.source_filter.server else ""
+        where = f" from {src[0]}:{src[1]}" if (src is not None and self.source_filter is not None
+                                                and self.source_filter.server) else ""
         others = sorted(s for s in self.decoder.other_autopilots if s != self.decoder.vehicle_system_id)
         also = f" (also heard: system {', '.join(map(str, others))}; --target-system picks another)" if others else ""
         self._event("vehicle", f"flying vehicle system {self.decoder.vehicle_system_id} component "
@@ -670,8 +677,8 @@ class Companion:
                 self._request_streams()
             return
         silent = dec.vehicle_system_id
-        self._passed_over.append(silent)
-        nxt = max(others, key=others.get)
+        self._passed_over.append(cast(int, silent))      # (a candidate has a system id)
+        nxt = max(others, key=lambda s: others[s])
         self._event("vehicle", f"system {silent} sent heartbeats but no telemetry within "
                                f"{CANDIDATE_ANSWER_S:g} s: passing it over for system {nxt}")
         dec.use_system(nxt)
@@ -743,10 +750,11 @@ class Companion:
     def _update_lead(self) -> None:
         """Move the lead toward its target (the measured round trip, or the setting) by at most
         ``LEAD_SLEW`` of a cycle."""
+        target: float
         if self.lead_setting == "auto":
             target = 2.0 * self.latency_s if self._rtts else 0.0
         else:
-            target = self.lead_setting
+            target = cast(float, self.lead_setting)
         target = min(max(target, 0.0), LEAD_MAX_S)
         step = LEAD_SLEW / self.rate_hz
         self.lead_s += max(-step, min(step, target - self.lead_s))
@@ -784,9 +792,9 @@ class Companion:
             if self._cycles_in_charge:
                 self._cycles_in_charge += 1
                 self._cycles_uncommanded += 1
-            link["t_s"] = self._mission_t(vt)
+            link["t_s"] = t_link = self._mission_t(vt)
             self._row("link", link)
-            self._report_progress(wall_start, link["t_s"], None)
+            self._report_progress(wall_start, t_link, None)
             return
         self._carry_out(d)
         if self._t0_vehicle is None:
@@ -816,12 +824,14 @@ class Companion:
                 t, 0.0, 0.0, 0.0, None, st.airspeed_m_s, 0.0)
             logged = logged._replace(t_s=t)
         else:
+            assert cmd is not None                   # (no problem: the law gave a command)
             logged = cmd._replace(t_s=t)
             self._last_cmd = logged
         # decide whether to send
         d = sup.decide(vt, time.monotonic(), north_m=st.north_m, east_m=st.east_m, altitude_m=st.altitude_m,
                        command_ok=problem is None, armed=dec.armed, guided=guided, custom_mode=dec.custom_mode)
         if d.send:
+            assert cmd is not None                   # (the supervisor sends only a valid command)
             self._send_target(cmd)
             sent = True
         self._carry_out(d)
@@ -854,7 +864,7 @@ class Companion:
                 from uavguide.geometry.geodesy import ned_to_geodetic
 
                 h = self._frame_home()
-                lat, lon, alt = ned_to_geodetic(st.north_m, st.east_m, st.down_m, *h)
+                lat, lon, alt = (float(v) for v in ned_to_geodetic(st.north_m, st.east_m, st.down_m, *h))
             self.writer.write_location(RUN_NAME, t, float(lat), float(lon), float(alt))
             self.writer.write_pose(RUN_NAME, st.t_s, st.north_m, st.east_m, st.down_m,
                                    st.roll_rad, st.pitch_rad, st.yaw_rad)
@@ -879,17 +889,17 @@ class Companion:
 
     def _report_progress(self, wall: float, t: float, st) -> None:
         """The progress line, about once a second (when someone reads it)."""
-        pl = self._progress_line
-        if pl is None or not pl.due(wall):
+        pl, progress = self._progress_line, self.progress
+        if pl is None or progress is None or not pl.due(wall):      # (a progress line has a reader)
             return
         sup, dec = self.supervisor, self.decoder
         xt = pl.cross_track_m(st.t_s, st.north_m, st.east_m, st.down_m) if st is not None else None
         failsafe = sup.telemetry_failsafe or sup.passive_reason
         if self.link_lost_now:
             failsafe = Failsafe.LINK_LOST
-        self.progress(pl.line(t_s=t, duration_s=self._duration_s, mode=sup.mode_name(dec.custom_mode),
-                              cross_track_m=xt, failsafe=failsafe.value if failsafe is not None else None,
-                              sent=self.commands_sent, in_control=sup.in_control))
+        progress(pl.line(t_s=t, duration_s=self._duration_s, mode=sup.mode_name(dec.custom_mode),
+                         cross_track_m=xt, failsafe=failsafe.value if failsafe is not None else None,
+                         sent=self.commands_sent, in_control=sup.in_control))
 
     def _idle_link_row(self, vt: float, armed: bool) -> None:
         """The ``link`` row of a cycle that ended before the telemetry was read (nothing sent)."""
@@ -936,14 +946,14 @@ class Companion:
             try:
                 self.log_dir.mkdir(parents=True, exist_ok=True)
             except OSError as exc:
-                raise LinkError(f"--log {self.log_dir}: cannot create the log folder: {exc}") from None
+                raise UavguideError(f"--log {self.log_dir}: cannot create the log folder: {exc}") from None
             # a failing disk never stops guidance: LOG_FAILED is said once, logging stops
             try:
                 self.writer = GuardedWriter(McapFlightWriter(self.log_dir / "flight.mcap",
                                                              start_unix_ns=time.time_ns()), self._log_failed)
                 self.tlog = GuardedWriter(TlogWriter(self.log_dir / "flight.tlog"), self._log_failed)
             except (OSError, LogError) as exc:
-                raise LinkError(f"--log {self.log_dir}: cannot write the log: {exc}") from None
+                raise UavguideError(f"--log {self.log_dir}: cannot write the log: {exc}") from None
             self.writer.write_meta(self._meta(), self.mission.path_spec())
             self._plan_path_geometry()
         self._event("waiting", f"waiting for a heartbeat on {self.url} (up to {self.connect_timeout_s:g} s)")
@@ -1061,12 +1071,12 @@ class Companion:
                 self._on_new_clock(now)
                 next_vt = None
             if next_vt is None:
-                vt_now = dec.vehicle_time_at(time.monotonic())
+                vt_now = cast(float, dec.vehicle_time_at(time.monotonic()))   # (vehicle time known)
                 next_vt = math.ceil(vt_now * self.rate_hz) / self.rate_hz
                 continue
             perf_start = time.perf_counter()
             wall = time.monotonic()
-            vt_now = dec.vehicle_time_at(wall)
+            vt_now = cast(float, dec.vehicle_time_at(wall))
             if vt_now + 1e-6 < next_vt:
                 continue
             if vt_now - next_vt > 5 * dt:        # fell behind (stall, or the vehicle outruns us): skip ahead
@@ -1075,7 +1085,7 @@ class Companion:
                 next_vt += skipped * dt
             self._cycle(next_vt, wall, perf_start)
             if self.supervisor.end_now:
-                self._event("stop", f"flight ended: {self.passive_reason.value}", say=False)
+                self._event("stop", f"flight ended: {cast(Failsafe, self.passive_reason).value}", say=False)
                 return
             next_vt += dt
             if self._t0_vehicle is not None and next_vt - self._t0_vehicle > self._duration_s + 1e-9:
@@ -1155,7 +1165,7 @@ class Companion:
     def stats(self) -> dict[str, Any]:
         """Counters and timing figures of the run so far (JSON-able)."""
         walls, vts = np.asarray(self._cycle_walls), np.asarray(self._cycle_vts)
-        jitter = []
+        jitter: list[float] | np.ndarray = []
         if len(walls) > 2:
             dw, dv = np.diff(walls), np.diff(vts)
             rate = self.decoder.clock_rate

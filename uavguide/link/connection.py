@@ -35,13 +35,10 @@ import socket
 import time
 from pathlib import Path
 
-from uavguide.errors import UavguideError
+from uavguide.errors import LinkError as LinkError  # (re-exported: the link's runtime failures)
+from uavguide.errors import UavguideError  # bad input (a key file, a URL, a file given as a link): exit 2
 
 DIALECT = "ardupilotmega"
-
-
-class LinkError(UavguideError):
-    """A MAVLink connection could not be opened or configured."""
 
 
 #: how far (10 us units) a new stream's timestamp may be behind the newest one seen: one minute
@@ -136,11 +133,11 @@ def load_signing_key(path: str | os.PathLike) -> bytes:
     try:
         text = p.read_text(encoding="utf-8").strip()
     except OSError as exc:
-        raise LinkError(f"{p}: cannot read the signing key file: {exc.strerror}") from None
+        raise UavguideError(f"{p}: cannot read the signing key file: {exc.strerror}") from None
     except UnicodeDecodeError:
-        raise LinkError(f"{p}: the signing key file must be text (a passphrase or 64 hex digits)") from None
+        raise UavguideError(f"{p}: the signing key file must be text (a passphrase or 64 hex digits)") from None
     if not text:
-        raise LinkError(f"{p}: the signing key file is empty")
+        raise UavguideError(f"{p}: the signing key file is empty")
     if re.fullmatch(r"[0-9a-fA-F]{64}", text):
         return bytes.fromhex(text)
     return hashlib.sha256(text.encode("utf-8")).digest()
@@ -157,7 +154,7 @@ def open_connection(url: str, *, source_system: int, source_component: int,
         kind = os.path.splitext(url)[1].lower()
         what = {".tlog": "a telemetry log", ".bin": "a dataflash log", ".ulg": "a PX4 ULog",
                 ".mcap": "a uavguide flight log"}.get(kind, "a file")
-        raise LinkError(f"--connect {url}: this is {what}, not a link to a vehicle (a serial device such as "
+        raise UavguideError(f"--connect {url}: this is {what}, not a link to a vehicle (a serial device such as "
                         f"/dev/ttyAMA0, or a udpin:, udpout: or tcp:HOST:PORT URL). A recorded flight is replayed, not "
                         f"flown: `uavguide replay {url}` (`uavguide plot {url}` draws it)")
 
@@ -165,11 +162,11 @@ def open_connection(url: str, *, source_system: int, source_component: int,
         conn = mavutil.mavlink_connection(url, source_system=source_system, source_component=source_component,
                                           dialect=DIALECT, baud=baud, autoreconnect=False)
     except Exception as exc:  # socket errors, bad URLs, missing serial devices
-        raise LinkError(f"cannot open MAVLink connection {url!r}: {exc}") from None
+        raise UavguideError(f"cannot open MAVLink connection {url!r}: {exc}") from None
     conn.mav.robust_parsing = True     # skip garbage instead of raising on it
     if signing_key is not None:
         if len(signing_key) != 32:
-            raise LinkError("a MAVLink 2 signing key must be 32 bytes")
+            raise UavguideError("a MAVLink 2 signing key must be 32 bytes")
         conn.setup_signing(signing_key, sign_outgoing=True, allow_unsigned_callback=None)
         install_signature_check(conn.mav)
     return conn

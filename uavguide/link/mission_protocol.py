@@ -55,7 +55,7 @@ import math
 import time
 from typing import Callable, NamedTuple
 
-from uavguide.errors import UavguideError
+from uavguide.errors import LinkError
 from uavguide.link import protocol as P
 
 #: the specification's recommended values
@@ -88,7 +88,7 @@ class MissionItem(NamedTuple):
     mission_type: int = P.MAV_MISSION_TYPE_MISSION
 
 
-class MissionProtocolError(UavguideError):
+class MissionProtocolError(LinkError):
     """A mission exchange failed.  ``stage``: ``"count"`` (no MISSION_COUNT / first request),
     ``"item"`` (an item or a request for one never came), ``"ack"`` (the final MISSION_ACK);
     ``seq``: the item concerned or None; ``result``: the vehicle's MAV_MISSION_RESULT when it

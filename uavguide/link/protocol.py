@@ -16,6 +16,8 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 
+from uavguide.geometry.rotations import euler_to_quaternion as euler_to_quaternion
+from uavguide.geometry.rotations import quaternion_to_euler as quaternion_to_euler
 from uavguide.types import AttitudeCommand
 
 # --- identity -----------------------------------------------------------------------------
@@ -239,7 +241,10 @@ PROFILES = {
 }
 
 
-def mode_name(profile: Profile, custom_mode: int) -> str:
+def mode_name(profile: Profile, custom_mode: int | None) -> str:
+    """The mode's name (``MODE<n>`` for an unknown one; ``MODENone`` before any heartbeat)."""
+    if custom_mode is None:
+        return f"MODE{custom_mode}"
     if profile == Profile.PX4:
         return px4_mode_name(custom_mode)
     return ARDUPLANE_MODE_NAMES.get(custom_mode) or _PLANE_NAMES.get(custom_mode, f"MODE{custom_mode}")
@@ -258,30 +263,7 @@ def enum_name(enum: str, value: int) -> str:
 
 
 # --- quaternions ------------------------------------------------------------------------------
-
-def euler_to_quaternion(roll_rad: float, pitch_rad: float, yaw_rad: float) -> tuple[float, float, float, float]:
-    """(w, x, y, z) of the Z-Y-X rotation yaw, pitch, roll (NED -> body FRD)."""
-    cr, sr = math.cos(0.5 * roll_rad), math.sin(0.5 * roll_rad)
-    cp, sp = math.cos(0.5 * pitch_rad), math.sin(0.5 * pitch_rad)
-    cy, sy = math.cos(0.5 * yaw_rad), math.sin(0.5 * yaw_rad)
-    return (cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy)
-
-
-def quaternion_to_euler(q) -> tuple[float, float, float]:
-    """(roll, pitch, yaw) in radians of a (w, x, y, z) quaternion (normalised here)."""
-    w, x, y, z = (float(v) for v in q)
-    n = math.sqrt(w * w + x * x + y * y + z * z)
-    if not n > 0 or not math.isfinite(n):
-        raise ValueError("quaternion has zero or non-finite norm")
-    w, x, y, z = w / n, x / n, y / n, z / n
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw
-
+# (w, x, y, z), Z-Y-X Euler: uavguide.geometry.rotations (re-exported here)
 
 # --- the attitude target ----------------------------------------------------------------------
 

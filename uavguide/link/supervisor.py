@@ -178,7 +178,7 @@ class Supervisor:
                     system_status: int | None, vehicle_home, ekf_origin) -> Decision:
         """Before the state is read: a lost vehicle, where the path is, a pilot taking over."""
         d = Decision()
-        lost = P.VEHICLE_LOST_STATES.get(system_status)
+        lost = P.VEHICLE_LOST_STATES.get(system_status) if system_status is not None else None
         if lost is not None and not self.end_now:
             self._end(Failsafe.VEHICLE_EMERGENCY, "vehicle_emergency")
             d.failsafe(Failsafe.VEHICLE_EMERGENCY,
@@ -255,7 +255,7 @@ class Supervisor:
                     d.failsafe(self.telemetry_failsafe, f"now {kind.value}", active=False, say=False)
                 self.telemetry_failsafe = kind
                 detail = f"position {pos_age_s:.2f} s / attitude {att_age_s:.2f} s old"
-                if kind == Failsafe.TELEMETRY_IMPLAUSIBLE:
+                if kind == Failsafe.TELEMETRY_IMPLAUSIBLE and implausible is not None:
                     detail = f"samples rejected ({implausible[1]}): {detail}"
                 d.failsafe(kind, f"{detail}: not sending")
         return d

@@ -78,7 +78,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
+from uavguide.geometry.angles import wrap_pi
+from uavguide.geometry.constants import TWO_PI
 from uavguide.geometry.geodesy import geodetic_to_ned
 from uavguide.link import protocol as P
 from uavguide.types import VehicleState
@@ -115,7 +118,6 @@ FROZEN_RATE_RAD_S = 0.02
 FROZEN_COURSE_RAD = 0.15
 
 _FINITE = math.isfinite
-_TWO_PI = 2.0 * math.pi
 
 USED_TYPES = frozenset({"SYSTEM_TIME", "ATTITUDE", "GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "VFR_HUD", "WIND",
                         "HEARTBEAT", "HOME_POSITION", "SYS_STATUS", "GPS_GLOBAL_ORIGIN"})
@@ -136,10 +138,6 @@ class Sample:
     t_s: float
     wall_s: float
     values: tuple
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % _TWO_PI - math.pi
 
 
 class _PositionTrack:
@@ -167,10 +165,10 @@ class _PositionTrack:
             return None
         n, e, d, vn, ve, vd = vals
         ddt = max(0.0, t - self.dr_t)
-        pv = self.dr_v
-        drn = self.dr[0] + 0.5 * (pv[0] + vn) * ddt
-        dre = self.dr[1] + 0.5 * (pv[1] + ve) * ddt
-        drd = self.dr[2] + 0.5 * (pv[2] + vd) * ddt
+        pv, dr = self.dr_v, cast(tuple, self.dr)      # (anchored together with self.last)
+        drn = dr[0] + 0.5 * (pv[0] + vn) * ddt
+        dre = dr[1] + 0.5 * (pv[1] + ve) * ddt
+        drd = dr[2] + 0.5 * (pv[2] + vd) * ddt
         self.dr, self.dr_t, self.dr_v = (drn, dre, drd), max(t, self.dr_t), (vn, ve, vd)
         lt, ln, le, ld, lvn, lve, lvd = self.last
         dt = max(0.0, t - lt)
@@ -247,9 +245,9 @@ def propagate_state(position: tuple, attitude: tuple, wind_ned_m_s: tuple, dt_po
     r_dot = wr + (wp * sr + wy * cr) * tp
     p_dot = wp * cr - wy * sr
     y_dot = (wp * sr + wy * cr) / cp
-    r = _wrap(r + r_dot * dta)
+    r = wrap_pi(r + r_dot * dta)
     p = max(-0.5 * math.pi, min(0.5 * math.pi, p + p_dot * dta))
-    y = _wrap(y + y_dot * dta)
+    y = wrap_pi(y + y_dot * dta)
     an, ae = vn - wind_ned_m_s[0], ve - wind_ned_m_s[1]
     wt = y_dot * dtp
     if abs(wt) > 1e-6:
@@ -323,7 +321,7 @@ class TelemetryDecoder:
     # ------------------------------------------------------------------ counting
     def _reject(self, reason: str) -> bool:
         self.counters[reason] = self.counters.get(reason, 0) + 1
-        self.last_reject_reason = reason
+        self.last_reject_reason: str | None = reason
         return False
 
     def _implausible(self, t: float, reason: str) -> bool:
@@ -359,7 +357,7 @@ class TelemetryDecoder:
             elapsed = max(0.0, wall_s - w0)
             ahead = t - (v0 + rate * elapsed)
             if ahead > CLOCK_JUMP_S + CLOCK_RATE_UNCERTAINTY * rate * elapsed \
-                    or t < self.vehicle_time_s - CLOCK_JUMP_S:
+                    or t < cast(float, self.vehicle_time_s) - CLOCK_JUMP_S:     # (set with _last_sync)
                 if not self._candidate_clock(t, wall_s, mtype):
                     self._reject("time_jump")
                     return False
@@ -511,7 +509,7 @@ class TelemetryDecoder:
         if not all(_FINITE(v) for v in vals):
             return self._reject("non_finite")
         r, p, y, wr, wp, wy = vals
-        if abs(r) > math.pi + 1e-6 or abs(p) > 0.5 * math.pi + 1e-6 or abs(y) > _TWO_PI + 1e-6 \
+        if abs(r) > math.pi + 1e-6 or abs(p) > 0.5 * math.pi + 1e-6 or abs(y) > TWO_PI + 1e-6 \
                 or max(abs(wr), abs(wp), abs(wy)) > MAX_RATE_RAD_S:
             return self._reject("out_of_range")
         t = self._timed(m, wall_s, self.attitude)
@@ -529,7 +527,8 @@ class TelemetryDecoder:
             t0, course0 = self._att_same_since
             if t - t0 >= FROZEN_AFTER_S:
                 course = self._course()
-                turned = course is not None and course0 is not None and abs(_wrap(course - course0)) > FROZEN_COURSE_RAD
+                turned = (course is not None and course0 is not None
+                          and abs(wrap_pi(course - course0)) > FROZEN_COURSE_RAD)
                 if turned or max(abs(wr), abs(wp), abs(wy)) > FROZEN_RATE_RAD_S:
                     return self._implausible(t, "implausible_attitude_frozen")
         elif raw is None or raw[1] != vals:
@@ -545,10 +544,10 @@ class TelemetryDecoder:
             dr = (mr + (mp * sr + my * cr) * math.sin(pp) / cp) * dt
             dp = (mp * cr - my * sr) * dt
             dy = (mp * sr + my * cr) / cp * dt
-            innov = max(abs(_wrap(r - pr - dr)), abs(p - pp - dp), abs(_wrap(y - py - dy)) * cp)
+            innov = max(abs(wrap_pi(r - pr - dr)), abs(p - pp - dp), abs(wrap_pi(y - py - dy)) * cp)
             if innov > ATT_JUMP_GATE_RAD + 1.0 * dt:
                 return self._implausible(t, "implausible_attitude_jump")
-        self.attitude = Sample(t, wall_s, (r, p, _wrap(y), wr, wp, wy))
+        self.attitude = Sample(t, wall_s, (r, p, wrap_pi(y), wr, wp, wy))
         return self._accept()
 
     def _position_problem(self, source: str, t: float, vals: tuple) -> str | None:
@@ -764,6 +763,7 @@ class TelemetryDecoder:
         """Listen to ``system_id`` from now on (None: adopt the next autopilot heartbeat's);
         every sample and the clock of the previous one are dropped."""
         self.vehicle_system_id = system_id
-        self.other_autopilots.pop(system_id, None)
+        if system_id is not None:
+            self.other_autopilots.pop(system_id, None)
         self.last_timed_wall = None
         self._reset()

@@ -18,7 +18,7 @@ import math
 import time
 from typing import Callable, NamedTuple
 
-from uavguide.errors import UavguideError
+from uavguide.errors import LinkError
 from uavguide.link import protocol as P
 from uavguide.link.connection import open_connection
 from uavguide.link.mission_protocol import MissionDownloadError, MissionItem, download_mission
@@ -26,7 +26,7 @@ from uavguide.link.mission_protocol import MissionDownloadError, MissionItem, do
 HOME_WAIT_S = 5.0        # after the heartbeat: HOME_POSITION asked for, then given up on (wall s)
 
 
-class VehicleMissionError(UavguideError):
+class VehicleMissionError(LinkError):
     """The vehicle's mission could not be fetched (no vehicle, no home, the download failed)."""
 
 

@@ -43,6 +43,8 @@ from urllib.parse import quote
 
 import numpy as np
 
+from uavguide.geometry.rotations import euler_to_quaternion, quaternion_multiply
+
 MAP_FRAME = "map"
 FRAME_TRANSFORM_SCHEMA_NAME = "foxglove.FrameTransform"
 SCENE_UPDATE_SCHEMA_NAME = "foxglove.SceneUpdate"
@@ -71,16 +73,6 @@ def aircraft_frame(run: str) -> str:
 
 # --------------------------------------------------------------------------- rotations
 
-def _qmul(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float, float]:
-    """Hamilton product of (w, x, y, z) quaternions."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw)
-
-
 _Q_ENU_FROM_NED = (0.0, _S, _S, 0.0)     # half turn about (1, 1, 0)/sqrt(2)
 _Q_FRD_FROM_FLU = (0.0, 1.0, 0.0, 0.0)   # half turn about x
 
@@ -89,15 +81,8 @@ def quaternion_map_aircraft(roll_rad: float, pitch_rad: float, yaw_rad: float
                             ) -> tuple[float, float, float, float]:
     """(x, y, z, w) of the FLU aircraft frame in the ENU map frame, from the state's Z-Y-X
     Euler angles (NED/FRD; see the module docstring).  Unit length."""
-    hr, hp, hy = 0.5 * roll_rad, 0.5 * pitch_rad, 0.5 * yaw_rad
-    cr, sr = math.cos(hr), math.sin(hr)
-    cp, sp = math.cos(hp), math.sin(hp)
-    cy, sy = math.cos(hy), math.sin(hy)
-    q_ned_frd = (cr * cp * cy + sr * sp * sy,
-                 sr * cp * cy - cr * sp * sy,
-                 cr * sp * cy + sr * cp * sy,
-                 cr * cp * sy - sr * sp * cy)
-    w, x, y, z = _qmul(_qmul(_Q_ENU_FROM_NED, q_ned_frd), _Q_FRD_FROM_FLU)
+    q_ned_frd = euler_to_quaternion(roll_rad, pitch_rad, yaw_rad)
+    w, x, y, z = quaternion_multiply(quaternion_multiply(_Q_ENU_FROM_NED, q_ned_frd), _Q_FRD_FROM_FLU)
     if w < 0.0:                      # one of the two equal quaternions: w >= 0
         w, x, y, z = -w, -x, -y, -z
     return x, y, z, w

@@ -41,7 +41,7 @@ import time
 from collections import deque
 from typing import Any, Callable
 
-from uavguide.plot_pool import _HEADER, _read_msg, _write_msg
+from uavguide.plot_pool import _HEADER, _read_msg, _write_msg, reap_child
 
 #: steps batched per message, and the longest a step waits in the parent (wall-clock s)
 BATCH_STEPS = 128
@@ -147,13 +147,15 @@ class ForkedLiveLog:
                 os._exit(code)
         os.close(calls_r)
         os.close(replies_w)
-        self._pid, self._calls, self._replies = pid, calls_w, replies_r
+        self._pid: int | None = pid
+        self._calls, self._replies = calls_w, replies_r
         self._queue: deque[bytes] = deque()
         self._queued_bytes = 0
         self._queue_cv = threading.Condition()
         self._sender_error: str | None = None
         self._stop_sender = False
-        self._sender = threading.Thread(target=self._send_loop, name="uavguide-live-log-sender", daemon=True)
+        self._sender: threading.Thread | None = threading.Thread(
+            target=self._send_loop, name="uavguide-live-log-sender", daemon=True)
         self._sender.start()
 
     # ---- the sink's calls
@@ -266,7 +268,8 @@ class ForkedLiveLog:
         sender.join(REPLY_TIMEOUT_S)
         if sender.is_alive():             # the writer takes nothing: stop it, the write then fails
             try:
-                os.kill(self._pid, signal.SIGKILL)
+                if self._pid is not None:
+                    os.kill(self._pid, signal.SIGKILL)
             except (OSError, TypeError):
                 pass
             sender.join()
@@ -330,17 +333,7 @@ class ForkedLiveLog:
         pid, self._pid = getattr(self, "_pid", None), None
         if pid is None:
             return
-        deadline = time.monotonic() + 30.0
-        try:
-            done, _ = os.waitpid(pid, os.WNOHANG)
-            while done == 0 and time.monotonic() < deadline:
-                time.sleep(0.005)
-                done, _ = os.waitpid(pid, os.WNOHANG)
-            if done == 0:
-                os.kill(pid, signal.SIGKILL)
-                os.waitpid(pid, 0)
-        except OSError:
-            pass
+        reap_child(pid, 30.0, 0.005)
 
     def __del__(self) -> None:          # a sink dropped without close: do not leave the writer
         try:

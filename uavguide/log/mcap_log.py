@@ -84,13 +84,16 @@ import time
 import zlib
 from dataclasses import asdict, dataclass
 from itertools import repeat
-from typing import IO, Any, Callable, Iterable, Union
+from typing import IO, TYPE_CHECKING, Any, Callable, Iterable, Union, cast
 
 import numpy as np
 
 from uavguide.errors import LogError
 from uavguide.log.record import (BOOL_FIELDS, COMMAND_FIELDS, DIAGNOSTIC_FIELDS, STATE_FIELDS,
                                  FlightLog, RunRecord)
+
+if TYPE_CHECKING:
+    import threading
 
 PathOrStream = Union[str, "os.PathLike[str]", IO[bytes]]
 
@@ -1062,7 +1065,7 @@ class LiveFlightLog:
         self._torn = False                     # an interrupt landed inside a write
         self._finished = False
         self._t_lo, self._t_hi = _NO_TIME, 0      # log times of the chunk in progress
-        self._sync_thread = None
+        self._sync_thread: threading.Thread | None = None
         self._sync_stop = False
         self._sync_error: OSError | None = None
 
@@ -1236,7 +1239,7 @@ class LiveFlightLog:
         chans = self._runs.get(run)
         if self.failed is not None or not chans or any(ch.texts is None for ch in chans):
             return None
-        return {ch.name: (ch.fields, ch.texts) for ch in chans}
+        return {ch.name: (ch.fields, cast("list[bytes]", ch.texts)) for ch in chans}   # (all kept: checked)
 
     # ---- the end of the flight
     def finishable(self, flight: FlightLog) -> str | None:
@@ -1443,7 +1446,7 @@ class LiveFlightLog:
         for ci, ch in enumerate(chans):
             data = [t.encode() for t in texts[ci]]
             if keep:
-                ch.texts.extend(data)
+                cast("list[bytes]", ch.texts).extend(data)          # (keep: every channel's texts are kept)
                 self._kept_bytes += sum(map(len, data))
             ch.n_rows += n
             self._add_records(ch.cid, times[ci], data)
@@ -1467,15 +1470,17 @@ class LiveFlightLog:
         a transform on the first row of each 1/POSE_RATE_HZ s."""
         from uavguide.log import foxglove as fx
 
+        run = cast(str, self._run)              # (called inside a run)
+
         i_n, i_e, i_d, i_r, i_p, i_y = pose_idx
         if self._home is not None:
             from uavguide.geometry.geodesy import ned_to_geodetic
 
             lat, lon, alt = ned_to_geodetic([r[i_n] for r in rows], [r[i_e] for r in rows],
                                             [r[i_d] for r in rows], *self._home)
-            cid = self._channel_id(run_topic(self._run, LOCATION_CHANNEL), LOCATION_SCHEMA_NAME,
+            cid = self._channel_id(run_topic(run, LOCATION_CHANNEL), LOCATION_SCHEMA_NAME,
                                    _location_schema())
-            frame = json.dumps(str(self._run))
+            frame = json.dumps(str(run))
             isfinite = math.isfinite
             fix_ns, fix_data = [], []
             for ns, la, lg, al in zip(times_ns, np.atleast_1d(lat).tolist(), np.atleast_1d(lon).tolist(),
@@ -1485,9 +1490,9 @@ class LiveFlightLog:
                     fix_ns.append(ns)
                     fix_data.append((_LOCATION_TEMPLATE % (sec, nsec, frame, la, lg, al)).encode())
             self._add_records(cid, fix_ns, fix_data)
-        tf_cid = self._channel_id(run_topic(self._run, TRANSFORM_CHANNEL), fx.FRAME_TRANSFORM_SCHEMA_NAME,
+        tf_cid = self._channel_id(run_topic(run, TRANSFORM_CHANNEL), fx.FRAME_TRANSFORM_SCHEMA_NAME,
                                   fx.frame_transform_schema())
-        tf_frame = json.dumps(fx.aircraft_frame(self._run))
+        tf_frame = json.dumps(fx.aircraft_frame(run))
         tf_text = fx.frame_transform_text
         pose_bin = self._pose_bin
         floor, rate = math.floor, POSE_RATE_HZ
@@ -1503,9 +1508,9 @@ class LiveFlightLog:
                 continue
             if not self._aircraft_done:
                 self._aircraft_done = True
-                sc_cid = self._channel_id(run_topic(self._run, SCENE_CHANNEL), fx.SCENE_UPDATE_SCHEMA_NAME,
+                sc_cid = self._channel_id(run_topic(run, SCENE_CHANNEL), fx.SCENE_UPDATE_SCHEMA_NAME,
                                           fx.scene_update_schema())
-                self._add_records(sc_cid, [ns], [fx.scene_aircraft_text(ns, self._run).encode()])
+                self._add_records(sc_cid, [ns], [fx.scene_aircraft_text(ns, run).encode()])
             tf_ns.append(ns)
             tf_data.append(text.encode())
         self._add_records(tf_cid, tf_ns, tf_data)
@@ -1515,20 +1520,22 @@ class LiveFlightLog:
         """The run's path (GeoJSON and scene entity), drawn from its first state."""
         from uavguide.log import foxglove as fx
 
+        run = cast(str, self._run)              # (called inside a run)
+
         t_s = float(state_row[t_index])
         if not (math.isfinite(t_s) and t_s >= 0.0):
             return
-        polylines = _run_path(self._meta_obj, self._path_spec, self._run, self._geometry,
+        polylines = _run_path(self._meta_obj, self._path_spec, run, self._geometry,
                               (float(state_row[pose_idx[0]]), float(state_row[pose_idx[1]])))
         if not polylines:
             return
         ns = _time_ns(t_s)
         if self._home is not None:
-            cid = self._channel_id(run_topic(self._run, PATH_GEOJSON_CHANNEL), fx.GEOJSON_SCHEMA_NAME,
+            cid = self._channel_id(run_topic(run, PATH_GEOJSON_CHANNEL), fx.GEOJSON_SCHEMA_NAME,
                                    fx.geojson_schema())
-            text = fx.geojson_text(polylines, self._home, f"planned path ({self._run})")
+            text = fx.geojson_text(polylines, self._home, f"planned path ({run})")
             self._extra_chunks.append(self._message(cid, ns, text.encode()))
-        cid = self._channel_id(run_topic(self._run, SCENE_CHANNEL), fx.SCENE_UPDATE_SCHEMA_NAME,
+        cid = self._channel_id(run_topic(run, SCENE_CHANNEL), fx.SCENE_UPDATE_SCHEMA_NAME,
                                fx.scene_update_schema())
         text = fx.scene_path_text(ns + self._t0_ns, polylines)
         self._extra_chunks.append(self._message(cid, ns, text.encode()))
@@ -1606,7 +1613,7 @@ class LiveFlightLog:
             import threading
 
             self._sync_wanted = threading.Event()
-            self._sync_thread = threading.Thread(target=self._sync_loop, args=(self._file.fileno(),),
+            self._sync_thread = threading.Thread(target=self._sync_loop, args=(cast(IO[bytes], self._file).fileno(),),
                                                  name="uavguide-live-log-fsync", daemon=True)
             self._sync_thread.start()
         self._sync_wanted.set()

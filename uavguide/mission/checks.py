@@ -28,9 +28,12 @@ the planner works in NED (down = -altitude), and a positive altitude change clim
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 from uavguide.paths import dubins_airplane as dub
+
+if TYPE_CHECKING:
+    from uavguide.mission.schema import Mission
 
 __all__ = ["MissionWarning", "WIND_WARN_FRACTION", "mission_warnings"]
 
@@ -47,7 +50,7 @@ class MissionWarning(NamedTuple):
     text: str
 
 
-def mission_warnings(mission) -> list[MissionWarning]:
+def mission_warnings(mission: Mission) -> list[MissionWarning]:
     """All warnings for a validated :class:`~uavguide.mission.schema.Mission`, in a fixed
     order: wind, turn radii, lengthened legs."""
     out: list[MissionWarning] = []
@@ -91,7 +94,7 @@ def peak_horizontal_wind_m_s(wind) -> tuple[float, int | None]:
     return peak, where
 
 
-def _wind_warnings(mission) -> list[MissionWarning]:
+def _wind_warnings(mission: Mission) -> list[MissionWarning]:
     wind = mission.wind
     va = mission.airframe.airspeed_m_s
     mean = math.hypot(wind.north_m_s, wind.east_m_s)
@@ -113,7 +116,7 @@ def _wind_warnings(mission) -> list[MissionWarning]:
 # ---------------------------------------------------------------------- turn radii
 
 
-def _turns(mission) -> list[tuple[str, str, float]]:
+def _turns(mission: Mission) -> list[tuple[str, str, float]]:
     """(field, description, radius_m) of every constant turn the path asks for."""
     path = mission.path
     if path.type == "circle":
@@ -128,7 +131,7 @@ def _turns(mission) -> list[tuple[str, str, float]]:
     return []
 
 
-def _relative_wind_m_s(mission) -> float:
+def _relative_wind_m_s(mission: Mission) -> float:
     """|w - v_T|: mean horizontal wind relative to the path's frame (v_T = 0 for 3-D paths)."""
     wn, we = mission.wind.north_m_s, mission.wind.east_m_s
     frame = getattr(mission.path, "frame", None)
@@ -137,7 +140,7 @@ def _relative_wind_m_s(mission) -> float:
     return math.hypot(wn, we)
 
 
-def _radius_warnings(mission) -> list[MissionWarning]:
+def _radius_warnings(mission: Mission) -> list[MissionWarning]:
     turns = _turns(mission)
     if not turns:
         return []
@@ -167,7 +170,7 @@ def _start_course(prim) -> float:
     return math.atan2(t[1], t[0])
 
 
-def _leg_warnings(mission) -> list[MissionWarning]:
+def _leg_warnings(mission: Mission) -> list[MissionWarning]:
     path = mission.path
     if path.type != "waypoints" or not mission.guidance.flies_dubins_waypoints:
         return []           # straight legs (l1, gvf_waypoints): the planner's lengthening is not flown
@@ -197,13 +200,13 @@ def _leg_warnings(mission) -> list[MissionWarning]:
                                 max_climb_rad=climb)
             except dub.DubinsPlanError:
                 continue
-            rec = lead.lengthening
-            if rec is not None and rec.extra_m >= LENGTHENED_TOLERANCE_M:
-                out.append(_leg_warning(f"{name} -> path.waypoints_m[0]", "the guidance path", rec, limit))
+            lengthening = lead.lengthening
+            if lengthening is not None and lengthening.extra_m >= LENGTHENED_TOLERANCE_M:
+                out.append(_leg_warning(f"{name} -> path.waypoints_m[0]", "the guidance path", lengthening, limit))
     return out
 
 
-def _initial_states(mission) -> list[tuple[str, Any]]:
+def _initial_states(mission: Mission) -> list[tuple[str, Any]]:
     """(field name, state) of each run's initial state."""
     if mission.initial_state is not None:
         return [("initial_state", mission.initial_state)]

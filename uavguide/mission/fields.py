@@ -7,6 +7,7 @@ mission's ``guidance`` union.  See the schema's docstring for the bounds and why
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Annotated
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -47,7 +48,7 @@ class FieldProblems(ValueError):
     ``("sim", "physics_rate_hz")`` from a validator of :class:`Mission`.
     """
 
-    def __init__(self, problems: list[tuple[tuple[str | int, ...], str]]):
+    def __init__(self, problems: Sequence[tuple[tuple[str | int, ...], str]]):
         self.problems = list(problems)
         super().__init__("; ".join(".".join(map(str, loc)) + ": " + msg for loc, msg in self.problems))
 

@@ -34,13 +34,14 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from uavguide.names import PATH_TYPES_2D
+
 #: The farthest a lat/lon point may be from the mission's home (horizontal, metres).
 MAX_GEO_DISTANCE_M = 50_000.0
 #: Largest |alt_m| of a lat/lon point (metres above home; the schema's bound on any magnitude).
 MAX_GEO_ALT_M = 1e6
 GEO_KEYS_3D = ("lat_deg", "lon_deg", "alt_m")
 GEO_KEYS_2D = ("lat_deg", "lon_deg")
-PATHS_2D = ("line", "circle", "ellipse", "sinusoid", "cassini", "figure8", "expression")
 #: 2-D path type -> its point fields given in the path frame
 FRAME_POINTS = {"line": ("point_m",), "circle": ("center_m",), "ellipse": ("center_m",)}
 
@@ -195,7 +196,7 @@ def path_points_to_metres(path: Any, home: tuple[float, float, float] | None,
                     seg["center_m"] = conv.point2(seg["center_m"], loc + ("segments", i, "center_m"))
             segs.append(seg)
         out["segments"] = segs
-    elif kind in PATHS_2D:
+    elif kind in PATH_TYPES_2D:
         frame = path.get("frame")
         origin: tuple[float, float] | None = (0.0, 0.0)
         rotation = 0.0

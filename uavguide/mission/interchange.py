@@ -87,11 +87,15 @@ import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from uavguide.errors import MissionError, UavguideError
 from uavguide.mission.fields import MAX_DURATION_S, MAX_NAME_CHARS, MAX_SPEED_M_S, MAX_WAYPOINTS
 from uavguide.mission.geopoints import MAX_GEO_DISTANCE_M
+from uavguide.mission.loader import read_bounded_bytes
+
+if TYPE_CHECKING:
+    from uavguide.mission.schema import Mission
 
 __all__ = ["FORMATS", "EXPORT_FORMATS", "ImportResult", "import_mission", "import_mission_items", "export_mission",
            "detect_format"]
@@ -117,8 +121,8 @@ MAX_EXPORT_REACH_M = 5000.0
 
 FORMATS = ("plan", "wpl", "geojson", "kml")
 EXPORT_FORMATS = ("plan", "geojson", "kml")
-FORMAT_NAMES = {"vehicle": "the vehicle's own mission (MAVLink mission protocol)", "plan": "QGroundControl plan", "wpl": "QGC WPL 110 waypoint file", "geojson": "GeoJSON",
-                "kml": "KML"}
+FORMAT_NAMES = {"vehicle": "the vehicle's own mission (MAVLink mission protocol)", "plan": "QGroundControl plan",
+                "wpl": "QGC WPL 110 waypoint file", "geojson": "GeoJSON", "kml": "KML"}
 
 # MAVLink MAV_CMD and MAV_FRAME values used here (the MAVLink common message set)
 NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TURNS, NAV_LOITER_TIME = 16, 17, 18, 19
@@ -253,25 +257,7 @@ class _Source:
 
 
 def _read_bytes(path: Path, display: str) -> bytes:
-    try:
-        size = path.stat().st_size
-        if size > MAX_IMPORT_BYTES:
-            raise MissionError(display, [f"{display}: file too large ({size} bytes; an imported file may have "
-                                         f"at most {MAX_IMPORT_BYTES})"])
-        with path.open("rb") as fh:
-            raw = fh.read(MAX_IMPORT_BYTES + 1)
-        if len(raw) > MAX_IMPORT_BYTES:
-            raise MissionError(display, [f"{display}: file too large (more than {MAX_IMPORT_BYTES} bytes)"])
-        return raw
-    except FileNotFoundError:
-        reason = "file not found"
-    except IsADirectoryError:
-        reason = "is a directory, not a file"
-    except PermissionError:
-        reason = "cannot read the file (permission denied)"
-    except OSError as exc:
-        reason = f"cannot read the file ({exc.strerror or exc})"
-    raise MissionError(display, [f"{display}: {reason}"])
+    return read_bounded_bytes(path, display, MAX_IMPORT_BYTES, holder="an imported file", kind="a file")
 
 
 def _text(raw: bytes, display: str) -> str:
@@ -617,7 +603,8 @@ def _read_kml(raw: bytes, text: str, altitude_m: float) -> _Source:
             if kind == "LinearRing" and _local(getattr(parent.get(g), "tag", "")) == "innerBoundaryIs":
                 src.unsupported.append(f"{label}: a polygon hole (innerBoundaryIs) not imported")
                 continue
-            mode_el, up = None, g          # the altitudeMode of the geometry, or of the Polygon it is in
+            mode_el = None                 # the altitudeMode of the geometry, or of the Polygon it is in
+            up: ET.Element | None = g
             while up is not None and up is not mark and mode_el is None:
                 mode_el = next((c for c in up if _local(c.tag) == "altitudeMode"), None)
                 up = parent.get(up)
@@ -688,12 +675,12 @@ def _build(src: _Source, display: str, fmt: str, *, home, name: str) -> ImportRe
     elif src.home is not None:
         home, home_from = src.home, src.home_from
     else:
-        first = next((it for it in src.items if it.command == NAV_WAYPOINT), None)
-        if first is None:
+        first_wp = next((it for it in src.items if it.command == NAV_WAYPOINT), None)
+        if first_wp is None:
             raise _Problems("", "no home and no point to take it from: give --home LAT,LON,ALT"
                                 + (" (not imported: " + "; ".join(unsupported)[:300] + ")" if unsupported else ""))
-        home = (first.params[4], first.params[5], 0.0)
-        home_from = f"the first point ({first.where}), at 0 m above sea level"
+        home = (first_wp.params[4], first_wp.params[5], 0.0)
+        home_from = f"the first point ({first_wp.where}), at 0 m above sea level"
         notes.append(f"home: {home_from}; absolute altitudes are then heights above sea level (give --home "
                      "LAT,LON,ALT for the ground's)")
     home = tuple(float(v) for v in home)
@@ -1008,7 +995,7 @@ def _check_flies(result: ImportResult, display: str) -> None:
 # ------------------------------------------------------------------------------ export
 
 
-def _path_points_ned(mission) -> tuple[list[tuple[float, float, float]], list[str]]:
+def _path_points_ned(mission: Mission) -> tuple[list[tuple[float, float, float]], list[str]]:
     """(north, east, down) points of the mission's path, and notes on how they were taken."""
     import numpy as np
 
@@ -1046,7 +1033,7 @@ def _path_points_ned(mission) -> tuple[list[tuple[float, float, float]], list[st
     return pts, notes
 
 
-def export_mission(mission, fmt: str) -> tuple[str, list[str]]:
+def export_mission(mission: Mission, fmt: str) -> tuple[str, list[str]]:
     """(text, notes): ``mission``'s path in format ``fmt`` (plan, geojson or kml) with its home."""
     from uavguide.geometry.geodesy import ned_to_geodetic
 

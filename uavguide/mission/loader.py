@@ -30,6 +30,7 @@ from typing import Any
 
 import yaml
 from pydantic import BaseModel, ValidationError
+from pydantic_core import ErrorDetails
 
 from uavguide.errors import MissionError
 from uavguide.mission.schema import (
@@ -40,7 +41,8 @@ from uavguide.mission.schema import (
 )
 
 __all__ = ["load_mission", "load_mission_text", "mission_from_data", "list_shipped_missions",
-           "shipped_mission_path"]
+           "shipped_mission_path", "read_mission_file", "read_bounded_bytes", "MissionYamlLoader", "yaml_mark",
+           "explain_error"]
 
 MISSIONS_PACKAGE = "uavguide.missions_data"
 MISSION_SUFFIXES = (".yaml", ".yml")
@@ -68,7 +70,7 @@ def load_mission(source: str | Path) -> Mission:
         raise MissionError("<empty>", ["<empty>: no mission file or name given"])
     path = Path(source)
     if path.is_file():
-        return load_mission_text(_read_file(path, display), display)
+        return load_mission_text(read_mission_file(path, display), display)
     if path.exists():
         raise MissionError(display, [f"{display}: is not a file"])
     shipped = shipped_mission_path(str(source)) if _is_bare_name(str(source)) else None
@@ -88,11 +90,11 @@ def load_mission_text(text: str, source_name: str) -> Mission:
         raise MissionError(source_name, [f"{source_name}: file too large ({len(text)} characters; "
                                          f"a mission may have at most {MAX_MISSION_BYTES})"])
     try:
-        data = yaml.load(text, Loader=_MissionYamlLoader)  # noqa: S506 - a SafeLoader subclass
+        data = yaml.load(text, Loader=MissionYamlLoader)  # noqa: S506 - a SafeLoader subclass
     except _TooBigError as exc:
-        raise MissionError(source_name, [f"{source_name}: {_mark(exc.problem_mark)}{exc.problem}"]) from None
+        raise MissionError(source_name, [f"{source_name}: {yaml_mark(exc.problem_mark)}{exc.problem}"]) from None
     except _DuplicateKeyError as exc:
-        raise MissionError(source_name, [f"{source_name}: {_mark(exc.problem_mark)}duplicate key "
+        raise MissionError(source_name, [f"{source_name}: {yaml_mark(exc.problem_mark)}duplicate key "
                                          f"{_show(exc.key)} (each key may appear only once)"]) from None
     except yaml.MarkedYAMLError as exc:
         what = _cap(exc.problem or str(exc))
@@ -100,7 +102,7 @@ def load_mission_text(text: str, source_name: str) -> Mission:
             what = f"{what} ({_cap(exc.context)})"
         mark = exc.problem_mark or exc.context_mark
         kind = "YAML error" if isinstance(exc, yaml.constructor.ConstructorError) else "YAML syntax error"
-        raise MissionError(source_name, [f"{source_name}: {_mark(mark)}{kind}: {what}"]) from None
+        raise MissionError(source_name, [f"{source_name}: {yaml_mark(mark)}{kind}: {what}"]) from None
     except yaml.YAMLError as exc:
         raise MissionError(source_name, [f"{source_name}: YAML error: {_cap(str(exc))}"]) from None
     except RecursionError:
@@ -163,28 +165,40 @@ def _is_bare_name(text: str) -> bool:
     return bool(text) and "/" not in text and "\\" not in text and text not in (".", "..")
 
 
-def _read_file(path: Path, display: str) -> str:
+def read_bounded_bytes(path: Path, display: str, max_bytes: int, *, holder: str = "a mission",
+                       kind: str = "a mission file") -> bytes:
+    """The bytes of ``path``, never more than ``max_bytes`` read (whatever stat says); any
+    problem is a :class:`MissionError` naming ``display`` (``holder``: what may have at most
+    ``max_bytes``; ``kind``: what a directory is not).  Mission and imported files alike."""
     try:
         size = path.stat().st_size
-        if size > MAX_MISSION_BYTES:
-            raise MissionError(display, [f"{display}: file too large ({size} bytes; a mission may have "
-                                         f"at most {MAX_MISSION_BYTES})"])
+        if size > max_bytes:
+            raise MissionError(display, [f"{display}: file too large ({size} bytes; {holder} may have "
+                                         f"at most {max_bytes})"])
         with path.open("rb") as fh:          # never read more than the bound, whatever stat said
-            raw = fh.read(MAX_MISSION_BYTES + 1)
-        if len(raw) > MAX_MISSION_BYTES:
-            raise MissionError(display, [f"{display}: file too large (more than {MAX_MISSION_BYTES} bytes)"])
-        return raw.decode("utf-8")
+            raw = fh.read(max_bytes + 1)
+        if len(raw) > max_bytes:
+            raise MissionError(display, [f"{display}: file too large (more than {max_bytes} bytes)"])
+        return raw
     except FileNotFoundError:
         reason = "file not found"
     except IsADirectoryError:
-        reason = "is a directory, not a mission file"
+        reason = f"is a directory, not {kind}"
     except PermissionError:
         reason = "cannot read the file (permission denied)"
-    except UnicodeDecodeError as exc:
-        reason = f"not UTF-8 text (bad byte at offset {exc.start})"
     except OSError as exc:
         reason = f"cannot read the file ({exc.strerror or exc})"
     raise MissionError(display, [f"{display}: {reason}"])
+
+
+def read_mission_file(path: Path, display: str) -> str:
+    """A mission (or campaign) file's text, at most :data:`MAX_MISSION_BYTES`, UTF-8; any problem
+    is a :class:`MissionError` naming ``display``."""
+    raw = read_bounded_bytes(path, display, MAX_MISSION_BYTES)
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise MissionError(display, [f"{display}: not UTF-8 text (bad byte at offset {exc.start})"]) from None
 
 
 class _DuplicateKeyError(yaml.constructor.ConstructorError):
@@ -197,18 +211,18 @@ class _TooBigError(yaml.MarkedYAMLError):
     """The document expands past :data:`MAX_YAML_NODES` nodes or :data:`MAX_YAML_DEPTH` levels."""
 
 
-class _MissionYamlLoader(yaml.SafeLoader):
+class MissionYamlLoader(yaml.SafeLoader):
     """SafeLoader that rejects duplicate keys, refuses documents that expand (through
     anchors and aliases) past :data:`MAX_YAML_NODES` nodes or nest deeper than
     :data:`MAX_YAML_DEPTH`, and reads ``1e-3`` as a number (YAML 1.2 style; plain
     PyYAML reads it as a string)."""
 
-    def compose_document(self):
+    def compose_document(self) -> Any:
         node = super().compose_document()
         _check_size(node)
         return node
 
-    def construct_mapping(self, node, deep=False):
+    def construct_mapping(self, node: Any, deep: bool = False) -> Any:
         if isinstance(node, yaml.MappingNode):
             self.flatten_mapping(node)
             seen: set[Any] = set()
@@ -224,7 +238,7 @@ class _MissionYamlLoader(yaml.SafeLoader):
         return super().construct_mapping(node, deep=deep)
 
 
-_MissionYamlLoader.add_implicit_resolver(
+MissionYamlLoader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
     list("-+0123456789"),
@@ -272,7 +286,8 @@ def _cap(text: str) -> str:
     return text if len(text) <= 200 else text[:197] + "..."
 
 
-def _mark(mark: Any) -> str:
+def yaml_mark(mark: Any) -> str:
+    """``line L, column C: `` of a YAML error mark (empty without one)."""
     if mark is None:
         return ""
     return f"line {mark.line + 1}, column {mark.column + 1}: "
@@ -284,7 +299,7 @@ def _mark(mark: Any) -> str:
 def _problems(exc: ValidationError, data: dict, src: str) -> list[str]:
     lines: list[str] = []
     for err in exc.errors(include_url=False):
-        for loc, what in _explain(err):
+        for loc, what in explain_error(err):
             lines.append(f"{src}: {_dotted(loc)}: {what}")
     # The "exactly one initial state" rule lives in a model validator, which pydantic
     # skips while other fields fail; check it here too so all problems show at once.
@@ -294,8 +309,8 @@ def _problems(exc: ValidationError, data: dict, src: str) -> list[str]:
     return list(dict.fromkeys(lines))  # de-duplicate, keep order
 
 
-def _explain(err: dict) -> list[tuple[tuple, str]]:
-    """(raw loc, message) pairs for one pydantic error."""
+def explain_error(err: ErrorDetails | dict[str, Any]) -> list[tuple[tuple[Any, ...], str]]:
+    """(raw loc, message) pairs for one pydantic error (an item of ``ValidationError.errors()``)."""
     typ, loc, ctx = err["type"], tuple(err["loc"]), err.get("ctx") or {}
     value = err.get("input")
     got = f" (got {_show(value)})"

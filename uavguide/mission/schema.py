@@ -43,6 +43,7 @@ from pydantic import (AfterValidator, Field, StringConstraints, ValidationError,
 
 from uavguide.errors import PathError
 from uavguide.laws import LAWS, GuidanceConfig
+from uavguide.names import ModelName
 
 __all__ = [
     "Airframe", "CassiniPath", "CirclePath", "EllipsePath", "ExpressionPath", "FieldProblems",
@@ -532,7 +533,6 @@ PATH_MODELS: dict[str, type[_Model]] = {
     "primitives": PrimitivesPath, "waypoints": WaypointsPath, "parametric": ParametricPath,
 }
 PATH_TYPE_NAMES: tuple[str, ...] = tuple(PATH_MODELS)
-PATHS_3D = ("primitives", "waypoints", "parametric")
 #: law name -> the path types it flies (from the law registry)
 LAW_PATHS = {name: cfg.path_types for name, cfg in LAWS.items()}
 for _law, _paths in LAW_PATHS.items():          # a law naming a path type there is not is a bug
@@ -632,7 +632,7 @@ class Mission(_Model):
 
     name: MissionName
     description: Annotated[str, StringConstraints(strict=True, max_length=MAX_DESCRIPTION_CHARS)] = ""
-    model: Literal["reduced", "unicycle", "jsbsim"] = "jsbsim"
+    model: ModelName = "jsbsim"
     airframe: Airframe = Field(default_factory=Airframe)
     initial_state: InitialState | None = None
     initial_states: Annotated[dict[RunName, InitialState],

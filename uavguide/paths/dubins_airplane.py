@@ -52,12 +52,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any, Sequence
+from typing import Any, Callable, Iterable, Literal, Sequence, TypedDict, overload
 
 from uavguide.errors import PathError
+from uavguide.geometry.angles import wrap_2pi
+from uavguide.geometry.constants import G_M_S2, TWO_PI
+from uavguide.paths.primitives3d import Helix3D, Line3D, Primitive3D
 
-G_M_S2 = 9.80665
-TWO_PI = 2.0 * math.pi
+Vec2 = tuple[float, float]
+Vec3 = tuple[float, float, float]
 _ANG_EPS = 1e-9          # arc angles within this of 0 or 2 pi are taken as 0
 _LEN_EPS = 1e-9          # segments shorter than this (m) are dropped
 WORDS = ("RSR", "RSL", "LSR", "LSL")
@@ -78,25 +81,21 @@ def _u(angle: float) -> tuple[float, float]:
 
 
 def _wrap_2pi(angle: float) -> float:
-    a = math.fmod(angle, TWO_PI)
-    if a < 0.0:
-        a += TWO_PI
+    """``wrap_2pi``, with angles within ``_ANG_EPS`` of 0 or 2 pi snapped to 0 (finite input)."""
+    a = wrap_2pi(angle)
     if a > TWO_PI - _ANG_EPS or a < _ANG_EPS:
         a = 0.0
     return a
 
 
-def _wrap_pi(angle: float) -> float:
-    return math.atan2(math.sin(angle), math.cos(angle))
-
-
-def _center(p_ne: Sequence[float], course: float, direction: int, radius: float) -> tuple[float, float]:
+def _center(p_ne: Sequence[float], course: float, direction: int, radius: float) -> Vec2:
     """Centre of the turn circle of ``direction`` (+1 right, -1 left) tangent to a pose."""
     un, ue = _u(course + direction * math.pi / 2.0)
     return p_ne[0] + radius * un, p_ne[1] + radius * ue
 
 
-def _arc_pose(p_ne, course, direction, radius, angle):
+def _arc_pose(p_ne: Sequence[float], course: float, direction: int, radius: float,
+              angle: float) -> tuple[Vec2, float]:
     """Pose after flying ``angle`` (>= 0) along the circle of ``direction`` from a pose."""
     c = _center(p_ne, course, direction, radius)
     new_course = course + direction * angle
@@ -104,7 +103,8 @@ def _arc_pose(p_ne, course, direction, radius, angle):
     return (c[0] + radius * un, c[1] + radius * ue), new_course
 
 
-def _arc_pose_back(p_ne, course, direction, radius, angle):
+def _arc_pose_back(p_ne: Sequence[float], course: float, direction: int, radius: float,
+                   angle: float) -> tuple[Vec2, float]:
     """Pose from which flying ``angle`` along ``direction`` ends at the given pose."""
     c = _center(p_ne, course, direction, radius)
     new_course = course - direction * angle
@@ -112,7 +112,7 @@ def _arc_pose_back(p_ne, course, direction, radius, angle):
     return (c[0] + radius * un, c[1] + radius * ue), new_course
 
 
-def _check_finite(name: str, values) -> None:
+def _check_finite(name: str, values: Sequence[object]) -> None:
     for v in values:
         if not isinstance(v, (int, float)) or not math.isfinite(float(v)):
             raise DubinsPlanError(f"{name} must be finite numbers, got {values!r}")
@@ -159,7 +159,8 @@ class DubinsCarWord:
     end_tangent_ne_m: tuple[float, float]     # where the straight ends
 
 
-def _car_word(word, start_ne, start_course, end_ne, end_course, radius) -> DubinsCarWord | None:
+def _car_word(word: str, start_ne: Sequence[float], start_course: float, end_ne: Sequence[float],
+              end_course: float, radius: float) -> DubinsCarWord | None:
     ds, de = _DIR[word[0]], _DIR[word[2]]
     cs = _center(start_ne, start_course, ds, radius)
     ce = _center(end_ne, end_course, de, radius)
@@ -185,7 +186,8 @@ def _car_word(word, start_ne, start_course, end_ne, end_course, radius) -> Dubin
                          a1, straight, a2, theta, t1, t2)
 
 
-def dubins_car(start_ne, start_course, end_ne, end_course, radius) -> list[DubinsCarWord]:
+def dubins_car(start_ne: Sequence[float], start_course: float, end_ne: Sequence[float], end_course: float,
+               radius: float) -> list[DubinsCarWord]:
     """All feasible CSC candidates (RSR, RSL, LSR, LSL), shortest first.
 
     RSL / LSR are missing when the two circles overlap (no inner tangent).
@@ -204,7 +206,8 @@ def dubins_car(start_ne, start_course, end_ne, end_course, radius) -> list[Dubin
     return out
 
 
-def shortest_car(start_ne, start_course, end_ne, end_course, radius) -> DubinsCarWord:
+def shortest_car(start_ne: Sequence[float], start_course: float, end_ne: Sequence[float], end_course: float,
+                 radius: float) -> DubinsCarWord:
     return dubins_car(start_ne, start_course, end_ne, end_course, radius)[0]
 
 
@@ -288,7 +291,7 @@ class DubinsAirplanePath:
     length_m: float
     horizontal_length_m: float
     flight_path_rad: float
-    primitives: list
+    primitives: list[Primitive3D]
     car: DubinsCarWord
     car_length_m: float
     maneuver: str = "none"
@@ -309,52 +312,43 @@ class DubinsAirplanePath:
         return self.lengthening is not None
 
 
-def _primitives_module():
-    try:
-        from uavguide.paths import primitives3d
-    except ImportError as exc:  # pragma: no cover - depends on the sibling module
-        raise ImportError("uavguide.paths.primitives3d (Line3D, Helix3D) is required "
-                          f"to build Dubins-airplane primitives: {exc}") from exc
-    return primitives3d
-
-
 class _Builder:
     """Chains primitives, tracking position (n, e, d) and course; all at one gamma."""
 
-    def __init__(self, start_ned, course, gamma):
+    def __init__(self, start_ned: Sequence[float], course: float, gamma: float):
         self.p = [float(start_ned[0]), float(start_ned[1]), float(start_ned[2])]
         self.course = float(course)
         self.gamma = float(gamma)
         self.tan_g = math.tan(gamma)
-        self.prims: list = []
-        self.mod = _primitives_module()
+        self.prims: list[Primitive3D] = []
 
-    def arc(self, direction, radius, angle, gamma=None):
+    def arc(self, direction: int, radius: float, angle: float, gamma: float | None = None) -> None:
         if angle * radius <= _LEN_EPS:
             return
         g = self.gamma if gamma is None else gamma
         c = _center(self.p, self.course, direction, radius)
         a0 = self.course - direction * math.pi / 2.0
-        self.prims.append(self.mod.Helix3D((c[0], c[1]), radius, direction, a0, self.p[2], g, angle))
+        self.prims.append(Helix3D((c[0], c[1]), radius, direction, a0, self.p[2], g, angle))
         pn, self.course = _arc_pose(self.p, self.course, direction, radius, angle)
         self.p = [pn[0], pn[1], self.p[2] - radius * angle * math.tan(g)]
 
-    def line(self, horizontal_m):
+    def line(self, horizontal_m: float) -> None:
         if horizontal_m <= _LEN_EPS:
             return
         length = horizontal_m / math.cos(self.gamma)
-        self.prims.append(self.mod.Line3D(tuple(self.p), self.course, self.gamma, length))
+        self.prims.append(Line3D((self.p[0], self.p[1], self.p[2]), self.course, self.gamma, length))
         un, ue = _u(self.course)
         self.p = [self.p[0] + horizontal_m * un, self.p[1] + horizontal_m * ue,
                   self.p[2] - horizontal_m * self.tan_g]
 
-    def car(self, w: DubinsCarWord):
+    def car(self, w: DubinsCarWord) -> None:
         self.arc(w.start_direction, w.radius_m, w.start_arc_rad)
         self.line(w.straight_m)
         self.arc(w.end_direction, w.radius_m, w.end_arc_rad)
 
 
-def _bisect(f, lo, hi, flo, iters=80):
+def _bisect(f: Callable[[float], float | None], lo: float, hi: float, flo: float,
+            iters: int = 80) -> float | None:
     """Root of f in [lo, hi] given a sign change (flo = f(lo)); None if f turns undefined."""
     for _ in range(iters):
         mid = 0.5 * (lo + hi)
@@ -370,17 +364,18 @@ def _bisect(f, lo, hi, flo, iters=80):
     return 0.5 * (lo + hi)
 
 
-def _medium_search(start_ne, start_course, end_ne, end_course, radius, required_h, at_start):
+def _medium_search(start_ne: Sequence[float], start_course: float, end_ne: Sequence[float], end_course: float,
+                   radius: float, required_h: float, at_start: bool) -> tuple[float, int, DubinsCarWord] | None:
     """Find (phi, direction, car word) with R phi + L_word = required_h; smallest phi."""
     n_grid = 360
-    best = None
+    best: tuple[float, int, DubinsCarWord] | None = None
 
-    def pose(phi, d):
+    def pose(phi: float, d: int) -> tuple[Vec2, float]:
         if at_start:
             return _arc_pose(start_ne, start_course, d, radius, phi)
         return _arc_pose_back(end_ne, end_course, d, radius, phi)
 
-    def h_of(phi, d, word):
+    def h_of(phi: float, d: int, word: str) -> tuple[float | None, DubinsCarWord | None]:
         p, c = pose(phi, d)
         w = (_car_word(word, p, c, end_ne, end_course, radius) if at_start
              else _car_word(word, start_ne, start_course, p, c, radius))
@@ -390,7 +385,8 @@ def _medium_search(start_ne, start_course, end_ne, end_course, radius, required_
 
     for d in (1, -1):
         for word in WORDS:
-            prev_phi, prev_f = None, None
+            prev_phi: float = 0.0          # (read only once prev_f is set)
+            prev_f: float | None = None
             for i in range(n_grid + 1):
                 phi = TWO_PI * i / n_grid
                 f, _ = h_of(phi, d, word)
@@ -401,7 +397,7 @@ def _medium_search(start_ne, start_course, end_ne, end_course, radius, required_
                         root = _bisect(lambda x: h_of(x, d, word)[0], prev_phi, phi, prev_f)
                         if root is not None:
                             fr, w = h_of(root, d, word)
-                            if fr is not None and abs(fr) < 1e-6 * max(1.0, required_h):
+                            if fr is not None and w is not None and abs(fr) < 1e-6 * max(1.0, required_h):
                                 if best is None or root < best[0]:
                                     best = (root, d, w)
                                 break
@@ -409,14 +405,14 @@ def _medium_search(start_ne, start_course, end_ne, end_course, radius, required_
     return best
 
 
-def _validate_pose(name, ned, course):
+def _validate_pose(name: str, ned: Sequence[float], course: float) -> None:
     if len(ned) != 3:
         raise DubinsPlanError(f"{name} must be (north, east, down), got {ned!r}")
     _check_finite(name, (*ned, course))
 
 
-def plan(start_ned_m, start_course_rad, end_ned_m, end_course_rad, *, radius_m,
-         max_climb_rad) -> DubinsAirplanePath:
+def plan(start_ned_m: Sequence[float], start_course_rad: float, end_ned_m: Sequence[float],
+         end_course_rad: float, *, radius_m: float, max_climb_rad: float) -> DubinsAirplanePath:
     """Shortest Dubins-airplane path between two oriented 3-D poses (see module doc);
     ``lengthening`` records a path longer than its Dubins car path."""
     p = _plan(start_ned_m, start_course_rad, end_ned_m, end_course_rad, radius_m=radius_m,
@@ -431,8 +427,18 @@ def plan(start_ned_m, start_course_rad, end_ned_m, end_course_rad, *, radius_m,
     return p
 
 
-def _plan(start_ned_m, start_course_rad, end_ned_m, end_course_rad, *, radius_m,
-          max_climb_rad) -> DubinsAirplanePath:
+class _Common(TypedDict):
+    """The fields every ``_plan`` result shares."""
+
+    start_ned_m: Vec3
+    end_ned_m: Vec3
+    start_course_rad: float
+    end_course_rad: float
+    car_length_m: float
+
+
+def _plan(start_ned_m: Sequence[float], start_course_rad: float, end_ned_m: Sequence[float],
+          end_course_rad: float, *, radius_m: float, max_climb_rad: float) -> DubinsAirplanePath:
     _validate_pose("start_ned_m", start_ned_m, start_course_rad)
     _validate_pose("end_ned_m", end_ned_m, end_course_rad)
     _check_finite("radius_m/max_climb_rad", (radius_m, max_climb_rad))
@@ -440,8 +446,10 @@ def _plan(start_ned_m, start_course_rad, end_ned_m, end_course_rad, *, radius_m,
         raise DubinsPlanError(f"radius_m must be > 0, got {radius_m}")
     if not 0.0 < max_climb_rad < math.pi / 2.0:
         raise DubinsPlanError(f"max_climb_rad must be in (0, pi/2), got {max_climb_rad}")
-    s = tuple(float(x) for x in start_ned_m)
-    e = tuple(float(x) for x in end_ned_m)
+    sn, se, sd = (float(x) for x in start_ned_m)     # (3 values: checked above)
+    en, ee, ed = (float(x) for x in end_ned_m)
+    s: Vec3 = (sn, se, sd)
+    e: Vec3 = (en, ee, ed)
     R = float(radius_m)
     gmax = float(max_climb_rad)
     tan_g = math.tan(gmax)
@@ -454,8 +462,8 @@ def _plan(start_ned_m, start_course_rad, end_ned_m, end_course_rad, *, radius_m,
     sign = 1.0 if dh >= 0.0 else -1.0
     required_h = abs(dh) / tan_g                  # horizontal length needed at gamma_max
     extra = required_h - L                        # >0: the car path is too short to climb
-    common = dict(start_ned_m=s, end_ned_m=e, start_course_rad=float(start_course_rad),
-                  end_course_rad=float(end_course_rad), car_length_m=L)
+    common = _Common(start_ned_m=s, end_ned_m=e, start_course_rad=float(start_course_rad),
+                     end_course_rad=float(end_course_rad), car_length_m=L)
 
     if extra <= 1e-12 * max(1.0, required_h):     # ---------------------------- low
         if L <= _LEN_EPS:
@@ -552,7 +560,7 @@ def _plan(start_ned_m, start_course_rad, end_ned_m, end_course_rad, *, radius_m,
 
 
 # --------------------------------------------------------------------------- waypoints
-def _leg_course(a, b) -> float | None:
+def _leg_course(a: Sequence[float], b: Sequence[float]) -> float | None:
     dn, de = b[0] - a[0], b[1] - a[1]
     if math.hypot(dn, de) < 1e-9:
         return None
@@ -567,20 +575,24 @@ def _bisector(c_in: float, c_out: float) -> float:
     return math.atan2(se, sn)
 
 
-def choose_headings(waypoints, closed: bool = False) -> list[float]:
+def choose_headings(waypoints: Sequence[Sequence[float]], closed: bool = False) -> list[float]:
     """Course at each waypoint: bisector of the incoming and outgoing legs (first/last: the
     leg's course when open)."""
     n = len(waypoints)
-    legs = [_leg_course(waypoints[i], waypoints[(i + 1) % n]) for i in range(n if closed else n - 1)]
-    for i, c in enumerate(legs):
+    legs: list[float] = []
+    for i in range(n if closed else n - 1):
+        c = _leg_course(waypoints[i], waypoints[(i + 1) % n])
         if c is None:
             raise DubinsPlanError(f"waypoints {i} and {(i + 1) % n} have the same north/east: "
                                   "cannot choose a heading (give headings_rad)")
-    out = []
+        legs.append(c)
+    out: list[float] = []
     for i in range(n):
         c_out = legs[i] if (closed or i < n - 1) else None
         c_in = legs[i - 1] if (closed or i > 0) else None
         if c_in is None:
+            if c_out is None:                     # a single open waypoint: no leg at all
+                raise DubinsPlanError(f"need at least 2 waypoints to choose headings, got {n}")
             out.append(c_out)
         elif c_out is None:
             out.append(c_in)
@@ -589,8 +601,28 @@ def choose_headings(waypoints, closed: bool = False) -> list[float]:
     return out
 
 
-def plan_waypoints(waypoints, *, radius_m, max_climb_rad, headings_rad=None, closed=False,
-                   return_paths=False):
+@overload
+def plan_waypoints(waypoints: Iterable[Iterable[float]], *, radius_m: float, max_climb_rad: float,
+                   headings_rad: Iterable[float] | None = None, closed: bool = False,
+                   return_paths: Literal[False] = False) -> list[Primitive3D]: ...
+
+
+@overload
+def plan_waypoints(waypoints: Iterable[Iterable[float]], *, radius_m: float, max_climb_rad: float,
+                   headings_rad: Iterable[float] | None = None, closed: bool = False,
+                   return_paths: Literal[True]) -> tuple[list[Primitive3D], list[DubinsAirplanePath]]: ...
+
+
+@overload
+def plan_waypoints(waypoints: Iterable[Iterable[float]], *, radius_m: float, max_climb_rad: float,
+                   headings_rad: Iterable[float] | None = None, closed: bool = False,
+                   return_paths: bool) -> list[Primitive3D] | tuple[list[Primitive3D], list[DubinsAirplanePath]]: ...
+
+
+def plan_waypoints(waypoints: Iterable[Iterable[float]], *, radius_m: float, max_climb_rad: float,
+                   headings_rad: Iterable[float] | None = None, closed: bool = False,
+                   return_paths: bool = False) -> list[Primitive3D] | tuple[list[Primitive3D],
+                                                                            list[DubinsAirplanePath]]:
     """Dubins-airplane paths through 3-D NED waypoints, concatenated into one primitive list.
 
     ``headings_rad``: one course per waypoint, or None (bisector of the legs, see
@@ -601,8 +633,8 @@ def plan_waypoints(waypoints, *, radius_m, max_climb_rad, headings_rad=None, clo
     pts = [tuple(float(x) for x in w) for w in waypoints]
     if len(pts) < 2:
         raise DubinsPlanError(f"need at least 2 waypoints, got {len(pts)}")
-    for i, p in enumerate(pts):
-        _validate_pose(f"waypoint {i}", p, 0.0)
+    for i, w in enumerate(pts):
+        _validate_pose(f"waypoint {i}", w, 0.0)
     if headings_rad is None:
         heads = choose_headings(pts, closed)
     else:
@@ -612,7 +644,7 @@ def plan_waypoints(waypoints, *, radius_m, max_climb_rad, headings_rad=None, clo
                                   f"got {len(heads)}")
         _check_finite("headings_rad", heads)
     idx = list(range(len(pts))) + ([0] if closed else [])
-    prims: list = []
+    prims: list[Primitive3D] = []
     paths: list[DubinsAirplanePath] = []
     for k, (i, j) in enumerate(zip(idx[:-1], idx[1:])):
         try:
@@ -626,7 +658,7 @@ def plan_waypoints(waypoints, *, radius_m, max_climb_rad, headings_rad=None, clo
     return (prims, paths) if return_paths else prims
 
 
-def lengthened_legs(paths) -> list[Lengthening]:
+def lengthened_legs(paths: Iterable[DubinsAirplanePath]) -> list[Lengthening]:
     """The :class:`Lengthening` records of the lengthened paths among ``paths`` (e.g. the
     paths of ``plan_waypoints(..., return_paths=True)``), in order."""
     return [p.lengthening for p in paths if p.lengthening is not None]

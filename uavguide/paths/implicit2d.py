@@ -23,18 +23,25 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any, Callable, TypeVar, cast, overload
 
 import numpy as np
 
 from uavguide.errors import PathError
+from uavguide.geometry.arrays import FloatArray
+from uavguide.names import PATH_TYPES_2D
+
+#: a path-frame coordinate: a float (the 60 Hz path) or an array of floats (one shape)
+Coord = TypeVar("Coord", float, FloatArray)
+#: ``eval``'s answer (phi, phi_x, phi_y, phi_xx, phi_xy, phi_yy), each like the coordinates
+Derivatives = tuple[Coord, Coord, Coord, Coord, Coord, Coord]
 
 
-def _sin(v):
+def _sin(v: Coord) -> Coord:
     return math.sin(v) if isinstance(v, float) else np.sin(v)
 
 
-def _cos(v):
+def _cos(v: Coord) -> Coord:
     return math.cos(v) if isinstance(v, float) else np.cos(v)
 
 
@@ -53,11 +60,26 @@ class MovingFrame:
     velocity_east_m_s: float = 0.0
     rotation_rad: float = 0.0
 
-    def origin_at(self, t_s: float) -> tuple[float, float]:
+    @overload
+    def origin_at(self, t_s: float) -> tuple[float, float]: ...
+
+    @overload
+    def origin_at(self, t_s: FloatArray) -> tuple[FloatArray, FloatArray]: ...
+
+    def origin_at(self, t_s: FloatArray | float) -> tuple[FloatArray | float, FloatArray | float]:
         return (self.origin_north_m + self.velocity_north_m_s * t_s,
                 self.origin_east_m + self.velocity_east_m_s * t_s)
 
-    def to_path(self, north_m, east_m, t_s):
+    @overload
+    def to_path(  # type: ignore[overload-overlap]  # floats in, floats out: the first match wins
+            self, north_m: float, east_m: float, t_s: float) -> tuple[float, float]: ...
+
+    @overload
+    def to_path(self, north_m: FloatArray | float, east_m: FloatArray | float,
+                t_s: FloatArray | float) -> tuple[FloatArray, FloatArray]: ...
+
+    def to_path(self, north_m: FloatArray | float, east_m: FloatArray | float,
+                t_s: FloatArray | float) -> tuple[FloatArray | float, FloatArray | float]:
         """World NE -> path frame (x, y). Arrays broadcast; t_s may be an array."""
         on = self.origin_north_m + self.velocity_north_m_s * t_s
         oe = self.origin_east_m + self.velocity_east_m_s * t_s
@@ -67,7 +89,16 @@ class MovingFrame:
         c, s = math.cos(self.rotation_rad), math.sin(self.rotation_rad)
         return c * dn + s * de, -s * dn + c * de
 
-    def to_world(self, x, y, t_s):
+    @overload
+    def to_world(  # type: ignore[overload-overlap]  # floats in, floats out: the first match wins
+            self, x: float, y: float, t_s: float) -> tuple[float, float]: ...
+
+    @overload
+    def to_world(self, x: FloatArray | float, y: FloatArray | float,
+                 t_s: FloatArray | float) -> tuple[FloatArray, FloatArray]: ...
+
+    def to_world(self, x: FloatArray | float, y: FloatArray | float,
+                 t_s: FloatArray | float) -> tuple[FloatArray | float, FloatArray | float]:
         """Path frame (x, y) -> world NE at time t_s."""
         on, oe = self.origin_at(t_s)
         c, s = math.cos(self.rotation_rad), math.sin(self.rotation_rad)
@@ -79,10 +110,10 @@ class ImplicitCurve2D:
 
     kind: str = ""
 
-    def eval(self, x, y):  # pragma: no cover - abstract
+    def eval(self, x: Coord, y: Coord) -> Derivatives[Coord]:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def phi(self, x, y):
+    def phi(self, x: Coord, y: Coord) -> Coord:
         return self.eval(x, y)[0]
 
     def extent_hint(self) -> tuple[float, float, float, float] | None:
@@ -106,13 +137,13 @@ class Line(ImplicitCurve2D):
     angle_rad: float = 0.0
     kind = "line"
 
-    def eval(self, x, y):
+    def eval(self, x: Coord, y: Coord) -> Derivatives[Coord]:
         s, c = math.sin(self.angle_rad), math.cos(self.angle_rad)
         phi = -(x - self.point_x_m) * s + (y - self.point_y_m) * c
         z = 0.0 * phi
         return phi, -s + z, c + z, z, z, z
 
-    def to_spec(self):
+    def to_spec(self) -> dict[str, Any]:
         return {"type": "line", "point_m": [self.point_x_m, self.point_y_m],
                 "angle_deg": math.degrees(self.angle_rad)}
 
@@ -126,22 +157,22 @@ class Circle(ImplicitCurve2D):
     radius_m: float
     kind = "circle"
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not self.radius_m > 0:
             raise PathError(f"circle radius_m must be > 0, got {self.radius_m}")
 
-    def eval(self, x, y):
+    def eval(self, x: Coord, y: Coord) -> Derivatives[Coord]:
         k = 1.0 / (2.0 * self.radius_m)
         dx, dy = x - self.center_x_m, y - self.center_y_m
         phi = (dx * dx + dy * dy - self.radius_m ** 2) * k
         z = 0.0 * phi
         return phi, 2 * k * dx, 2 * k * dy, 2 * k + z, z, 2 * k + z
 
-    def extent_hint(self):
+    def extent_hint(self) -> tuple[float, float, float, float]:
         r = self.radius_m
         return (self.center_x_m - r, self.center_x_m + r, self.center_y_m - r, self.center_y_m + r)
 
-    def to_spec(self):
+    def to_spec(self) -> dict[str, Any]:
         return {"type": "circle", "center_m": [self.center_x_m, self.center_y_m],
                 "radius_m": self.radius_m}
 
@@ -162,12 +193,12 @@ class Ellipse(ImplicitCurve2D):
     rotation_rad: float = 0.0
     kind = "ellipse"
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not (self.semi_major_m > 0 and self.semi_minor_m > 0):
             raise PathError("ellipse semi-axes must be > 0, got "
                             f"{self.semi_major_m}, {self.semi_minor_m}")
 
-    def eval(self, x, y):
+    def eval(self, x: Coord, y: Coord) -> Derivatives[Coord]:
         a, b = self.semi_major_m, self.semi_minor_m
         c, s = math.cos(self.rotation_rad), math.sin(self.rotation_rad)
         dx, dy = x - self.center_x_m, y - self.center_y_m
@@ -187,11 +218,11 @@ class Ellipse(ImplicitCurve2D):
         hyy = s * s * huu + c * c * hvv + z
         return phi, gx, gy, hxx, hxy, hyy
 
-    def extent_hint(self):
+    def extent_hint(self) -> tuple[float, float, float, float]:
         r = max(self.semi_major_m, self.semi_minor_m)
         return (self.center_x_m - r, self.center_x_m + r, self.center_y_m - r, self.center_y_m + r)
 
-    def to_spec(self):
+    def to_spec(self) -> dict[str, Any]:
         return {"type": "ellipse", "center_m": [self.center_x_m, self.center_y_m],
                 "semi_major_m": self.semi_major_m, "semi_minor_m": self.semi_minor_m,
                 "rotation_deg": math.degrees(self.rotation_rad)}
@@ -205,14 +236,14 @@ class Sinusoid(ImplicitCurve2D):
     omega_rad_m: float
     kind = "sinusoid"
 
-    def eval(self, x, y):
+    def eval(self, x: Coord, y: Coord) -> Derivatives[Coord]:
         a, w = self.amplitude_m, self.omega_rad_m
         sn, cs = _sin(w * y), _cos(w * y)
         phi = x - a * sn
         z = 0.0 * phi
         return phi, 1.0 + z, -a * w * cs, z, z, a * w * w * sn
 
-    def to_spec(self):
+    def to_spec(self) -> dict[str, Any]:
         return {"type": "sinusoid", "amplitude_m": self.amplitude_m, "omega_rad_m": self.omega_rad_m}
 
 
@@ -229,11 +260,11 @@ class Cassini(ImplicitCurve2D):
     c_m: float
     kind = "cassini"
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not (self.a_m > 0 and self.c_m >= 0):
             raise PathError(f"cassini needs a_m > 0 and c_m >= 0, got {self.a_m}, {self.c_m}")
 
-    def eval(self, x, y):
+    def eval(self, x: Coord, y: Coord) -> Derivatives[Coord]:
         c2 = self.c_m ** 2
         r2 = x * x + y * y
         phi = r2 * r2 - 2 * c2 * (x * x - y * y) - self.a_m ** 4 + c2 * c2
@@ -244,11 +275,11 @@ class Cassini(ImplicitCurve2D):
         hyy = 4 * x * x + 12 * y * y + 4 * c2
         return phi, gx, gy, hxx, hxy, hyy
 
-    def extent_hint(self):
+    def extent_hint(self) -> tuple[float, float, float, float]:
         r = math.sqrt(self.c_m ** 2 + self.a_m ** 2)
         return (-r, r, -r, r)
 
-    def to_spec(self):
+    def to_spec(self) -> dict[str, Any]:
         return {"type": "cassini", "a_m": self.a_m, "c_m": self.c_m}
 
 
@@ -267,11 +298,11 @@ class Figure8(ImplicitCurve2D):
     half_width_m: float
     kind = "figure8"
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not (self.half_length_m > 0 and self.half_width_m > 0):
             raise PathError("figure8 half_length_m and half_width_m must be > 0")
 
-    def eval(self, x, y):
+    def eval(self, x: Coord, y: Coord) -> Derivatives[Coord]:
         L, W = self.half_length_m, self.half_width_m
         k = 1.0 / (2.0 * W)
         q = 4.0 * W * W
@@ -284,10 +315,10 @@ class Figure8(ImplicitCurve2D):
         z = 0.0 * phi
         return phi, gx, gy, hxx, z, 2 * k + z
 
-    def extent_hint(self):
+    def extent_hint(self) -> tuple[float, float, float, float]:
         return (-self.half_length_m, self.half_length_m, -self.half_width_m, self.half_width_m)
 
-    def to_spec(self):
+    def to_spec(self) -> dict[str, Any]:
         return {"type": "figure8", "half_length_m": self.half_length_m,
                 "half_width_m": self.half_width_m}
 
@@ -323,8 +354,11 @@ class Expression(ImplicitCurve2D):
             raise PathError(f"expression {_short(expression)} depends on neither x nor y")
         gx, gy = sympy.diff(expr, x), sympy.diff(expr, y)
         parts = [expr, gx, gy, sympy.diff(gx, x), sympy.diff(gx, y), sympy.diff(gy, y)]
-        self._f_math: Callable = sympy.lambdify((x, y), parts, modules="math", cse=True)
-        self._f_np: Callable = sympy.lambdify((x, y), parts, modules="numpy", cse=True)
+        # each returns the list of the six values (ints where sympy simplified to an integer)
+        self._f_math: Callable[[float, float], list[float]] = sympy.lambdify((x, y), parts, modules="math",
+                                                                             cse=True)
+        self._f_np: Callable[[FloatArray, FloatArray], list[Any]] = sympy.lambdify((x, y), parts,
+                                                                                   modules="numpy", cse=True)
         try:
             vals = self._f_math(0.123, 0.456)
             [float(v) for v in vals]
@@ -334,15 +368,16 @@ class Expression(ImplicitCurve2D):
             raise PathError(f"expression {_short(expression)} does not evaluate to a number: "
                             f"{str(exc)[:100]}") from None
 
-    def eval(self, x, y):
+    def eval(self, x: Coord, y: Coord) -> Derivatives[Coord]:
         if isinstance(x, float) and isinstance(y, float):
-            return tuple(self._f_math(x, y))
-        x = np.asarray(x, float)
-        y = np.asarray(y, float)
-        out = self._f_np(x, y)
-        return tuple(np.broadcast_to(np.asarray(v, float), np.broadcast(x, y).shape) for v in out)
+            return cast("Derivatives[Coord]", tuple(self._f_math(x, y)))
+        xa = np.asarray(x, float)
+        ya = np.asarray(y, float)
+        out = self._f_np(xa, ya)
+        return cast("Derivatives[Coord]",
+                    tuple(np.broadcast_to(np.asarray(v, float), np.broadcast(xa, ya).shape) for v in out))
 
-    def to_spec(self):
+    def to_spec(self) -> dict[str, Any]:
         return {"type": "expression", "expression": self.expression}
 
 
@@ -389,10 +424,11 @@ def _check_expression_syntax(text: str, allowed_funcs: tuple[str, ...]) -> None:
     ok_nodes = (ast.Expression, ast.BinOp, ast.UnaryOp, ast.Constant, ast.Name, ast.Load, ast.Call,
                 ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow, ast.USub, ast.UAdd)
 
-    def const(node) -> float | None:
+    def const(node: ast.AST) -> float | None:
         """The value of a constant subtree (numbers and + - * / ** only), else None."""
         if isinstance(node, ast.Constant):
-            return float(node.value)
+            # a non-numeric constant is no number: None (walk() then refuses it with a PathError)
+            return float(node.value) if isinstance(node.value, (int, float)) else None
         if isinstance(node, ast.UnaryOp):
             v = const(node.operand)
             return None if v is None else (-v if isinstance(node.op, ast.USub) else v)
@@ -415,7 +451,7 @@ def _check_expression_syntax(text: str, allowed_funcs: tuple[str, ...]) -> None:
                 return math.inf
         return None
 
-    def walk(node, depth: int) -> None:
+    def walk(node: ast.AST, depth: int) -> None:
         if depth > MAX_EXPRESSION_DEPTH:
             raise PathError(f"expression {shown}: nested too deeply (more than {MAX_EXPRESSION_DEPTH} levels)")
         if not isinstance(node, ok_nodes):
@@ -451,7 +487,7 @@ def _check_expression_syntax(text: str, allowed_funcs: tuple[str, ...]) -> None:
 
 
 # Registry: path type name -> (class, factory from a validated parameter dict).
-def _pair(v, name):
+def _pair(v: Any, name: str) -> tuple[float, float]:
     try:
         a, b = v
         return float(a), float(b)
@@ -472,6 +508,9 @@ PATH_TYPES: dict[str, Callable[[dict[str, Any]], ImplicitCurve2D]] = {
     "figure8": lambda p: Figure8(float(p["half_length_m"]), float(p["half_width_m"])),
     "expression": lambda p: Expression(str(p["expression"])),
 }
+if set(PATH_TYPES) != set(PATH_TYPES_2D):  # pragma: no cover - a programming error, caught at import
+    raise AssertionError(f"implicit2d.PATH_TYPES {sorted(PATH_TYPES)} and uavguide.names.PATH_TYPES_2D "
+                         f"{sorted(PATH_TYPES_2D)} must list the same 2-D path types")
 
 
 def build_path(spec: dict[str, Any]) -> ImplicitCurve2D:

@@ -51,18 +51,21 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import Any, Callable
+from typing import Any, Callable, Sequence, TypeVar
 
 import numpy as np
 
 from uavguide.errors import PathError
-
-TWO_PI = 2.0 * math.pi
+from uavguide.geometry.arrays import FloatArray, Vec3Like
+from uavguide.geometry.constants import TWO_PI
 
 Vec3 = tuple[float, float, float]
+#: f, f', f'' as (3, ...) arrays (``_eval_arrays``)
+Arrays3 = tuple[FloatArray, FloatArray, FloatArray]
+_X = TypeVar("_X", float, FloatArray)
 
 
-def _vec3(v, name: str) -> Vec3:
+def _vec3(v: Any, name: str) -> Vec3:
     try:
         a, b, c = v
         return float(a), float(b), float(c)
@@ -81,40 +84,40 @@ class ParametricCurve3D:
     def w_range(self) -> tuple[float, float]:
         return (0.0, self.period_w if self.period_w is not None else TWO_PI)
 
-    def _eval_arrays(self, w):  # pragma: no cover - abstract
+    def _eval_arrays(self, w: float | FloatArray) -> Arrays3:  # pragma: no cover - abstract
         raise NotImplementedError
 
     def eval(self, w: float) -> tuple[Vec3, Vec3, Vec3]:
         f, d1, d2 = self._eval_arrays(np.float64(w))
-        return tuple(map(float, f)), tuple(map(float, d1)), tuple(map(float, d2))
+        return _triple(f), _triple(d1), _triple(d2)
 
-    def f(self, w: float) -> np.ndarray:
+    def f(self, w: float) -> FloatArray:
         return np.array(self.eval(float(w))[0])
 
-    def df(self, w: float) -> np.ndarray:
+    def df(self, w: float) -> FloatArray:
         return np.array(self.eval(float(w))[1])
 
-    def d2f(self, w: float) -> np.ndarray:
+    def d2f(self, w: float) -> FloatArray:
         return np.array(self.eval(float(w))[2])
 
-    def sample_w(self, n: int) -> np.ndarray:
+    def sample_w(self, n: int) -> FloatArray:
         lo, hi = self.w_range
         return np.linspace(lo, hi, int(n), endpoint=self.period_w is None)
 
-    def sample(self, n: int) -> np.ndarray:
+    def sample(self, n: int) -> FloatArray:
         """(n, 3) points of the curve (NED, m)."""
-        return np.asarray(self._eval_arrays(self.sample_w(n))[0], float).T.copy()
+        return np.asarray(self._eval_arrays(self.sample_w(n))[0], np.float64).T.copy()
 
-    def sample_derivative(self, n: int) -> np.ndarray:
+    def sample_derivative(self, n: int) -> FloatArray:
         """(n, 3) values of f'(w) at the ``sample`` parameters."""
-        return np.asarray(self._eval_arrays(self.sample_w(n))[1], float).T.copy()
+        return np.asarray(self._eval_arrays(self.sample_w(n))[1], np.float64).T.copy()
 
-    def nearest_w(self, point_ned_m, n: int = 720, newton_steps: int = 8) -> float:
+    def nearest_w(self, point_ned_m: Vec3Like, n: int = 720, newton_steps: int = 8) -> float:
         """The parameter of the curve point nearest to ``point_ned_m`` (3-D distance):
         a dense search over ``w_range`` refined by Newton on (f - p) . f' = 0."""
         p = np.asarray(point_ned_m, float).reshape(3)
         ws = self.sample_w(n)
-        pts = np.asarray(self._eval_arrays(ws)[0], float).T
+        pts = np.asarray(self._eval_arrays(ws)[0], np.float64).T
         w = float(ws[int(np.argmin(np.sum((pts - p) ** 2, axis=1)))])
         step = (self.w_range[1] - self.w_range[0]) / n
         w_best = w
@@ -141,7 +144,12 @@ class ParametricCurve3D:
         raise NotImplementedError
 
 
-def _rot(c: float, s: float, x, y):
+def _triple(v: FloatArray) -> Vec3:
+    """The three floats of a (3,) array."""
+    return float(v[0]), float(v[1]), float(v[2])
+
+
+def _rot(c: float, s: float, x: _X, y: _X) -> tuple[_X, _X]:
     """Rotate (x, y) by an angle (cos c, sin s) clockwise from North: -> (N, E)."""
     return c * x - s * y, s * x + c * y
 
@@ -158,13 +166,13 @@ class Ellipse3D(ParametricCurve3D):
     kind = "ellipse3d"
     period_w = TWO_PI
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not (self.a_m > 0 and self.b_m > 0):
             raise PathError("ellipse3d a_m and b_m must be > 0")
         if int(self.altitude_frequency) != self.altitude_frequency:
             raise PathError("ellipse3d altitude_frequency must be an integer (closed curve)")
 
-    def eval(self, w):
+    def eval(self, w: float) -> tuple[Vec3, Vec3, Vec3]:
         cn, ce, cd = self.center_ned_m
         a, b, A, n = self.a_m, self.b_m, self.altitude_amplitude_m, self.altitude_frequency
         c, s = math.cos(self.rotation_rad), math.sin(self.rotation_rad)
@@ -177,7 +185,7 @@ class Ellipse3D(ParametricCurve3D):
         n2, e2 = _rot(c, s, x2, y2)
         return ((cn + n0, ce + e0, cd - A * sq), (n1, e1, -A * n * cq), (n2, e2, A * n * n * sq))
 
-    def _eval_arrays(self, w):
+    def _eval_arrays(self, w: float | FloatArray) -> Arrays3:
         cn, ce, cd = self.center_ned_m
         a, b, A, n = self.a_m, self.b_m, self.altitude_amplitude_m, self.altitude_frequency
         c, s = math.cos(self.rotation_rad), math.sin(self.rotation_rad)
@@ -190,7 +198,7 @@ class Ellipse3D(ParametricCurve3D):
         return (np.array([cn + n0, ce + e0, cd - A * sq]), np.array([n1, e1, -A * n * cq]),
                 np.array([n2, e2, A * n * n * sq]))
 
-    def to_spec(self):
+    def to_spec(self) -> dict[str, Any]:
         return {"type": self.kind, "center_ned_m": list(self.center_ned_m), "a_m": self.a_m,
                 "b_m": self.b_m, "rotation_deg": math.degrees(self.rotation_rad),
                 "altitude_amplitude_m": self.altitude_amplitude_m,
@@ -198,7 +206,7 @@ class Ellipse3D(ParametricCurve3D):
                 "altitude_phase_deg": math.degrees(self.altitude_phase_rad)}
 
 
-def _common_period(freqs) -> float | None:
+def _common_period(freqs: Sequence[float]) -> float | None:
     """2 pi D / gcd(n_i) for omega_i = n_i / D (all rational), else None."""
     fr = []
     for om in freqs:
@@ -227,12 +235,12 @@ class Lissajous3D(ParametricCurve3D):
     phases_rad: Vec3 = (0.0, 0.0, 0.0)
     kind = "lissajous3d"
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if all(a == 0.0 or om == 0.0 for a, om in zip(self.amplitudes_m, self.frequencies)):
             raise PathError("lissajous3d needs at least one non-zero amplitude with a non-zero frequency")
         object.__setattr__(self, "period_w", _common_period(self.frequencies))
 
-    def eval(self, w):
+    def eval(self, w: float) -> tuple[Vec3, Vec3, Vec3]:
         f, d1, d2 = [], [], []
         for c, A, om, p in zip(self.center_ned_m, self.amplitudes_m, self.frequencies, self.phases_rad):
             q = om * w + p
@@ -240,9 +248,9 @@ class Lissajous3D(ParametricCurve3D):
             f.append(c + A * cq)
             d1.append(-A * om * sq)
             d2.append(-A * om * om * cq)
-        return tuple(f), tuple(d1), tuple(d2)
+        return (f[0], f[1], f[2]), (d1[0], d1[1], d1[2]), (d2[0], d2[1], d2[2])
 
-    def _eval_arrays(self, w):
+    def _eval_arrays(self, w: float | FloatArray) -> Arrays3:
         c = np.asarray(self.center_ned_m, float).reshape((3,) + (1,) * np.ndim(w))
         A = np.asarray(self.amplitudes_m, float).reshape(c.shape)
         om = np.asarray(self.frequencies, float).reshape(c.shape)
@@ -250,7 +258,7 @@ class Lissajous3D(ParametricCurve3D):
         cq, sq = np.cos(q), np.sin(q)
         return c + A * cq, -A * om * sq, -A * om * om * cq
 
-    def to_spec(self):
+    def to_spec(self) -> dict[str, Any]:
         return {"type": self.kind, "center_ned_m": list(self.center_ned_m),
                 "amplitudes_m": list(self.amplitudes_m), "frequencies": list(self.frequencies),
                 "phases_deg": [math.degrees(p) for p in self.phases_rad]}
@@ -265,11 +273,11 @@ class Trefoil3D(ParametricCurve3D):
     kind = "trefoil3d"
     period_w = TWO_PI
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not self.scale_m > 0:
             raise PathError("trefoil3d scale_m must be > 0")
 
-    def eval(self, w):
+    def eval(self, w: float) -> tuple[Vec3, Vec3, Vec3]:
         cn, ce, cd = self.center_ned_m
         k, A = self.scale_m, self.altitude_amplitude_m
         c, s = math.cos(self.rotation_rad), math.sin(self.rotation_rad)
@@ -283,7 +291,7 @@ class Trefoil3D(ParametricCurve3D):
         n2, e2 = _rot(c, s, x2, y2)
         return ((cn + n0, ce + e0, cd - A * s3), (n1, e1, -3 * A * c3), (n2, e2, 9 * A * s3))
 
-    def _eval_arrays(self, w):
+    def _eval_arrays(self, w: float | FloatArray) -> Arrays3:
         cn, ce, cd = self.center_ned_m
         k, A = self.scale_m, self.altitude_amplitude_m
         c, s = math.cos(self.rotation_rad), math.sin(self.rotation_rad)
@@ -295,7 +303,7 @@ class Trefoil3D(ParametricCurve3D):
         return (np.array([cn + n0, ce + e0, cd - A * s3]), np.array([n1, e1, -3 * A * c3]),
                 np.array([n2, e2, 9 * A * s3]))
 
-    def to_spec(self):
+    def to_spec(self) -> dict[str, Any]:
         return {"type": self.kind, "center_ned_m": list(self.center_ned_m), "scale_m": self.scale_m,
                 "altitude_amplitude_m": self.altitude_amplitude_m,
                 "rotation_deg": math.degrees(self.rotation_rad)}
@@ -312,7 +320,7 @@ class Figure8_3D(ParametricCurve3D):
     kind = "figure8_3d"
     period_w = TWO_PI
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not (self.half_length_m > 0 and self.half_width_m > 0):
             raise PathError("figure8_3d half_length_m and half_width_m must be > 0")
 
@@ -321,7 +329,7 @@ class Figure8_3D(ParametricCurve3D):
         """The curve points at w = 0 and w = pi (equal when crossing_separation_m = 0)."""
         return self.eval(0.0)[0], self.eval(math.pi)[0]
 
-    def eval(self, w):
+    def eval(self, w: float) -> tuple[Vec3, Vec3, Vec3]:
         cn, ce, cd = self.center_ned_m
         L, W, A, S = self.half_length_m, self.half_width_m, self.altitude_amplitude_m, self.crossing_separation_m
         c, s = math.cos(self.rotation_rad), math.sin(self.rotation_rad)
@@ -334,7 +342,7 @@ class Figure8_3D(ParametricCurve3D):
         return ((cn + n0, ce + e0, cd - A * c2 - h * c1), (n1, e1, 2 * A * s2 + h * s1),
                 (n2, e2, 4 * A * c2 + h * c1))
 
-    def _eval_arrays(self, w):
+    def _eval_arrays(self, w: float | FloatArray) -> Arrays3:
         cn, ce, cd = self.center_ned_m
         L, W, A, S = self.half_length_m, self.half_width_m, self.altitude_amplitude_m, self.crossing_separation_m
         c, s = math.cos(self.rotation_rad), math.sin(self.rotation_rad)
@@ -346,7 +354,7 @@ class Figure8_3D(ParametricCurve3D):
         return (np.array([cn + n0, ce + e0, cd - A * c2 - h * c1]), np.array([n1, e1, 2 * A * s2 + h * s1]),
                 np.array([n2, e2, 4 * A * c2 + h * c1]))
 
-    def to_spec(self):
+    def to_spec(self) -> dict[str, Any]:
         return {"type": self.kind, "center_ned_m": list(self.center_ned_m),
                 "half_length_m": self.half_length_m, "half_width_m": self.half_width_m,
                 "altitude_amplitude_m": self.altitude_amplitude_m,
@@ -354,7 +362,11 @@ class Figure8_3D(ParametricCurve3D):
                 "crossing_separation_m": self.crossing_separation_m}
 
 
-def _deg(p: dict, key: str) -> float:
+def _radians3(v: Vec3) -> Vec3:
+    return math.radians(v[0]), math.radians(v[1]), math.radians(v[2])
+
+
+def _deg(p: dict[str, Any], key: str) -> float:
     return math.radians(float(p.get(key, 0.0)))
 
 
@@ -366,8 +378,7 @@ PARAMETRIC_TYPES: dict[str, Callable[[dict[str, Any]], ParametricCurve3D]] = {
     "lissajous3d": lambda p: Lissajous3D(_vec3(p.get("center_ned_m", (0.0, 0.0, 0.0)), "center_ned_m"),
                                          _vec3(p["amplitudes_m"], "amplitudes_m"),
                                          _vec3(p["frequencies"], "frequencies"),
-                                         tuple(math.radians(v) for v in _vec3(p.get("phases_deg", (0, 0, 0)),
-                                                                               "phases_deg"))),
+                                         _radians3(_vec3(p.get("phases_deg", (0, 0, 0)), "phases_deg"))),
     "trefoil3d": lambda p: Trefoil3D(_vec3(p.get("center_ned_m", (0.0, 0.0, 0.0)), "center_ned_m"),
                                      float(p["scale_m"]), float(p.get("altitude_amplitude_m", 0.0)),
                                      _deg(p, "rotation_deg")),

@@ -35,14 +35,21 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 
-TWO_PI = 2.0 * math.pi
+from uavguide.errors import PathError
+from uavguide.geometry.arrays import FloatArray, Vec3Like
+from uavguide.geometry.constants import TWO_PI
+
+#: ``surfaces(c)``: (a1, a2, grad a1 (3,), grad a2 (3,))
+Surfaces = tuple[float, float, FloatArray, FloatArray]
 _ARC_PITCH_M = 1e-9   # |R tan(gamma)| below this: treated as a level arc (alpha2 = d - d0)
 
 
-def _unit(v) -> np.ndarray:
-    v = np.asarray(v, float)
-    return v / np.linalg.norm(v)
+def _unit(v: npt.ArrayLike) -> FloatArray:
+    a = np.asarray(v, float)
+    out: FloatArray = a / np.linalg.norm(a)
+    return out
 
 
 class _PrimitiveBase:
@@ -52,20 +59,29 @@ class _PrimitiveBase:
     circulation_sign: int
     surface_scales_m: tuple[float, float]
 
+    def surfaces(self, c: Vec3Like) -> Surfaces:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def point_at(self, s_m: float) -> FloatArray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def tangent_at(self, s_m: float) -> FloatArray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
     def _set_circulation_sign(self) -> None:
         p0 = self.point_at(0.0)
         _, _, g1, g2 = self.surfaces(p0)
         dot = float(np.dot(np.cross(g1, g2), self.tangent_at(0.0)))
         if not math.isfinite(dot) or abs(dot) < 1e-12:
-            raise ValueError("surface gradients are not independent at the start of the primitive")
+            raise PathError("surface gradients are not independent at the start of the primitive")
         self.circulation_sign = 1 if dot > 0 else -1
 
     @property
-    def start_ned_m(self) -> np.ndarray:
+    def start_ned_m(self) -> FloatArray:
         return self.point_at(0.0)
 
     @property
-    def end_ned_m(self) -> np.ndarray:
+    def end_ned_m(self) -> FloatArray:
         return self.point_at(self.length_m)
 
     @property
@@ -78,15 +94,15 @@ class _PrimitiveBase:
         t = self.tangent_at(0.0)
         return math.atan2(t[1], t[0])
 
-    def sample(self, spacing_m: float = 1.0) -> np.ndarray:
+    def sample(self, spacing_m: float = 1.0) -> FloatArray:
         """Points along the primitive, (N, 3) NED metres, start and end included, at most
         ``spacing_m`` apart (N >= 2)."""
         if spacing_m <= 0:
-            raise ValueError("spacing_m must be positive")
+            raise PathError("spacing_m must be positive")
         n = max(2, int(math.ceil(self.length_m / spacing_m)) + 1)
         return np.array([self.point_at(s) for s in np.linspace(0.0, self.length_m, n)])
 
-    def halfplanes(self, virtual_waypoints: bool = True) -> list[tuple[np.ndarray, np.ndarray]]:
+    def halfplanes(self, virtual_waypoints: bool = True) -> list[tuple[FloatArray, FloatArray]]:
         return [(self.end_ned_m, self.tangent_at(self.length_m))]
 
     def halfplane_progress_rad(self, virtual_waypoints: bool = True) -> list[float | None]:
@@ -109,34 +125,34 @@ class Line3D(_PrimitiveBase):
     def __init__(self, start_ned_m: tuple[float, float, float], course_rad: float,
                  flight_path_rad: float, length_m: float):
         if not length_m >= 0:
-            raise ValueError("length_m must be >= 0 (0: a degenerate segment, passed at once)")
+            raise PathError("length_m must be >= 0 (0: a degenerate segment, passed at once)")
         if abs(flight_path_rad) >= math.pi / 2:
-            raise ValueError("|flight_path_rad| must be below pi/2")
-        self._c0 = np.asarray(start_ned_m, float).reshape(3).copy()
+            raise PathError("|flight_path_rad| must be below pi/2")
+        self._c0: FloatArray = np.asarray(start_ned_m, float).reshape(3).copy()
         self.course_rad = float(course_rad)
         self.flight_path_rad = float(flight_path_rad)
         self.length_m = float(length_m)
         cc, sc = math.cos(course_rad), math.sin(course_rad)
         cg, sg = math.cos(flight_path_rad), math.sin(flight_path_rad)
-        self.direction_ned = np.array([cc * cg, sc * cg, -sg])
-        self.lateral_normal = np.array([-sc, cc, 0.0])
-        self.vertical_normal = np.cross(self.direction_ned, self.lateral_normal)
+        self.direction_ned: FloatArray = np.array([cc * cg, sc * cg, -sg])
+        self.lateral_normal: FloatArray = np.array([-sc, cc, 0.0])
+        self.vertical_normal: FloatArray = np.cross(self.direction_ned, self.lateral_normal)
         self.surface_scales_m = (1.0, 1.0)
         self._set_circulation_sign()
 
-    def surfaces(self, c):
+    def surfaces(self, c: Vec3Like) -> Surfaces:
         """(a1 [m], a2 [m], grad_a1 (3,), grad_a2 (3,)); see the class docstring for signs."""
         d = np.asarray(c, float) - self._c0
         return (float(np.dot(self.lateral_normal, d)), float(np.dot(self.vertical_normal, d)),
                 self.lateral_normal.copy(), self.vertical_normal.copy())
 
-    def point_at(self, s_m: float) -> np.ndarray:
+    def point_at(self, s_m: float) -> FloatArray:
         return self._c0 + float(s_m) * self.direction_ned
 
-    def tangent_at(self, s_m: float) -> np.ndarray:
+    def tangent_at(self, s_m: float) -> FloatArray:
         return self.direction_ned.copy()
 
-    def nearest_arclength_m(self, c) -> float:
+    def nearest_arclength_m(self, c: Vec3Like) -> float:
         """Arc length of the orthogonal projection of c on the (infinite) line, metres."""
         return float(np.dot(np.asarray(c, float) - self._c0, self.direction_ned))
 
@@ -182,13 +198,13 @@ class Helix3D(_PrimitiveBase):
                  start_angle_rad: float, start_down_m: float, flight_path_rad: float,
                  turn_rad: float):
         if not radius_m > 0:
-            raise ValueError("radius_m must be positive")
+            raise PathError("radius_m must be positive")
         if direction not in (1, -1):
-            raise ValueError("direction must be +1 (clockwise) or -1 (counter-clockwise)")
+            raise PathError("direction must be +1 (clockwise) or -1 (counter-clockwise)")
         if not turn_rad >= 0:
-            raise ValueError("turn_rad must be >= 0 (0: a degenerate arc, passed at once)")
+            raise PathError("turn_rad must be >= 0 (0: a degenerate arc, passed at once)")
         if abs(flight_path_rad) >= math.pi / 2:
-            raise ValueError("|flight_path_rad| must be below pi/2")
+            raise PathError("|flight_path_rad| must be below pi/2")
         self.center_ne_m = (float(center_ne_m[0]), float(center_ne_m[1]))
         self.radius_m = float(radius_m)
         self.direction = int(direction)
@@ -209,32 +225,32 @@ class Helix3D(_PrimitiveBase):
         """Turn angle theta (rad) after arc length s_m."""
         return float(s_m) * self._cos_g / self.radius_m
 
-    def point_at_turn(self, theta_rad: float) -> np.ndarray:
+    def point_at_turn(self, theta_rad: float) -> FloatArray:
         a = self.start_angle_rad + self.direction * theta_rad
         cn, ce = self.center_ne_m
         return np.array([cn + self.radius_m * math.cos(a), ce + self.radius_m * math.sin(a),
                          self.start_down_m - self._pitch_per_rad_m * theta_rad])
 
-    def tangent_at_turn(self, theta_rad: float) -> np.ndarray:
+    def tangent_at_turn(self, theta_rad: float) -> FloatArray:
         a = self.start_angle_rad + self.direction * theta_rad
         d = self.direction
         return np.array([-d * math.sin(a) * self._cos_g, d * math.cos(a) * self._cos_g,
                          -math.sin(self.flight_path_rad)])
 
-    def point_at(self, s_m: float) -> np.ndarray:
+    def point_at(self, s_m: float) -> FloatArray:
         return self.point_at_turn(self.turn_at(s_m))
 
-    def tangent_at(self, s_m: float) -> np.ndarray:
+    def tangent_at(self, s_m: float) -> FloatArray:
         return self.tangent_at_turn(self.turn_at(s_m))
 
     # --- surfaces ---------------------------------------------------------------------
-    def wrapped_turn_rad(self, c) -> float:
+    def wrapped_turn_rad(self, c: Vec3Like) -> float:
         """direction * (polar angle of c - a0), wrapped to (-pi, pi] (rad)."""
         cn, ce = self.center_ne_m
         phi = math.atan2(float(c[1]) - ce, float(c[0]) - cn)
         return math.remainder(self.direction * (phi - self.start_angle_rad), TWO_PI)
 
-    def unwrapped_turn_rad(self, c) -> float:
+    def unwrapped_turn_rad(self, c: Vec3Like) -> float:
         """theta_u(c): the turn angle of the nearest coil (see the class docstring)."""
         tw = self.wrapped_turn_rad(c)
         if self.is_arc:
@@ -242,7 +258,7 @@ class Helix3D(_PrimitiveBase):
         theta_ref = (self.start_down_m - float(c[2])) / self._pitch_per_rad_m
         return tw + TWO_PI * round((theta_ref - tw) / TWO_PI)
 
-    def surfaces(self, c):
+    def surfaces(self, c: Vec3Like) -> Surfaces:
         """(a1 [-], a2 [m], grad_a1 [1/m] (3,), grad_a2 [-] (3,)); signs in the class docstring."""
         c = np.asarray(c, float)
         cn, ce = self.center_ne_m
@@ -268,13 +284,16 @@ class Helix3D(_PrimitiveBase):
             return 1
         return int(math.ceil(self.turn_rad / math.pi - 1e-12))
 
-    def halfplane_progress_rad(self, virtual_waypoints: bool = True) -> list[float | None]:
+    def _halfplane_turns_rad(self, virtual_waypoints: bool) -> list[float]:
         n = self._pieces(virtual_waypoints)
         return [self.turn_rad * (k + 1) / n for k in range(n)]
 
-    def halfplanes(self, virtual_waypoints: bool = True) -> list[tuple[np.ndarray, np.ndarray]]:
+    def halfplane_progress_rad(self, virtual_waypoints: bool = True) -> list[float | None]:
+        return [*self._halfplane_turns_rad(virtual_waypoints)]
+
+    def halfplanes(self, virtual_waypoints: bool = True) -> list[tuple[FloatArray, FloatArray]]:
         return [(self.point_at_turn(th), self.tangent_at_turn(th))
-                for th in self.halfplane_progress_rad(virtual_waypoints)]
+                for th in self._halfplane_turns_rad(virtual_waypoints)]
 
     def __repr__(self) -> str:
         return (f"Helix3D(center_ne_m={self.center_ne_m}, radius_m={self.radius_m:.3f}, "

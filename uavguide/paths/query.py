@@ -103,13 +103,21 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_right
-from typing import NamedTuple
+from collections.abc import Callable, Iterable, Sequence
+from typing import TYPE_CHECKING, NamedTuple, cast
 
 import numpy as np
 
 from uavguide.errors import PathError
+from uavguide.geometry.arrays import FloatArray
+from uavguide.geometry.constants import TWO_PI
 
-TWO_PI = 2.0 * math.pi
+if TYPE_CHECKING:
+    from uavguide.paths.implicit2d import Circle, ImplicitCurve2D, Line, Sinusoid
+    from uavguide.paths.parametric3d import ParametricCurve3D
+    from uavguide.paths.primitives3d import Helix3D, Line3D
+    from uavguide.paths.spec import Path2D
+
 HINT_WINDOW_M = 40.0          # half-width of the search window around s_hint_m (m) ...
 HINT_WINDOW_FRACTION = 0.25   # ... at most this fraction of a bounded path's length
 TRACE_STEPS = 1500            # continuation steps across the box span (2-D traced curves)
@@ -119,6 +127,19 @@ NEWTON_STEPS = 14             # safeguarded Newton iterations of a 1-D minimisat
 AHEAD_MEMO_M = 5.0            # sinusoid ``ahead``: Newton from the last answer if within this (m)
 AHEAD_NEWTON_STEPS = 5        # ... and converged within this many steps ...
 AHEAD_TOL_M = 1e-6            # ... the last taken from an arc-length error below this (m)
+
+
+#: a point or a derivative of a curve, 2 (path frame x, y) or 3 (NED) components
+Vec = Sequence[float]
+Vec2 = tuple[float, float]
+#: a curve at a parameter: (f, f', f'')
+Eval = tuple[Vec, Vec, Vec]
+#: what ``_minimise`` returns: (parameter, f, f', f'') at the minimum
+Minimum = tuple[float, Vec, Vec, Vec]
+#: a path-frame answer of the planar queries: (x_m, y_m, s_m, tangent x, tangent y, curvature_1_m)
+PlanarXY = tuple[float, float, float, float, float, float]
+#: a path-frame window (xmin_m, xmax_m, ymin_m, ymax_m)
+Box = tuple[float, float, float, float]
 
 
 class PathPoint(NamedTuple):
@@ -165,7 +186,7 @@ class PathQuery:
 # ------------------------------------------------------------------------------------------
 # small helpers (math only: they run in the 60 Hz path)
 # ------------------------------------------------------------------------------------------
-def _kappa(d1, d2) -> float:
+def _kappa(d1: Vec, d2: Vec) -> float:
     """d(course)/ds for a curve with derivatives d1, d2 (any parameter): (x'y'' - y'x'') /
     (x'^2 + y'^2) / |d1|, x North, y East."""
     h2 = d1[0] * d1[0] + d1[1] * d1[1]
@@ -175,7 +196,7 @@ def _kappa(d1, d2) -> float:
     return (d1[0] * d2[1] - d1[1] * d2[0]) / h2 / sp
 
 
-def _minimise(ev, p, lo: float, hi: float, u: float, tol: float):
+def _minimise(ev: Callable[[float], Eval], p: Vec, lo: float, hi: float, u: float, tol: float) -> Minimum:
     """Minimise |f(u) - p|^2 over [lo, hi] from u by Newton on the derivative, safeguarded by
     bisection (the bracket shrinks by the sign of the derivative; assumes one minimum in it).
     ``ev(u) -> (f, f', f'')`` as tuples of equal length.  Returns (u, f, f', f'')."""
@@ -213,7 +234,7 @@ def _minimise(ev, p, lo: float, hi: float, u: float, tol: float):
     return u, f, d1, d2
 
 
-def _parabola(x0, y0, x1, y1, x2, y2):
+def _parabola(x0: float, y0: float, x1: float, y1: float, x2: float, y2: float) -> float:
     """Abscissa of the vertex of the parabola through three points (x1 if degenerate),
     kept within [x0, x2]: the start of the Newton iteration after a node search."""
     a, b = (x1 - x0) * (y1 - y2), (x1 - x2) * (y1 - y0)
@@ -225,7 +246,8 @@ def _parabola(x0, y0, x1, y1, x2, y2):
     return lo if x < lo else hi if x > hi else x
 
 
-def _descend(dist2, j, jmin, jmax, maxk):
+def _descend(dist2: Callable[[int], float], j: int, jmin: int | None, jmax: int | None,
+             maxk: int) -> tuple[int, float, float, float]:
     """Discrete descent of dist2 over the integer nodes from j, within [jmin, jmax] (None:
     no bound), at most maxk steps.  Returns (j, dist2(j-1), dist2(j), dist2(j+1)), inf for
     nodes beyond the bounds."""
@@ -254,7 +276,7 @@ def _descend(dist2, j, jmin, jmax, maxk):
     return j, dm, d0, dp
 
 
-def _unit3(d1, d2):
+def _unit3(d1: Vec, d2: Vec) -> tuple[float, float, float]:
     """d1 / |d1|; where f' vanishes (a stationary point of the parameterisation), the
     direction of f'' (the limit of the tangent there)."""
     sp = math.sqrt(d1[0] ** 2 + d1[1] ** 2 + d1[2] ** 2)
@@ -264,7 +286,7 @@ def _unit3(d1, d2):
     return (d2[0] / sp, d2[1] / sp, d2[2] / sp)
 
 
-def _d2(a, p) -> float:
+def _d2(a: Vec, p: Vec) -> float:
     return sum((a[i] - p[i]) ** 2 for i in range(len(p)))
 
 
@@ -278,13 +300,13 @@ class _ArcTable:
     c4 = h (v_i - v_i+1) / 2 + h^2 (v'_i + v'_i+1) / 4  (the integrals of the Hermite basis);
     kept per interval so that a query is one polynomial, no helper call (60 Hz path)."""
 
-    def __init__(self, u0: float, h: float, v, dv):
+    def __init__(self, u0: float, h: float, v_in: Iterable[float], dv_in: Iterable[float]) -> None:
         self.u0, self.h = float(u0), float(h)
-        v = [float(a) for a in v]
-        dv = [float(a) for a in dv]
+        v = [float(a) for a in v_in]
+        dv = [float(a) for a in dv_in]
         self.n = len(v) - 1
         s = [0.0]
-        coef = []
+        coef: list[tuple[float, float, float, float, float]] = []
         for i in range(self.n):
             v0, v1, d0, d1 = v[i], v[i + 1], h * dv[i], h * dv[i + 1]
             coef.append((s[-1], h * v0, h * d0 / 2, h * (v1 - v0) - h * (2 * d0 + d1) / 3,
@@ -325,7 +347,7 @@ class _ArcTable:
 class _Planar(PathQuery):
     """A horizontal path-frame curve riding a MovingFrame at a fixed altitude."""
 
-    def __init__(self, path2d):
+    def __init__(self, path2d: Path2D) -> None:
         self.path = path2d
         self.curve = path2d.curve
         self.frame = path2d.frame
@@ -339,7 +361,14 @@ class _Planar(PathQuery):
         self._o = (fr.origin_north_m, fr.origin_east_m, fr.velocity_north_m_s, fr.velocity_east_m_s)
 
     # subclasses: _near_xy(x, y, hint) and _at_xy(s) -> (x, y, s, tx, ty, kappa)
-    def nearest(self, north_m, east_m, down_m=0.0, *, t_s=0.0, s_hint_m=None):
+    def _near_xy(self, x: float, y: float, hint: float | None) -> PlanarXY:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _at_xy(self, s: float) -> PlanarXY:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def nearest(self, north_m: float, east_m: float, down_m: float = 0.0, *, t_s: float = 0.0,
+                s_hint_m: float | None = None) -> PathPoint:
         on, oe, vn, ve = self._o
         c, sn = self._c, self._s
         dn, de = float(north_m) - (on + vn * t_s), float(east_m) - (oe + ve * t_s)
@@ -347,11 +376,12 @@ class _Planar(PathQuery):
         qx, qy, s, tx, ty, k = self._near_xy(x, y, s_hint_m)
         return self._out(qx, qy, s, tx, ty, k, t_s, math.hypot(qx - x, qy - y))
 
-    def at(self, s_m, *, t_s=0.0):
+    def at(self, s_m: float, *, t_s: float = 0.0) -> PathPoint:
         qx, qy, s, tx, ty, k = self._at_xy(float(s_m))
         return self._out(qx, qy, s, tx, ty, k, t_s, 0.0)
 
-    def _out(self, qx, qy, s, tx, ty, k, t_s, dist):
+    def _out(self, qx: float, qy: float, s: float, tx: float, ty: float, k: float, t_s: float,
+             dist: float) -> PathPoint:
         on, oe, vn, ve = self._o
         c, sn = self._c, self._s
         return PathPoint(on + vn * t_s + c * qx - sn * qy, oe + ve * t_s + sn * qx + c * qy, self._down, s,
@@ -359,28 +389,31 @@ class _Planar(PathQuery):
 
 
 class _LineQuery(_Planar):
-    def __init__(self, path2d):
+    def __init__(self, path2d: Path2D) -> None:
         super().__init__(path2d)
-        a = self.curve.angle_rad
-        self._x0, self._y0 = self.curve.point_x_m, self.curve.point_y_m
+        cv = cast("Line", self.curve)
+        a = cv.angle_rad
+        self._x0, self._y0 = cv.point_x_m, cv.point_y_m
         self._tx, self._ty = self.direction * math.cos(a), self.direction * math.sin(a)
         self.closed, self.length_m = False, None
 
-    def _near_xy(self, x, y, hint):
+    def _near_xy(self, x: float, y: float, hint: float | None) -> PlanarXY:
         return self._at_xy((x - self._x0) * self._tx + (y - self._y0) * self._ty)
 
-    def _at_xy(self, s):
+    def _at_xy(self, s: float) -> PlanarXY:
         return self._x0 + s * self._tx, self._y0 + s * self._ty, s, self._tx, self._ty, 0.0
 
 
 class _CircleQuery(_Planar):
-    def __init__(self, path2d):
+    length_m: float
+
+    def __init__(self, path2d: Path2D) -> None:
         super().__init__(path2d)
-        cv = self.curve
+        cv = cast("Circle", self.curve)
         self._cx, self._cy, self._r = cv.center_x_m, cv.center_y_m, cv.radius_m
         self.closed, self.length_m = True, TWO_PI * self._r
 
-    def _near_xy(self, x, y, hint):
+    def _near_xy(self, x: float, y: float, hint: float | None) -> PlanarXY:
         dx, dy = x - self._cx, y - self._cy
         if dx == 0.0 and dy == 0.0:
             s = 0.0 if hint is None else float(hint)
@@ -394,7 +427,7 @@ class _CircleQuery(_Planar):
                 s = hint + math.copysign(w, diff)
         return self._at_xy(s)
 
-    def _at_xy(self, s):
+    def _at_xy(self, s: float) -> PlanarXY:
         s = self._wrap_or_clamp(s)
         th = -self.direction * s / self._r
         c, sn = math.cos(th), math.sin(th)
@@ -405,14 +438,15 @@ class _CircleQuery(_Planar):
 class _SinusoidQuery(_Planar):
     """x = A sin(omega y) parameterised by u = -direction * y (increasing along travel)."""
 
-    def __init__(self, path2d):
+    def __init__(self, path2d: Path2D) -> None:
         super().__init__(path2d)
-        self._A, self._w = float(self.curve.amplitude_m), float(self.curve.omega_rad_m)
+        cv = cast("Sinusoid", self.curve)
+        self._A, self._w = float(cv.amplitude_m), float(cv.omega_rad_m)
         self.closed, self.length_m = False, None
         flat = self._A == 0.0 or self._w == 0.0
         self._P = 1.0 if flat else TWO_PI / abs(self._w)
         h = self._P / ARC_NODES
-        u = np.arange(ARC_NODES + 1) * h
+        u = np.arange(ARC_NODES + 1, dtype=np.float64) * h      # (the same numbers as int nodes * h)
         _, d1, d2 = self._ev_np(u)
         v = np.hypot(d1[0], d1[1])
         dv = (d1[0] * d2[0] + d1[1] * d2[1]) / v
@@ -422,33 +456,34 @@ class _SinusoidQuery(_Planar):
         self._last = (math.nan, 0.0)
         self._last_ahead = (math.nan, 0.0)
 
-    def _ev_np(self, u):
+    def _ev_np(self, u: FloatArray) -> tuple[tuple[FloatArray, FloatArray], tuple[FloatArray, FloatArray],
+                                             tuple[FloatArray, FloatArray]]:
         d, A, w = self.direction, self._A, self._w
         y = -d * u
         sn, cs = np.sin(w * y), np.cos(w * y)
         return (A * sn, y), (-d * A * w * cs, -d + 0 * u), (-A * w * w * sn, 0 * u)
 
-    def _ev(self, u):
+    def _ev(self, u: float) -> tuple[Vec2, Vec2, Vec2]:
         d, A, w = self.direction, self._A, self._w
         y = -d * u
         sn, cs = math.sin(w * y), math.cos(w * y)
         return (A * sn, y), (-d * A * w * cs, -d), (-A * w * w * sn, 0.0)
 
-    def _s_of(self, u):
+    def _s_of(self, u: float) -> float:
         n = math.floor(u / self._P)
         return n * self._SP + self._tab.s_of(u - n * self._P)
 
-    def _u_of(self, s):
+    def _u_of(self, s: float) -> float:
         n = math.floor(s / self._SP)
         return n * self._P + self._tab.u_of(s - n * self._SP)
 
-    def _result(self, u, f, d1, d2):
+    def _result(self, u: float, f: Vec, d1: Vec, d2: Vec) -> PlanarXY:
         sp = math.hypot(d1[0], d1[1])
         s = self._s_of(u)
         self._last = (s, u)       # memo: the next call's hint is usually this s
         return f[0], f[1], s, d1[0] / sp, d1[1] / sp, _kappa(d1, d2)
 
-    def _near_xy(self, x, y, hint):
+    def _near_xy(self, x: float, y: float, hint: float | None) -> PlanarXY:
         p = (x, y)
         h = self._hu
         tol = 1e-12 * (1.0 + abs(y))
@@ -461,13 +496,14 @@ class _SinusoidQuery(_Planar):
             D = (fx - x) ** 2 + (fy - y) ** 2
             loc = np.flatnonzero(np.r_[True, D[1:-1] <= D[:-2], True] & np.r_[True, D[1:-1] <= D[2:], True])
             loc = loc[np.argsort(D[loc])[:4]]
-            best = None
-            for i in loc:
+            best: tuple[float, Minimum] | None = None
+            for i in loc.tolist():
                 lo, hi = us[max(i - 1, 0)], us[min(i + 1, n - 1)]
-                r = _minimise(self._ev, p, float(lo), float(hi), float(us[i]), tol)
-                dd = _d2(r[1], p)
+                res = _minimise(self._ev, p, float(lo), float(hi), float(us[i]), tol)
+                dd = _d2(res[1], p)
                 if best is None or dd < best[0]:
-                    best = (dd, r)
+                    best = (dd, res)
+            assert best is not None      # loc holds at least the two ends
             return self._result(*best[1])
         hint = float(hint)
         last = self._last
@@ -560,20 +596,20 @@ class _SinusoidQuery(_Planar):
         sp = math.sqrt(x1 * x1 + 1.0)
         return A * sn, yy, s_u, x1 / sp, -d / sp, _kappa((x1, -d), (x2, 0.0))
 
-    def _at_xy(self, s):
+    def _at_xy(self, s: float) -> PlanarXY:
         u = self._u_of(s)
         f, d1, d2 = self._ev(u)
         sp = math.hypot(d1[0], d1[1])
         return f[0], f[1], s, d1[0] / sp, d1[1] / sp, _kappa(d1, d2)
 
-    def ahead(self, p, distance_m, *, t_s=0.0):
+    def ahead(self, p: PathPoint, distance_m: float, *, t_s: float = 0.0) -> PathPoint:
         """``at(p.s_m + distance_m)``, the parameter found by Newton on s(u) from the last
         answer's (a carrot moves a fraction of a metre per step): s(u) is the tabulated arc
         length, ds/du = |f'(u)|; where the last answer is more than AHEAD_MEMO_M away, or
         Newton has not converged in AHEAD_NEWTON_STEPS, the table's own inversion."""
         s = float(p.s_m) + float(distance_m)
         s_last, u = self._last_ahead
-        u_s = None
+        u_s: float | None = None
         if abs(s - s_last) <= AHEAD_MEMO_M:
             A, om, d = self._A, self._w, self.direction
             P, SP = self._P, self._SP
@@ -604,23 +640,25 @@ class _SinusoidQuery(_Planar):
 class _Component:
     """One traced component: vertices on phi = 0 with unit tangents, arc lengths, curvature."""
 
-    def __init__(self, X, Y, TX, TY, K, S, closed, offset):
+    def __init__(self, X: list[float], Y: list[float], TX: list[float], TY: list[float], K: list[float],
+                 S: list[float], closed: bool, offset: float) -> None:
         self.X, self.Y, self.TX, self.TY, self.K, self.S = X, Y, TX, TY, K, S
         self.closed = closed
         self.offset = offset
         self.length = S[-1]
         self.n = len(S) - 1              # segments
         # cubic Hermite per segment in t = (s - S_i) / h_i: P(t) = a + b t + c t^2 + d t^3
-        self.coef = []
+        self.coef: list[tuple[float, ...]] = []
         for i in range(self.n):
             h = S[i + 1] - S[i]
-            row = []
+            row: list[float] = []
             for P0, P1, T0, T1 in ((X[i], X[i + 1], TX[i], TX[i + 1]), (Y[i], Y[i + 1], TY[i], TY[i + 1])):
                 row += [P0, h * T0, -3 * P0 - 2 * h * T0 + 3 * P1 - h * T1, 2 * P0 + h * T0 - 2 * P1 + h * T1]
             self.coef.append(tuple(row))
 
 
-def _grad_tangent(curve, x, y, direction):
+def _grad_tangent(curve: ImplicitCurve2D, x: float, y: float,
+                  direction: int) -> tuple[float, float, float, float] | None:
     _, gx, gy, hxx, hxy, hyy = curve.eval(x, y)
     g2 = gx * gx + gy * gy
     g = math.sqrt(g2)
@@ -634,7 +672,9 @@ def _grad_tangent(curve, x, y, direction):
 class _TracedQuery(_Planar):
     """Ellipse, Cassini, figure-8, expression: continuation trace + Hermite + Newton snap."""
 
-    def __init__(self, path2d, box):
+    length_m: float
+
+    def __init__(self, path2d: Path2D, box: Box) -> None:
         super().__init__(path2d)
         self._box = box
         self._comps = _trace(self.curve, self.direction, box)
@@ -647,7 +687,10 @@ class _TracedQuery(_Planar):
         self._sing2 = (1e-6 * float(np.median([_gt[3] for _gt in self._sample_grads()]))) ** 2
         self._snap2 = (1e-9 * span) ** 2
         # numpy segment arrays for the global search
-        A, B, Sa, Ci = [], [], [], []
+        A: list[FloatArray] = []
+        B: list[FloatArray] = []
+        Sa: list[FloatArray] = []
+        Ci: list[FloatArray] = []
         for ci, c in enumerate(self._comps):
             P = np.column_stack([c.X, c.Y])
             A.append(P[:-1])
@@ -659,16 +702,16 @@ class _TracedQuery(_Planar):
         self._AB = self._B - self._A
         self._AB2 = np.maximum(np.sum(self._AB ** 2, axis=1), 1e-300)
 
-    def _sample_grads(self):
+    def _sample_grads(self) -> list[tuple[float, float, float, float]]:
         c = self._comps[0]
         idx = range(0, len(c.X), max(1, len(c.X) // 50))
         out = [_grad_tangent(self.curve, c.X[i], c.Y[i], 1) for i in idx]
         return [g for g in out if g is not None] or [(0, 0, 0, 1.0)]
 
-    def _comp_of(self, s):
+    def _comp_of(self, s: float) -> _Component:
         return self._comps[max(bisect_right(self._offsets, s) - 1, 0)]
 
-    def _herm(self, c, s):
+    def _herm(self, c: _Component, s: float) -> tuple[Vec2, Vec2, Vec2]:
         """Hermite position, first and second derivative in s at component-local s."""
         if c.closed:
             s = s % c.length
@@ -689,7 +732,7 @@ class _TracedQuery(_Planar):
                 ((bx + t * (2 * cx + 3 * t * dx)) / h, (by + t * (2 * cy + 3 * t * dy)) / h),
                 ((2 * cx + 6 * t * dx) / (h * h), (2 * cy + 6 * t * dy) / (h * h)))
 
-    def _finish(self, c, s, f, d1, d2):
+    def _finish(self, c: _Component, s: float, f: Vec, d1: Vec, d2: Vec) -> PlanarXY:
         """Pull the Hermite point onto phi = 0 along grad phi; tangent and curvature from the
         analytic derivatives there (oriented like the trace), or from the Hermite near a
         singular point."""
@@ -721,7 +764,7 @@ class _TracedQuery(_Planar):
             s = min(max(s, 0.0), c.length)
         return x, y, c.offset + s, tx, ty, k
 
-    def _near_xy(self, x, y, hint):
+    def _near_xy(self, x: float, y: float, hint: float | None) -> PlanarXY:
         p = (x, y)
         tol = 1e-12 * self._span
         if hint is None:
@@ -730,8 +773,8 @@ class _TracedQuery(_Planar):
             Q = self._A + t[:, None] * self._AB
             D = np.sum((Q - P) ** 2, axis=1)
             order = np.argsort(D)[:12]
-            best = None
-            tried = []
+            best: tuple[float, _Component, Minimum] | None = None
+            tried: list[tuple[_Component, int]] = []
             for i in order:
                 c = self._comps[int(self._Ci[i])]
                 j = int(i) - int(np.searchsorted(self._Ci, self._Ci[i]))
@@ -744,10 +787,11 @@ class _TracedQuery(_Planar):
                 if c.closed:
                     lo, hi = c.S[j] - 1.5 * self._ds, c.S[j + 1] + 1.5 * self._ds
                 s0 = c.S[j] + float(t[i]) * (c.S[j + 1] - c.S[j])
-                r = _minimise(lambda s, c=c: self._herm(c, s), p, lo, hi, s0, tol)
+                r = _minimise(lambda s: self._herm(c, s), p, lo, hi, s0, tol)   # (called at once: c is this c)
                 dd = _d2(r[1], p)
                 if best is None or dd < best[0]:
                     best = (dd, c, r)
+            assert best is not None      # the nearest segment is always tried
             _, c, r = best
             return self._finish(c, *r)
         c = self._comp_of(float(hint)) if len(self._comps) > 1 else self._comps[0]
@@ -767,12 +811,12 @@ class _TracedQuery(_Planar):
         maxk = int(w / self._ds) + 1
         cl = c.closed
 
-        def dist2(k):
+        def dist2(k: int) -> float:
             if cl:
                 k %= n
             return (X[k] - x) ** 2 + (Y[k] - y) ** 2
 
-        def s_at(k):
+        def s_at(k: int) -> float:
             if cl:
                 q, r = divmod(k, n)
                 return q * L + S[r]
@@ -805,7 +849,7 @@ class _TracedQuery(_Planar):
         s_init = _parabola(slo, dm, sj, d0, shi, dp) if slo < sj < shi else sj
         r = _minimise(lambda s: self._herm(c, s), p, lo, hi, s_init, tol)
         return self._finish(c, *r)
-    def _at_xy(self, s):
+    def _at_xy(self, s: float) -> PlanarXY:
         c = self._comps[0] if len(self._comps) == 1 else self._comp_of(self._wrap_or_clamp(s))
         if len(self._comps) == 1:
             sl = s
@@ -814,17 +858,18 @@ class _TracedQuery(_Planar):
         f, d1, d2 = self._herm(c, sl)
         return self._finish(c, sl, f, d1, d2)
 
-    def ahead(self, p, distance_m, *, t_s=0.0):
+    def ahead(self, p: PathPoint, distance_m: float, *, t_s: float = 0.0) -> PathPoint:
         c = self._comp_of(p.s_m)
         qx, qy, s, tx, ty, k = self._at_local(c, p.s_m - c.offset + distance_m)
         return self._out(qx, qy, s, tx, ty, k, t_s, 0.0)
 
-    def _at_local(self, c, sl):
+    def _at_local(self, c: _Component, sl: float) -> PlanarXY:
         f, d1, d2 = self._herm(c, sl)
         return self._finish(c, sl, f, d1, d2)
 
 
-def _project_np(curve, x, y, steps=8):
+def _project_np(curve: ImplicitCurve2D, x: FloatArray, y: FloatArray,
+                steps: int = 8) -> tuple[FloatArray, FloatArray]:
     x, y = np.array(x, float), np.array(y, float)
     for _ in range(steps):
         phi, gx, gy = (np.broadcast_to(np.asarray(v, float), x.shape) for v in curve.eval(x, y)[:3])
@@ -835,7 +880,8 @@ def _project_np(curve, x, y, steps=8):
     return x, y
 
 
-def _march(curve, q0, t0, ds, box, close_to):
+def _march(curve: ImplicitCurve2D, q0: Vec2, t0: Vec2, ds: float, box: Box,
+           close_to: Vec2 | None) -> tuple[list[Vec2], bool]:
     """Continuation from q0 along t0: points on phi = 0 about ds apart.  Returns (points,
     closed).  Stops on closing back on ``close_to``, on leaving the box, or when stuck."""
     xmin, xmax, ymin, ymax = box
@@ -847,7 +893,7 @@ def _march(curve, q0, t0, ds, box, close_to):
     tx, ty = t0
     max_steps = int(40 * TRACE_STEPS)
     for k in range(max_steps):
-        acc = None
+        acc: tuple[float, float, float, float] | None = None
         for mult in (1.0, 2.0, 3.0, 4.5, 6.0):
             st = ds * mult
             px, py = qx + st * tx, qy + st * ty
@@ -902,7 +948,7 @@ def _march(curve, q0, t0, ds, box, close_to):
     return pts, False
 
 
-def _trace(curve, direction, box) -> list[_Component]:
+def _trace(curve: ImplicitCurve2D, direction: int, box: Box) -> list[_Component]:
     import contourpy
 
     xmin, xmax, ymin, ymax = box
@@ -967,7 +1013,7 @@ def _trace(curve, direction, box) -> list[_Component]:
     return comps
 
 
-def _table(curve, direction, pts, closed, offset) -> _Component:
+def _table(curve: ImplicitCurve2D, direction: int, pts: list[Vec2], closed: bool, offset: float) -> _Component:
     P = np.asarray(pts, float)
     n = len(P)
     X, Y = P[:, 0], P[:, 1]
@@ -1002,7 +1048,7 @@ def _table(curve, direction, pts, closed, offset) -> _Component:
                       closed, offset)
 
 
-def query_for_path2d(path2d, box=None) -> PathQuery:
+def query_for_path2d(path2d: Path2D, box: Iterable[float] | None = None) -> PathQuery:
     """A query for a ``uavguide.paths.spec.Path2D``.  ``box`` = (xmin_m, xmax_m, ymin_m, ymax_m)
     in the path frame: the part of the curve to trace (required for an unbounded curve other
     than a line or a sinusoid; for a bounded one it overrides the extent hint)."""
@@ -1026,7 +1072,7 @@ def query_for_path2d(path2d, box=None) -> PathQuery:
         xmin, xmax, ymin, ymax = (float(v) for v in hint)
         mx, my = 0.05 * (xmax - xmin) + 1e-9, 0.05 * (ymax - ymin) + 1e-9
         m = max(mx, my)
-        box = (xmin - m, xmax + m, ymin - m, ymax + m)
+        bx = (xmin - m, xmax + m, ymin - m, ymax + m)
     else:
         try:
             box = tuple(float(v) for v in box)
@@ -1035,31 +1081,33 @@ def query_for_path2d(path2d, box=None) -> PathQuery:
             raise PathError(f"box must be (xmin_m, xmax_m, ymin_m, ymax_m), got {box!r}") from None
         if not (xmin < xmax and ymin < ymax and all(math.isfinite(v) for v in box)):
             raise PathError(f"box must be finite with xmin < xmax and ymin < ymax, got {box!r}")
-    return _TracedQuery(path2d, box)
+        bx = (xmin, xmax, ymin, ymax)
+    return _TracedQuery(path2d, bx)
 
 
 # ------------------------------------------------------------------------------------------
 # 3-D primitives (Line3D, Helix3D) in sequence
 # ------------------------------------------------------------------------------------------
 class _Piece:
-    def __init__(self, prim, s0):
+    def __init__(self, prim: Line3D | Helix3D, s0: float) -> None:
         self.s0 = s0
         self.L = float(prim.length_m)
         if hasattr(prim, "radius_m"):
+            hx = cast("Helix3D", prim)
             self.kind = "helix"
-            self.cn, self.ce = prim.center_ne_m
-            self.R, self.dir = prim.radius_m, prim.direction
-            self.a0, self.d0 = prim.start_angle_rad, prim.start_down_m
-            cg = math.cos(prim.flight_path_rad)
+            self.cn, self.ce = hx.center_ne_m
+            self.R, self.dir = hx.radius_m, hx.direction
+            self.a0, self.d0 = hx.start_angle_rad, hx.start_down_m
+            cg = math.cos(hx.flight_path_rad)
             self.kth = cg / self.R                      # d theta / ds
-            self.pitch = self.R * math.tan(prim.flight_path_rad)
-            self.turn = prim.turn_rad
+            self.pitch = self.R * math.tan(hx.flight_path_rad)
+            self.turn = hx.turn_rad
         else:
             self.kind = "line"
             self.c0 = tuple(float(v) for v in prim.point_at(0.0))
             self.t = tuple(float(v) for v in prim.direction_ned)
 
-    def ev(self, s):
+    def ev(self, s: float) -> Eval:
         if self.kind == "line":
             c, t = self.c0, self.t
             return (c[0] + s * t[0], c[1] + s * t[1], c[2] + s * t[2]), t, (0.0, 0.0, 0.0)
@@ -1071,7 +1119,7 @@ class _Piece:
                 (-d * R * sa * k, d * R * ca * k, -self.pitch * k),
                 (-R * ca * k * k, -R * sa * k * k, 0.0))
 
-    def nearest(self, p, lo, hi, s_init):
+    def nearest(self, p: Vec, lo: float, hi: float, s_init: float | None) -> Minimum:
         """Nearest point for s in [lo, hi] (local s); s_init None: global on the interval."""
         if self.kind == "line":
             c, t = self.c0, self.t
@@ -1088,21 +1136,24 @@ class _Piece:
         D = [_d2(self.ev(s)[0], p) for s in ss]
         cand = [i for i in range(n) if (i == 0 or D[i] <= D[i - 1]) and (i == n - 1 or D[i] <= D[i + 1])]
         cand.sort(key=lambda i: D[i])
-        best = None
+        best: tuple[float, Minimum] | None = None
         for i in cand[:4]:
             r = _minimise(self.ev, p, ss[max(i - 1, 0)], ss[min(i + 1, n - 1)], ss[i], tol)
             dd = _d2(r[1], p)
             if best is None or dd < best[0]:
                 best = (dd, r)
+        assert best is not None      # the nearest sample is always a candidate
         return best[1]
 
 
 class _PrimitivesQuery(PathQuery):
-    def __init__(self, primitives, closed):
+    length_m: float
+
+    def __init__(self, primitives: Iterable[Line3D | Helix3D], closed: bool) -> None:
         prims = list(primitives)
         if not prims:
             raise PathError("query_for_primitives needs at least one primitive")
-        self._pieces = []
+        self._pieces: list[_Piece] = []
         s0 = 0.0
         for i, pr in enumerate(prims):
             if not (hasattr(pr, "length_m") and hasattr(pr, "point_at")):
@@ -1115,15 +1166,16 @@ class _PrimitivesQuery(PathQuery):
         self.length_m = s0
         self.closed = bool(closed)
 
-    def _pt(self, pc, s_local, r, dist):
+    def _pt(self, pc: _Piece, s_local: float, r: Minimum, dist: float) -> PathPoint:
         s, f, d1, d2 = r
         sp = math.sqrt(d1[0] ** 2 + d1[1] ** 2 + d1[2] ** 2)
         return PathPoint(f[0], f[1], f[2], self._wrap_or_clamp(pc.s0 + s),
                          (d1[0] / sp, d1[1] / sp, d1[2] / sp), _kappa(d1, d2), dist)
 
-    def nearest(self, north_m, east_m, down_m=0.0, *, t_s=0.0, s_hint_m=None):
+    def nearest(self, north_m: float, east_m: float, down_m: float = 0.0, *, t_s: float = 0.0,
+                s_hint_m: float | None = None) -> PathPoint:
         p = (float(north_m), float(east_m), float(down_m))
-        best = None
+        best: tuple[float, _Piece, Minimum] | None = None
         if s_hint_m is None:
             for pc in self._pieces:
                 r = pc.nearest(p, 0.0, pc.L, None)
@@ -1148,10 +1200,11 @@ class _PrimitivesQuery(PathQuery):
                     dd = _d2(r[1], p)
                     if best is None or dd < best[0]:
                         best = (dd, pc, r)
+        assert best is not None      # the window always meets a piece
         dd, pc, r = best
         return self._pt(pc, r[0], r, math.sqrt(dd))
 
-    def at(self, s_m, *, t_s=0.0):
+    def at(self, s_m: float, *, t_s: float = 0.0) -> PathPoint:
         s = self._wrap_or_clamp(float(s_m))
         i = min(max(bisect_right(self._starts, s) - 1, 0), len(self._pieces) - 1)
         pc = self._pieces[i]
@@ -1160,7 +1213,7 @@ class _PrimitivesQuery(PathQuery):
         return self._pt(pc, sl, (sl, f, d1, d2), 0.0)
 
 
-def query_for_primitives(primitives, closed: bool) -> PathQuery:
+def query_for_primitives(primitives: Iterable[Line3D | Helix3D], closed: bool) -> PathQuery:
     """A query for a sequence of Line3D/Helix3D (a mission's ``primitives`` path or
     ``dubins_airplane.plan_waypoints`` output); ``closed``: s wraps at the total length."""
     return _PrimitivesQuery(primitives, closed)
@@ -1170,7 +1223,12 @@ def query_for_primitives(primitives, closed: bool) -> PathQuery:
 # parametric 3-D curves
 # ------------------------------------------------------------------------------------------
 class _ParametricQuery(PathQuery):
-    def __init__(self, curve):
+    length_m: float
+    _px: list[float]
+    _py: list[float]
+    _pz: list[float]
+
+    def __init__(self, curve: ParametricCurve3D) -> None:
         self.curve = curve
         lo, hi = curve.w_range
         self.closed = curve.period_w is not None
@@ -1190,7 +1248,7 @@ class _ParametricQuery(PathQuery):
         self._ev = curve.eval
         self._last = (math.nan, 0.0)
 
-    def _result(self, w, f, d1, d2, dist):
+    def _result(self, w: float, f: Vec, d1: Vec, d2: Vec, dist: float) -> PathPoint:
         w_rel = w - self._w0
         if self.closed:
             w_rel %= (self._w1 - self._w0)
@@ -1199,14 +1257,15 @@ class _ParametricQuery(PathQuery):
         t = _unit3(d1, d2)
         return PathPoint(f[0], f[1], f[2], s, t, _kappa(d1, d2), dist)
 
-    def _bracket(self, i):
+    def _bracket(self, i: int) -> tuple[float, float]:
         n = ARC_NODES
         h = self._h
         if self.closed:
             return self._w0 + (i - 1) * h, self._w0 + (i + 1) * h
         return self._w0 + max(i - 1, 0) * h, self._w0 + min(i + 1, n) * h
 
-    def nearest(self, north_m, east_m, down_m=0.0, *, t_s=0.0, s_hint_m=None):
+    def nearest(self, north_m: float, east_m: float, down_m: float = 0.0, *, t_s: float = 0.0,
+                s_hint_m: float | None = None) -> PathPoint:
         p = (float(north_m), float(east_m), float(down_m))
         tol = 1e-13 * (1.0 + abs(self._w1 - self._w0))
         n = ARC_NODES
@@ -1218,13 +1277,14 @@ class _ParametricQuery(PathQuery):
             else:
                 loc = np.flatnonzero(np.r_[True, D[1:-1] <= D[:-2], True] & np.r_[True, D[1:-1] <= D[2:], True])
             loc = loc[np.argsort(D[loc])[:4]]
-            best = None
-            for i in loc:
-                lo, hi = self._bracket(int(i))
-                r = _minimise(self._ev, p, lo, hi, self._w0 + int(i) * self._h, tol)
+            best: tuple[float, Minimum] | None = None
+            for li in loc:
+                lo, hi = self._bracket(int(li))
+                r = _minimise(self._ev, p, lo, hi, self._w0 + int(li) * self._h, tol)
                 dd = _d2(r[1], p)
                 if best is None or dd < best[0]:
                     best = (dd, r)
+            assert best is not None      # loc holds at least the nearest node
             dd, r = best
             return self._result(*r, math.sqrt(dd))
         s_h = self._wrap_or_clamp(float(s_hint_m))
@@ -1237,7 +1297,7 @@ class _ParametricQuery(PathQuery):
         maxk = int(self._window_m() / (self.length_m / n)) + 1
         closed = self.closed
 
-        def dist2(k):
+        def dist2(k: int) -> float:
             if closed:
                 k %= n
             return (px[k] - x) ** 2 + (py[k] - y) ** 2 + (pz[k] - z) ** 2
@@ -1252,14 +1312,14 @@ class _ParametricQuery(PathQuery):
         r = _minimise(self._ev, p, lo, hi, w_init, tol)
         return self._result(*r, math.sqrt(_d2(r[1], p)))
 
-    def at(self, s_m, *, t_s=0.0):
+    def at(self, s_m: float, *, t_s: float = 0.0) -> PathPoint:
         s = self._wrap_or_clamp(float(s_m))
         w = self._tab.u_of(s)
         f, d1, d2 = self._ev(w)
         return PathPoint(f[0], f[1], f[2], s, _unit3(d1, d2), _kappa(d1, d2), 0.0)
 
 
-def query_for_parametric(curve) -> PathQuery:
+def query_for_parametric(curve: ParametricCurve3D) -> PathQuery:
     """A query for a ``uavguide.paths.parametric3d.ParametricCurve3D`` (travel: increasing w)."""
     return _ParametricQuery(curve)
 

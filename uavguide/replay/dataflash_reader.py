@@ -37,6 +37,7 @@ import struct
 import sys
 import tempfile
 import threading
+from typing import Any, cast
 
 import numpy as np
 
@@ -249,7 +250,7 @@ def read_dataflash(path, *, min_motion_m: float = MIN_MOTION_M,
             else:
                 num = num if num is not None else raw
                 try:
-                    num = int(num)
+                    num = int(cast(Any, num))         # (anything int() refuses: the except below)
                     names.append(mapping.get(num, f"Mode({num})"))
                 except (TypeError, ValueError):
                     names.append("")

@@ -50,7 +50,7 @@ def _origin(meta: dict[str, Any]) -> GeodeticOrigin | None:
 def _mode_names(meta: dict[str, Any], custom_modes: np.ndarray) -> list[str]:
     from pymavlink import mavutil
 
-    link = meta.get("link") if isinstance(meta.get("link"), dict) else {}
+    link = lk if isinstance(lk := meta.get("link"), dict) else {}
     profile = str(link.get("profile", "ardupilot"))
     plane = mavutil.mode_mapping_bynumber(_MAV_TYPE_FIXED_WING) or {}
     out = []

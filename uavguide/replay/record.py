@@ -38,6 +38,8 @@ from typing import Mapping, NamedTuple, Sequence
 import numpy as np
 
 from uavguide.errors import LogError
+from uavguide.geometry.angles import wrap_pi_array
+from uavguide.geometry.rotations import quaternion_to_euler_arrays
 from uavguide.types import VehicleState
 
 #: a flight whose position never gets further than this from its first sample is not a flight
@@ -309,14 +311,6 @@ class RecordedFlight:
 
 # --------------------------------------------------------------------------- math helpers
 
-def wrap_pi_array(a) -> np.ndarray:
-    """Angles wrapped to (-pi, pi] (NaN stays NaN)."""
-    a = np.asarray(a, dtype=float)
-    w = np.mod(a + math.pi, 2.0 * math.pi)
-    w = np.where(w <= 0.0, w + 2.0 * math.pi, w) - math.pi
-    return np.where((a > -math.pi) & (a <= math.pi), a, w)      # in range: bit for bit
-
-
 def unwrap_nan(a) -> np.ndarray:
     """``np.unwrap`` over the finite values only (NaN left in place, not spread)."""
     a = np.asarray(a, dtype=float).copy()
@@ -324,22 +318,6 @@ def unwrap_nan(a) -> np.ndarray:
     if ok.sum() > 1:
         a[ok] = np.unwrap(a[ok])
     return a
-
-
-def quaternion_to_euler_arrays(w, x, y, z) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(roll, pitch, yaw) in rad of Hamilton quaternions (w, x, y, z) rotating body FRD to NED
-    (the MAVLink and PX4 convention), Z-Y-X Euler; normalised here, NaN for a zero or
-    non-finite quaternion."""
-    w, x, y, z = (np.asarray(v, dtype=float) for v in (w, x, y, z))
-    n = np.sqrt(w * w + x * x + y * y + z * z)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        good = np.isfinite(n) & (n > 1e-9)
-        n = np.where(good, n, np.nan)
-        w, x, y, z = w / n, x / n, y / n, z / n
-        roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-        pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
-        yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
 
 
 def wind_from_direction_to_ned(direction_from_deg, speed_m_s) -> tuple[np.ndarray, np.ndarray]:

@@ -61,8 +61,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
-from uavguide.commands import G_M_S2
+from uavguide.errors import SimError
+from uavguide.geometry.angles import wrap_pi_array
+from uavguide.geometry.constants import G_M_S2
 from uavguide.guidance.gvf import MIN_DENOMINATOR_M_S, MIN_REL_SPEED_M_S, SINGULAR_V
 from uavguide.laws import outer_loop_config
 from uavguide.laws.base import PATHS_2D
@@ -77,7 +80,7 @@ from uavguide.metrics import cross_track_closed_form
 from uavguide.paths.spec import path_from_spec
 from uavguide.sim.build import build_model
 from uavguide.sim.model import AIR_FIELDS, FlightStatus
-from uavguide.sim.runner import FlightResult, RunResult, rows_to_columns
+from uavguide.sim.runner import FlightResult, RunResult, flight_meta, rows_to_columns
 
 #: the laws the batch flies (``batch_supported`` names the others)
 BATCH_LAWS = ("gvf",)
@@ -87,7 +90,8 @@ STEPWISE_CROSS_TRACK = ("line", "circle")
 #: noise standard normals pre-drawn per aircraft and block (bounds the memory: A x steps x 7 floats)
 _NOISE_VALUES_PER_BLOCK = 1 << 22
 
-_TWO_PI = 2.0 * math.pi
+#: one numpy array per aircraft (floats, booleans or integers)
+_Arr = npt.NDArray[Any]
 _COMPLETED, _GROUND, _NONFINITE = 0, 1, 2
 _STATUS_NAMES = {_COMPLETED: FlightStatus.COMPLETED.value, _GROUND: FlightStatus.GROUND_IMPACT.value,
                  _NONFINITE: FlightStatus.NON_FINITE_STATE.value}
@@ -132,13 +136,11 @@ def batch_key(mission) -> tuple:
 
 
 def _wrap_pi(a: np.ndarray) -> np.ndarray:
-    """``math.remainder(a, 2 pi)`` elementwise, exactly: fmod is exact, and the correction by one
-    period is exact too (Sterbenz: the operands lie within a factor two of each other).  Where
-    every |a| <= pi (most steps) that is ``a`` itself, returned as is."""
+    """:func:`~uavguide.geometry.angles.wrap_pi_array`, skipped where every |a| <= pi (most
+    steps: the array is returned as is, as wrap_pi_array would return it bit for bit)."""
     if np.abs(a).max(initial=0.0) <= math.pi:          # (NaN fails the test: the full path)
         return a
-    r = np.fmod(a, _TWO_PI)
-    return np.where(r > math.pi, r - _TWO_PI, np.where(r < -math.pi, r + _TWO_PI, r))
+    return wrap_pi_array(a)
 
 
 def _check_batch(missions: list, model: str) -> None:
@@ -193,18 +195,18 @@ class _Wind:
                                for row in rows]).reshape(ng, a, 3)
         self.turb = [w.turbulence for w in winds]
         self.has_turb = np.array([tb is not None for tb in self.turb])
-        self.mean_plus_turb = np.array([w._mean_plus_turbulence for w in winds])
+        self.mean_plus_turb = np.array([w.mean_plus_turbulence for w in winds])
         self.any_turb = bool(self.has_turb.any())
-        self.rate_hz = None
+        self.rate_hz = 0.0                    # (the turbulence's step rate: read only when any_turb)
         self.k0, self.n = 0, 0
         self.block = np.zeros((3, a, 1))
         if self.any_turb:
             first = next(tb for tb in self.turb if tb is not None)
-            self.rate_hz = first._rate_hz
-            self.k0, self.n = first._k0, first._n
+            self.rate_hz = first.rate_hz
+            self.k0, self.n = first.block_start, first.block_length
             self.block = np.zeros((3, a, self.n))
             for i in np.flatnonzero(self.has_turb):
-                self._load(i, self.k0)
+                self._load(int(i), self.k0)
 
     def take(self, idx: np.ndarray) -> None:
         """Keep the aircraft at working positions ``idx`` (the others have ended)."""
@@ -219,10 +221,10 @@ class _Wind:
         """Copy aircraft ``i``'s current turbulence block (NED, mean included when its model
         folds the mean in) into the batch's (3, A, n) block."""
         tb = self.turb[i]
-        if tb._k0 != k0 or tb._n != self.block.shape[2]:
-            raise RuntimeError("DrydenTurbulence's blocks are not the batch's: its internals changed; "
-                               "uavguide.sim.batch must follow them")
-        self.block[:, i, :] = np.asarray(tb._ned, dtype=float)
+        if tb.block_start != k0 or tb.block_length != self.block.shape[2]:
+            raise SimError("DrydenTurbulence's blocks are not the batch's: its internals changed; "
+                           "uavguide.sim.batch must follow them")
+        self.block[:, i, :] = np.asarray(tb.block_ned, dtype=float)
 
     def velocity(self, t_s: float, h: np.ndarray):
         """(north, east, down) arrays of the true wind at ``t_s`` (s) and heights ``h`` (m above
@@ -257,34 +259,12 @@ class _Wind:
             new_k0 = self.k0 + self.n
             for i in np.flatnonzero(self.has_turb):
                 self.turb[i].ned_at(t_s, float(h[i]))
-                self._load(i, new_k0)
+                self._load(int(i), new_k0)
             self.k0 = new_k0
             j -= self.n
         tn, te, td = self.block[0, :, j], self.block[1, :, j], self.block[2, :, j]
         mpt = self.mean_plus_turb
         return np.where(mpt, tn, n + tn), np.where(mpt, te, e + te), np.where(mpt, td, d + td)
-
-
-def _flight_meta(mission, model: str, duration_s: float, seed: int) -> dict[str, Any]:
-    """The FlightLog meta ``fly_mission`` writes (kept in step with uavguide/sim/runner.py)."""
-    from uavguide import __version__
-    from uavguide.laws import guidance_meta
-    from uavguide.log.mcap_log import start_meta
-    from uavguide.mission.checks import mission_warnings
-
-    return {
-        "mission": mission.name, "law": mission.guidance.law, "model": model,
-        "uavguide_version": __version__, "guidance_rate_hz": mission.guidance.rate_hz,
-        "physics_rate_hz": mission.sim.physics_rate_hz, "duration_s": duration_s, "seed": seed,
-        "wind_ned_m_s": list(mission.wind.ned_m_s), "steady_after_s": mission.steady_after_for(duration_s),
-        "home": {"lat_deg": mission.home.lat_deg, "lon_deg": mission.home.lon_deg,
-                 "alt_msl_m": mission.home.alt_msl_m},
-        "limits": {"roll_limit_rad": mission.airframe.roll_limit_rad,
-                   "flight_path_limit_rad": mission.airframe.flight_path_limit_rad},
-        "guidance": guidance_meta(mission), "mission_spec": mission.to_dict(),
-        "warnings": [w._asdict() for w in mission_warnings(mission)],
-        **start_meta(time.time_ns()),
-    }
 
 
 def _f(x: float) -> float | None:
@@ -296,6 +276,87 @@ def _f(x: float) -> float | None:
 class _Set:
     """Per-aircraft arrays of the aircraft still flying (attribute per quantity), compacted
     together when some end (every array is indexed by the same working position)."""
+
+    # every attribute is a per-aircraft numpy array (set in fly_batch; the figures' sums acc_*)
+    alt_vfull: _Arr
+    alt_vmin: _Arr
+    applied_gam: _Arr
+    applied_phi: _Arr
+    applied_va: _Arr
+    cmd_t: _Arr
+    cmd_va: _Arr
+    d_course: _Arr
+    d_delta: _Arr
+    d_e: _Arr
+    d_u: _Arr
+    d_ustar: _Arr
+    direct: _Arr
+    dva: _Arr
+    e: _Arr
+    fp: _Arr
+    fp_lim: _Arr
+    gam: _Arr
+    gid: _Arr
+    h: _Arr
+    h_dot_sin: _Arr
+    have_cmd: _Arr
+    integral: _Arr
+    is_atan: _Arr
+    k_delta: _Arr
+    k_h: _Arr
+    k_i: _Arr
+    k_n: _Arr
+    k_p: _Arr
+    last_course: _Arr
+    n: _Arr
+    noise: _Arr
+    noisy: _Arr
+    o_fp_lim: _Arr
+    o_roll_lim: _Arr
+    o_thr_gain: _Arr
+    o_thr_trim: _Arr
+    o_vmin: _Arr
+    phi: _Arr
+    pitch: _Arr
+    pitch_off: _Arr
+    pr: _Arr
+    psat: _Arr
+    psi: _Arr
+    psi_s: _Arr
+    rejected: _Arr
+    roll: _Arr
+    roll_lim: _Arr
+    rr_lim: _Arr
+    rsat: _Arr
+    sing: _Arr
+    steady_after: _Arr
+    thr_trim: _Arr
+    thrust: _Arr
+    turn_tan: _Arr
+    u: _Arr
+    va: _Arr
+    va_cmd: _Arr
+    va_trim: _Arr
+    wd: _Arr
+    we: _Arr
+    wn: _Arr
+    acc_n: _Arr
+    acc_xt2: _Arr
+    acc_xt_max: _Arr
+    acc_roll2: _Arr
+    acc_rsat: _Arr
+    acc_sing: _Arr
+    acc_wind_above: _Arr
+    acc_s_n: _Arr
+    acc_s_xt2: _Arr
+    acc_s_xt_max: _Arr
+    acc_s_alt2: _Arr
+    acc_s_rsat: _Arr
+    acc_s_fn: _Arr
+    acc_s_fe: _Arr
+    acc_s_fd: _Arr
+    acc_s_te_max: _Arr
+    acc_t_last: _Arr
 
     def take(self, idx: np.ndarray) -> None:
         for name, v in vars(self).items():
@@ -383,9 +444,9 @@ def fly_batch(missions: list, *, model: str = "reduced", keep: set[int] | None =
     # --- sensor noise: per aircraft the runner's Generator, drawn a block of steps at a time
     sig = np.array([[m.noise.position_m] * 3 + [m.noise.velocity_m_s] * 3 + [math.radians(m.noise.heading_deg)]
                     for m in missions])
-    c.noisy = (sig > 0).any(axis=1)
+    c.noisy = np.asarray((sig > 0).any(axis=1))
     any_noise = bool(c.noisy.any())
-    rngs = {i: np.random.default_rng([missions[i].sim.seed, 0]) for i in np.flatnonzero(c.noisy)}
+    rngs = {int(i): np.random.default_rng([missions[i].sim.seed, 0]) for i in np.flatnonzero(c.noisy)}
     noise_block = max(16, min(1024, _NOISE_VALUES_PER_BLOCK // max(1, 7 * len(rngs))))
     if any_noise:
         c.noise = np.zeros((noise_block, 7, a))
@@ -414,7 +475,8 @@ def fly_batch(missions: list, *, model: str = "reduced", keep: set[int] | None =
     # --- kept flights' rows (the model object computes each state row, estimator included)
     if any(not 0 <= i < a for i in keep):
         raise ValueError(f"keep: indices must be in 0..{a - 1} (the missions' positions), got {sorted(keep)}")
-    kept_rows = {i: ([], [], [], []) for i in sorted(keep)}
+    kept_rows: dict[int, tuple[list[Any], list[Any], list[Any], list[Any]]] = {
+        i: ([], [], [], []) for i in sorted(keep)}
 
     def truth(s, sl):
         """(air_n, air_e, air_d, v_n, v_e, v_d, (cos gamma, sin gamma, cos psi, sin psi)): the air
@@ -509,6 +571,7 @@ def fly_batch(missions: list, *, model: str = "reduced", keep: set[int] | None =
             phi_c, nx, ny, hxx, hxy, hyy = (v if isinstance(v, np.ndarray) and v.shape == (na,)
                                             else np.broadcast_to(np.asarray(v, float), (na,))
                                             for v in curve.eval(rx, ry))
+            dpsi: np.ndarray | float
             if any_atan:
                 q = phi_c / c.psi_s
                 e_err = np.where(c.is_atan, c.psi_s * np.arctan(q), phi_c)
@@ -815,7 +878,7 @@ def _flight_result(mission, run_name, mod, rows, status, wall_s, sim_s, rejected
     channels = {"state": rows_to_columns(states, STATE_FIELDS), "command": rows_to_columns(cmds, COMMAND_FIELDS),
                 "diagnostics": rows_to_columns(diags, DIAGNOSTIC_FIELDS),
                 "air": rows_to_columns(airs, ("t_s",) + AIR_FIELDS)}
-    log = FlightLog(meta=_flight_meta(mission, model, duration, mission.sim.seed), path=mission.path_spec())
+    log = FlightLog(meta=flight_meta(mission, model, duration, mission.sim.seed), path=mission.path_spec())
     rec = RunRecord(run_name, channels, status)
     log.runs.append(rec)
     log.meta.setdefault("pitch_offset_rad", {})[run_name] = float(mod.pitch_offset_rad)

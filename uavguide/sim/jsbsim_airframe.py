@@ -264,7 +264,7 @@ def _trim_figures(fdm) -> dict:
     }
 
 
-def trim_level(fdm, set_ic: Callable[[], None], max_iterations: int = 30) -> dict:
+def trim_level(fdm, set_ic: Callable[[], object], max_iterations: int = 30) -> dict:
     """Trim in steady level flight at the IC airspeed, heading and wind; returns the figures.
 
     ``set_ic()`` writes the aircraft's ``ic/...`` properties (position, airspeed, heading,

@@ -36,7 +36,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from uavguide.errors import UavguideError
+from uavguide.errors import SimError, UavguideError
+from uavguide.geometry.geodesy import tangent_plane_radii_m
 from uavguide.sim import jsbsim_airframe as airframe
 from uavguide.sim import jsbsim_autopilot as ap
 from uavguide.sim.model import AIR_FIELDS, FlightStatus
@@ -44,8 +45,6 @@ from uavguide.sim.wind import WindEstimator, WindModel, air_velocity_ned
 from uavguide.types import AttitudeCommand, VehicleState
 
 FT = 0.3048                      # metres per foot
-WGS84_A_M = 6378137.0
-WGS84_E2 = 6.69437999014e-3
 
 STALL_ALPHA_RAD = math.radians(15.0)   # CL plateau ends near 14 deg (FIGURES.md)
 STALL_HOLD_S = 0.5                     # alpha past stall this long -> "stall"
@@ -77,13 +76,11 @@ class JsbsimModel:
         self._status: FlightStatus | None = None
         self._dt = 1.0 / fdm_rate_hz
         self._home_lat, self._home_lon, self._home_alt = (float(v) for v in home)
-        lat0 = math.radians(self._home_lat)
-        w = math.sqrt(1.0 - WGS84_E2 * math.sin(lat0) ** 2)
-        self._r_north = WGS84_A_M * (1.0 - WGS84_E2) / w ** 3      # meridian radius
-        self._r_east = WGS84_A_M / w * math.cos(lat0)              # prime vertical x cos(lat)
+        # meridian radius, prime vertical x cos(lat)
+        self._r_north, self._r_east = tangent_plane_radii_m(self._home_lat)
         self.wind_model = wind if wind is not None else WindModel(wind_ned_m_s)
         if self.wind_model.turbulence is not None:
-            raise UavguideError("JSBSim makes its own turbulence: build its WindModel without one")
+            raise SimError("JSBSim makes its own turbulence: build its WindModel without one")
         self.estimator = estimator
         self._stall_s = 0.0
         self._last_cmd: AttitudeCommand | None = None
@@ -95,8 +92,8 @@ class JsbsimModel:
         try:
             airframe.trim_level(fdm, lambda: self._set_ic(north_m, east_m, altitude_m, heading_rad, airspeed_m_s, w0))
         except Exception as exc:  # jsbsim.TrimFailureError
-            raise UavguideError(f"JSBSim model {model!r} could not be trimmed at {airspeed_m_s} m/s "
-                                f"and {altitude_m} m in a {math.hypot(w0[0], w0[1]):.1f} m/s wind: {exc}") from None
+            raise SimError(f"JSBSim model {model!r} could not be trimmed at {airspeed_m_s} m/s "
+                           f"and {altitude_m} m in a {math.hypot(w0[0], w0[1]):.1f} m/s wind: {exc}") from None
         self.pitch_offset_rad = fdm["aero/alpha-rad"]
         self.trim = {"alpha_rad": self.pitch_offset_rad, "pitch_rad": fdm["attitude/theta-rad"],
                      "throttle": fdm["fcs/throttle-pos-norm"],
@@ -166,7 +163,7 @@ class JsbsimModel:
 
     def step(self, cmd: AttitudeCommand, dt_s: float) -> None:
         if abs(dt_s - self._dt) > 1e-9:
-            raise UavguideError(f"JSBSim runs at a fixed step of {self._dt} s, asked for {dt_s} s")
+            raise SimError(f"JSBSim runs at a fixed step of {self._dt} s, asked for {dt_s} s")
         if cmd is not self._last_cmd:          # the loop holds one command over several steps
             self._set_target(cmd.roll_rad, cmd.pitch_rad, cmd.thrust, cmd.airspeed_cmd_m_s, cmd.flight_path_rad)
             self._last_cmd = cmd
@@ -254,7 +251,7 @@ def _property_reader(fdm):
         if f is None:
             nd = pm.get_node(name)
             if nd is None:
-                raise UavguideError(f"JSBSim has no property {name!r}")
+                raise SimError(f"JSBSim has no property {name!r}")
             f = cache[name] = nd.get_double_value
         return f
 

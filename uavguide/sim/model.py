@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from enum import Enum
 from types import MappingProxyType
-from typing import Protocol
+from typing import Mapping, Protocol
 
 from uavguide.types import AttitudeCommand, VehicleState
 
@@ -35,7 +35,7 @@ class NoAngleOfAttack:
     the pitch command is the flight-path command; the ``air`` channel only."""
 
     pitch_offset_rad = 0.0
-    extra_channels: dict[str, tuple[str, ...]] = MappingProxyType({"air": AIR_FIELDS})  # read-only
+    extra_channels: Mapping[str, tuple[str, ...]] = MappingProxyType({"air": AIR_FIELDS})  # read-only
 
 
 class AircraftModel(Protocol):
@@ -51,7 +51,7 @@ class AircraftModel(Protocol):
     #: trim angle of attack the guidance adds to its flight-path command to get pitch (rad)
     pitch_offset_rad: float
     #: extra log channels: channel name -> field names (``t_s`` is added by the loop)
-    extra_channels: dict[str, tuple[str, ...]]
+    extra_channels: Mapping[str, tuple[str, ...]]
 
     def extra_values(self) -> dict[str, tuple[float, ...]]: ...
 

@@ -17,7 +17,7 @@ import itertools
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
@@ -30,6 +30,9 @@ from uavguide.laws import build_law, guidance_meta
 from uavguide.sim.build import build_model
 from uavguide.sim.model import FlightStatus
 from uavguide.types import AttitudeCommand, VehicleState
+
+if TYPE_CHECKING:
+    from uavguide.mission.schema import Mission
 
 
 @dataclass
@@ -115,7 +118,7 @@ def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
     diags: list[tuple] = []
     # extra channels: the aircraft's (surfaces, air data) and the law's (active primitive, w)
     sources = [src for src in (aircraft, law) if src.extra_channels]
-    extras = {name: [] for src in sources for name in src.extra_channels}
+    extras: dict[str, list[tuple]] = {name: [] for src in sources for name in src.extra_channels}
     extra_rows = list(extras.values())
     add_step = None
     if log_sink is not None:
@@ -216,6 +219,32 @@ class FlightResult:
     results: list[RunResult] = field(default_factory=list)
 
 
+def flight_meta(mission: Mission, model: str, duration_s: float, seed: int) -> dict[str, Any]:
+    """The FlightLog meta of a flight of ``mission`` (``fly_mission``'s, and the batch's:
+    uavguide/sim/batch.py): the mission, law, model, rates, duration, seed, mean wind, steady
+    window, home, limits, the law's gains, the mission itself, its load-time warnings and the
+    log's time base (the wall-clock UTC the flight started at)."""
+    from uavguide import __version__
+    from uavguide.log.mcap_log import start_meta
+
+    return {
+        "mission": mission.name, "law": mission.guidance.law, "model": model,
+        "uavguide_version": __version__, "guidance_rate_hz": mission.guidance.rate_hz,
+        "physics_rate_hz": mission.sim.physics_rate_hz, "duration_s": duration_s, "seed": seed,
+        "wind_ned_m_s": list(mission.wind.ned_m_s), "steady_after_s": mission.steady_after_for(duration_s),
+        "home": {"lat_deg": mission.home.lat_deg, "lon_deg": mission.home.lon_deg,
+                 "alt_msl_m": mission.home.alt_msl_m},
+        "limits": {"roll_limit_rad": mission.airframe.roll_limit_rad,
+                   "flight_path_limit_rad": mission.airframe.flight_path_limit_rad},
+        "guidance": guidance_meta(mission),        # the law's model: every gain, defaults filled in
+        "mission_spec": mission.to_dict(),
+        # load-time warnings (summary.json adds those the flight earns)
+        "warnings": [w._asdict() for w in mission_warnings(mission)],
+        # the log's time base: the wall-clock UTC the flight started at (start_unix_ns, start_utc)
+        **start_meta(time.time_ns()),
+    }
+
+
 def fly_mission(mission, opts: SimOptions = SimOptions(), progress_factory=None,
                 log_sink=None) -> FlightResult:
     """Fly every initial state of the mission; returns the FlightLog and per-run costs.
@@ -228,7 +257,6 @@ def fly_mission(mission, opts: SimOptions = SimOptions(), progress_factory=None,
         wn, we, wd = (float(v) for v in opts.wind_ned_m_s)
         mission = mission.model_copy(update={"wind": mission.wind.model_copy(
             update={"north_m_s": wn, "east_m_s": we, "down_m_s": wd})})
-    wind = mission.wind.ned_m_s
     seed = opts.seed if opts.seed is not None else mission.sim.seed
     if opts.turbulence is not None:
         turb = mission.wind.turbulence.model_copy(update=(
@@ -236,26 +264,7 @@ def fly_mission(mission, opts: SimOptions = SimOptions(), progress_factory=None,
             {"type": mission.wind.turbulence.type if mission.wind.turbulence.type != "none" else "milspec",
              "intensity": opts.turbulence, "windspeed_at_20ft_m_s": None}))
         mission = mission.model_copy(update={"wind": mission.wind.model_copy(update={"turbulence": turb})})
-    steady_after = mission.steady_after_for(duration)
-    from uavguide import __version__
-    from uavguide.log.mcap_log import start_meta
-
-    meta = {
-        "mission": mission.name, "law": mission.guidance.law, "model": model,
-        "uavguide_version": __version__, "guidance_rate_hz": mission.guidance.rate_hz,
-        "physics_rate_hz": mission.sim.physics_rate_hz, "duration_s": duration, "seed": seed,
-        "wind_ned_m_s": list(wind), "steady_after_s": steady_after,
-        "home": {"lat_deg": mission.home.lat_deg, "lon_deg": mission.home.lon_deg,
-                 "alt_msl_m": mission.home.alt_msl_m},
-        "limits": {"roll_limit_rad": mission.airframe.roll_limit_rad,
-                   "flight_path_limit_rad": mission.airframe.flight_path_limit_rad},
-        "guidance": guidance_meta(mission),        # the law's model: every gain, defaults filled in
-        "mission_spec": mission.to_dict(),
-        # load-time warnings (summary.json adds those the flight earns)
-        "warnings": [w._asdict() for w in mission_warnings(mission)],
-        # the log's time base: the wall-clock UTC the flight started at (start_unix_ns, start_utc)
-        **start_meta(time.time_ns()),
-    }
+    meta = flight_meta(mission, model, duration, seed)
     flight = FlightLog(meta=meta, path=mission.path_spec())
     result = FlightResult(flight)
     if log_sink is not None:

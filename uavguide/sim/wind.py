@@ -144,8 +144,28 @@ class DrydenTurbulence:
         self._k0 = 0
         self._n = 0
         self._uvw: tuple[array, array, array] = (array("d"), array("d"), array("d"))
-        self._ned: tuple[array, array, array] = (array("d"), array("d"), array("d"))
-        self._frame = (1.0, 0.0, (0.0, 0.0, 0.0))
+        self._ned: tuple[Sequence[float], Sequence[float], Sequence[float]] = (array("d"), array("d"), array("d"))
+        self._frame: tuple[float, float, tuple[float, ...]] = (1.0, 0.0, (0.0, 0.0, 0.0))
+
+    @property
+    def rate_hz(self) -> float:
+        """Steps per second of the series (1 / ``dt_s``)."""
+        return self._rate_hz
+
+    @property
+    def block_start(self) -> int:
+        """Step index of the current block's first value (0 before the first block)."""
+        return self._k0
+
+    @property
+    def block_length(self) -> int:
+        """Number of steps in the current block (0 before the first block)."""
+        return self._n
+
+    @property
+    def block_ned(self) -> tuple[Sequence[float], Sequence[float], Sequence[float]]:
+        """The current block in NED (north, east, down columns; offset included), read-only."""
+        return self._ned
 
     def set_output_frame(self, direction_rad: float, offset_ned_m_s=(0.0, 0.0, 0.0)) -> None:
         """u points along ``direction_rad`` (clockwise from North), v 90 deg clockwise of it;
@@ -195,6 +215,7 @@ class DrydenTurbulence:
         """The next n values (u, v, w columns: compact arrays of floats), advancing the
         filter states."""
         x = self._x
+        assert x is not None                     # (_configure made the filter states)
         (a_u, b_u), (a_v, g_v), (a_w, g_w) = self._coef
         noise = self._rng.standard_normal((3, n))
         u = _first_order_block(a_u, b_u, noise[0], x[0])
@@ -206,7 +227,8 @@ class DrydenTurbulence:
             f2 = _first_order_block(a, 1.0 - a, np.concatenate(([x[j]], f1[:-1])), x[j + 1])
             x[j], x[j + 1] = float(f1[-1]), float(f2[-1])
             cols.append(g * (r3 * f1 + (1.0 - r3) * f2))
-        return tuple(array("d", c.tobytes()) for c in cols)
+        u_col, v_col, w_col = (array("d", c.tobytes()) for c in cols)
+        return u_col, v_col, w_col
 
     def _rotate(self, uvw):
         """NED columns as lists of floats (indexing a list hands out existing float objects,
@@ -276,6 +298,11 @@ class WindModel:
             turbulence.set_output_frame(self._mean_dir, self.mean_ned_m_s if self._mean_plus_turbulence
                                         else (0.0, 0.0, 0.0))
 
+    @property
+    def mean_plus_turbulence(self) -> bool:
+        """True when the turbulence's blocks carry the mean wind too (constant mean, no gusts)."""
+        return self._mean_plus_turbulence
+
     def steady_ned(self, t_s: float, altitude_m: float) -> tuple[float, float, float]:
         """Mean wind with its shear and turning direction (no gusts, no turbulence)."""
         n, e, d = self.mean_ned_m_s
@@ -301,6 +328,7 @@ class WindModel:
     def velocity_ned(self, t_s: float, north_m: float, east_m: float, down_m: float) -> tuple[float, float, float]:
         """The true wind (m/s, NED) at a time and place: everything included."""
         if self._mean_plus_turbulence:
+            assert self.turbulence is not None      # (set only with a turbulence)
             return self.turbulence.ned_at(t_s, -down_m)
         n, e, d = self.deterministic_ned(t_s, -down_m)
         if self.turbulence is not None:

@@ -11,7 +11,7 @@ of faults the matrix flies, each with the end status it should give.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -163,7 +163,7 @@ def truth_steady_cross_track_rms(log_path: Path, truth_path: Path) -> float | No
         return None
     tb, mt = tb[steady], mt[steady]
     if is_3d(log.path):
-        segs = next(iter(log.meta.get("geometry_ned_m", {}).values()), [])
+        segs: list[Any] = next(iter(log.meta.get("geometry_ned_m", {}).values()), [])
         xt = cross_track_3d(segs, tb[:, 2], tb[:, 3], tb[:, 4])[0]
     else:
         xt = cross_track_m(path_from_spec(log.path), mt, tb[:, 2], tb[:, 3])

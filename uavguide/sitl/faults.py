@@ -83,6 +83,7 @@ import re
 import threading
 import time
 from dataclasses import dataclass, field
+from typing import Any, cast
 
 from uavguide.errors import UavguideError
 
@@ -117,7 +118,7 @@ ONE_SHOT_KINDS = ("sign_poison", "reboot", "crash")
 #: kinds the transport shim applies (the rest are applied by the vehicle to its messages)
 LINK_KINDS = ("loss", "latency", "duplicate", "reorder", "dropout", "link_down")
 _REQUIRED = ("loss", "latency", "duplicate", "reorder")
-_DEFAULTS = {
+_DEFAULTS: dict[str, dict[str, Any]] = {
     "loss": {"seed": 0}, "latency": {"jitter": 0.0, "seed": 0}, "duplicate": {"seed": 0},
     "reorder": {"seed": 0}, "bad_clock": {"offset": 86400.0, "count": 1},
     "forged_heartbeat": {"component": 2, "mode": None, "armed": 0, "source": "vehicle"},
@@ -285,7 +286,7 @@ def parse_fault(text: str) -> Fault:
                 raise _err(text, f"{key} given twice")
             given[key] = _value(text, kind, key, keys[key], raw)
     if kind in _REQUIRED and main not in given:
-        raise _err(text, f"{kind} needs its {main} ({kind}:{'PCT' if keys[main] == _PCT else 'MS'})")
+        raise _err(text, f"{kind} needs its {main} ({kind}:{'PCT' if keys[cast(str, main)] == _PCT else 'MS'})")
     args = dict(_DEFAULTS.get(kind, {}))
     if kind == "gps_glitch":
         args = {"north": 0.0, "east": 0.0 if given else 100.0, "down": 0.0}
@@ -315,7 +316,8 @@ def message_id(buf: bytes) -> int | None:
 
 def fault_keys(faults) -> list[str]:
     """The ``counts`` key of each fault: its spec text (``#2``, ``#3`` ... for repeats)."""
-    keys, seen = [], {}
+    keys: list[str] = []
+    seen: dict[str, int] = {}
     for f in faults:
         base = str(f)
         seen[base] = seen.get(base, 0) + 1
@@ -509,7 +511,7 @@ class FaultShim:
         for i in list(self._held):
             if not self.faults[i].active(t):
                 held = self._held.pop(i)
-                down = [j for j in self._down if self.faults[j].active(t)]
+                down: list[int] | None = [j for j in self._down if self.faults[j].active(t)]
                 if down:
                     self.count(down[0])
                 else:

@@ -13,6 +13,7 @@ import json
 import signal
 import sys
 import threading
+from typing import Any
 
 
 def child_main() -> None:
@@ -27,7 +28,7 @@ def child_main() -> None:
     mission = mission_from_data(args["mission"], "<fly>")
     key = bytes.fromhex(args["signing_key"]) if args["signing_key"] else None
     initial_mode = "FBWA" if args["profile"] == "ardupilot" else "AUTO.LOITER"
-    extra = {"faults": tuple(args["faults"])} if args.get("faults") else {}
+    extra: dict[str, Any] = {"faults": tuple(args["faults"])} if args.get("faults") else {}
     vehicle = SitlVehicle(mission, model=args["model"], listen=args["listen"], speedup=args["speedup"],
                           autopilot=args["profile"], initial_mode=initial_mode, armed=True, signing_key=key,
                           home=tuple(args["home"]) if args.get("home") else None, **extra)
@@ -60,8 +61,10 @@ def start_sitl(mission, *, port: int, profile: str, speedup: float, model: str,
             "signing_key": signing_key.hex() if signing_key else None, "faults": [str(f) for f in faults],
             "truth_path": str(truth_path) if truth_path else None,
             "home": list(home) if home is not None else None}
-    proc.stdin.write(json.dumps(args) + "\n")
-    proc.stdin.close()
+    stdin = proc.stdin
+    assert stdin is not None                     # (stdin=PIPE)
+    stdin.write(json.dumps(args) + "\n")
+    stdin.close()
     return proc
 
 

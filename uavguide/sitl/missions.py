@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Any
 
 from uavguide.link import protocol as P
 from uavguide.link.mission_protocol import MissionItem, item_from_message, send_item
@@ -64,8 +65,8 @@ class MissionServer:
         self.clock = clock
         self._items: list[MissionItem] = []        # items 1.. (item 0 is home, made on demand)
         self.current = 0
-        self.upload = None                         # the upload under way (_Upload) or None
-        self._done = None                          # (peer, count) of the last completed upload
+        self.upload: _Upload | None = None         # the upload under way or None
+        self._done: tuple[Any, int] | None = None  # (peer, count) of the last completed upload
 
     # ------------------------------------------------------------------ the mission
 

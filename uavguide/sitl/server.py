@@ -62,6 +62,7 @@ import socket
 import sys
 import threading
 import time
+from typing import Any
 
 from uavguide.errors import UavguideError
 from uavguide.link import protocol as P
@@ -150,7 +151,7 @@ class SitlVehicle:
         self.truth: list[tuple] | None = None
         self._fired: set[int] = set()             # one-shot faults done
         self._forge_next = {i: faults[i].start_s for i in self._forged_mode}   # next forged HEARTBEAT
-        self._forgers: dict[int, object] = {}
+        self._forgers: dict[int, Any] = {}          # pymavlink MAVLink frame makers (untyped)
         self._other_sock: socket.socket | None = None
         self._poison_rng = random.Random(f"sign_poison:{self.system_id}")
         self._handlers = {
@@ -216,7 +217,7 @@ class SitlVehicle:
         """Counters (targets accepted/dropped, commands, mission and parameter exchanges, bytes, ...)
         plus time, mode and status."""
         with self._stats_lock:
-            out = dict(self._stats)
+            out: dict[str, Any] = dict(self._stats)
         mav = self.conn.mav
         out["bytes_received"] = int(getattr(mav, "total_bytes_received", 0))
         out["bytes_sent"] = int(getattr(mav, "total_bytes_sent", 0))
@@ -279,6 +280,7 @@ class SitlVehicle:
                     if release is not None:
                         wait = max(0.0, min(wait, release - now))
                 if self._fd is not None:
+                    ready: list[Any] | bool
                     try:
                         ready, _, _ = select.select([self._fd], [], [], wait)
                     except (OSError, ValueError):
@@ -331,7 +333,7 @@ class SitlVehicle:
         """The profile's parameters with this vehicle's boot values (see :mod:`uavguide.sitl.params`)."""
         v = self.vehicle
         cruise = v.airspeed_cruise_m_s
-        boot = {}
+        boot: dict[str, float] = {}
         for s in (PX4_PARAMS if self._px4 else ARDUPLANE_PARAMS):
             role = s.role
             if role is None:
@@ -543,6 +545,8 @@ class SitlVehicle:
     def _apply_faults(self, t: float, st) -> None:
         """The scheduled message-level faults of this tick (before the streams go out)."""
         shim = self._shim
+        if shim is None:                      # no faults (the shim is made when there are)
+            return
         for i, f in enumerate(self.faults):
             kind = f.kind
             if kind == "frozen_attitude":

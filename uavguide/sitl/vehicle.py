@@ -53,9 +53,11 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import deque
+from typing import Any, cast
 
 from uavguide.commands import altitude_loop, attitude_command
 from uavguide.errors import UavguideError
+from uavguide.geometry.geodesy import tangent_plane_radii_m
 from uavguide.guidance.gvf import GvfGains, GvfLaw
 from uavguide.laws import outer_loop_config
 from uavguide.link import protocol as P
@@ -73,9 +75,6 @@ LOITER_GAINS = GvfGains(0.025, 1.0)
 PITCH_LIMIT_RAD = math.radians(25.0)
 PX4_OFFBOARD_ENTRY_WINDOW_S = 0.5          # a valid setpoint this recent allows OFFBOARD
 AXES = ("roll", "pitch", "yaw", "thrust")
-
-WGS84_A_M = 6378137.0
-WGS84_E2 = 6.69437999014e-3
 
 
 def clip(v: float, lo: float, hi: float) -> float:
@@ -124,10 +123,8 @@ class Vehicle:
         if not (len(self.home) == 3 and abs(self.home[0]) <= 89.0 and abs(self.home[1]) <= 180.0
                 and all(math.isfinite(v) for v in self.home)):
             raise UavguideError(f"home must be LAT,LON,ALT with |lat| <= 89 and |lon| <= 180, got {home!r}")
-        lat0 = math.radians(self.home[0])
-        wq = math.sqrt(1.0 - WGS84_E2 * math.sin(lat0) ** 2)
-        self._r_north = WGS84_A_M * (1.0 - WGS84_E2) / wq ** 3     # meridian radius of curvature
-        self._r_east = WGS84_A_M / wq * math.cos(lat0)             # prime vertical radius x cos(lat)
+        # meridian radius of curvature, prime vertical radius x cos(lat)
+        self._r_north, self._r_east = tangent_plane_radii_m(self.home[0])
 
         # ---- the aircraft
         initial = next(iter(mission.initial_states_map().values()))
@@ -147,7 +144,7 @@ class Vehicle:
         self.loiter_direction = LOITER_DIRECTION
         self.guided_timeout_s = P.ARDUPLANE_ATTITUDE_TIMEOUT_S
         self.offboard_loss_timeout_s = P.PX4_OFFBOARD_LOSS_TIMEOUT_S
-        self._fdm = getattr(self.model, "fdm", None)
+        self._fdm: Any = getattr(self.model, "fdm", None)     # the JSBSim FGFDMExec (untyped), or None
         self._rudder_trim = float(self._fdm["fcs/rudder-cmd-norm"]) if self._fdm is not None else 0.0
         self._rudder_set = self._rudder_trim
 
@@ -161,7 +158,8 @@ class Vehicle:
         self._loiter: GvfLaw | None = None
         self.loiter_center = (0.0, 0.0)
         self.loiter_alt = 0.0
-        self._target = {a: None for a in AXES}    # axis -> value (ArduPlane: per-axis timeouts)
+        # axis -> value (ArduPlane: per-axis timeouts)
+        self._target: dict[str, float | None] = {a: None for a in AXES}
         self._target_t = {a: -math.inf for a in AXES}
         self._roll_was_fresh = False
         self._px4_valid_t = -math.inf             # last setpoint that keeps OFFBOARD alive
@@ -260,12 +258,14 @@ class Vehicle:
         thrust_fresh = self._fresh("thrust", t)
         fallback = None
         if not (roll_fresh and pitch_fresh and thrust_fresh):
-            fallback = self._pilot_command(st) if self._pilot else self._loiter.step(st).command
-        roll = self._target["roll"] if roll_fresh else fallback.roll_rad
+            fallback = self._pilot_command(st) if self._pilot else cast(GvfLaw, self._loiter).step(st).command
+        # (a fresh axis has its target; the fallback is read only for the others, when it is made)
+        tgt, fb = cast("dict[str, float]", self._target), cast(AttitudeCommand, fallback)
+        roll = tgt["roll"] if roll_fresh else fb.roll_rad
         lim = self.roll_limit_rad
         roll = -lim if roll < -lim else lim if roll > lim else roll
-        pitch = self._target["pitch"] if pitch_fresh else fallback.pitch_rad
-        thrust = self._target["thrust"] if thrust_fresh else fallback.thrust
+        pitch = tgt["pitch"] if pitch_fresh else fb.pitch_rad
+        thrust = tgt["thrust"] if thrust_fresh else fb.thrust
         return AttitudeCommand(t, roll, pitch, pitch - self.model.pitch_offset_rad, thrust, self.airspeed_cmd,
                                0.0 if fallback is None else fallback.heading_rate_cmd_rad_s)
 
@@ -273,7 +273,7 @@ class Vehicle:
         """ArduPlane's trap: a yaw angle in a GUIDED target is a raw rudder command (yaw / pi)."""
         value = self._rudder_trim
         if not self.px4 and self._fresh("yaw", t):
-            value = clip(self._rudder_trim + self._target["yaw"] / math.pi, -1.0, 1.0)
+            value = clip(self._rudder_trim + cast(float, self._target["yaw"]) / math.pi, -1.0, 1.0)
         if value != self._rudder_set:
             self._fdm["fcs/rudder-cmd-norm"] = value
             self._rudder_set = value
