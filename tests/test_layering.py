@@ -180,3 +180,17 @@ def test_the_architecture_check_can_fail(tmp_path):
     p = tmp_path / "mod.py"
     p.write_text("def f():\n    from uavguide.sim.runner import fly_mission\n    return fly_mission\n")
     assert "sim" in _uavguide_imports(p)
+
+
+def test_the_type_aliases_cost_nothing_at_run_time():
+    """numpy.typing (about 0.2 s to import, measured in `uavguide sim`) is for the type checker
+    only: the command line, the simulator, the batch and the campaign import it under
+    TYPE_CHECKING, never at run time."""
+    code = ("import json, sys\n"
+            "import uavguide.cli.main, uavguide.sim.runner, uavguide.sim.batch, uavguide.campaign.run\n"
+            "import uavguide.campaign.report, uavguide.geometry.rotations, uavguide.paths.primitives3d, uavguide.bench\n"
+            "print(json.dumps('numpy.typing' in sys.modules))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT,
+                         check=False)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout.strip().splitlines()[-1]) is False

@@ -15,7 +15,6 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import numpy.typing as npt
 
 from uavguide.commands import OuterLoopConfig
 from uavguide.guidance.base import GuidanceLaw
@@ -23,10 +22,10 @@ from uavguide.guidance.gvf import GvfGains, GvfLaw
 from uavguide.paths.spec import path_from_spec
 from uavguide.types import VehicleState
 
+from uavguide.geometry.arrays import FloatArray
+
 if TYPE_CHECKING:
     from uavguide.mission.schema import Mission
-
-FloatArray = npt.NDArray[np.float64]
 
 STEP_TARGET_P99_US = 50.0
 RTF_TARGET = 1000.0

@@ -25,12 +25,14 @@ import json
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import numpy.typing as npt
 
 from uavguide.campaign.run import FINISHED_OK, flight_dir_name, is_number, read_results
+
+if TYPE_CHECKING:                 # numpy.typing costs about 0.2 s to import: annotations only
+    import numpy.typing as npt
 
 __all__ = ["BOOTSTRAP_RESAMPLES", "bootstrap_ci", "paired_differences", "paper_table", "write_report"]
 

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
-import numpy.typing as npt
 
 from uavguide.geometry.arrays import FloatArray
 from uavguide.geometry.constants import TWO_PI
+
+if TYPE_CHECKING:                 # numpy.typing costs about 0.2 s to import: annotations only
+    import numpy.typing as npt
 
 __all__ = ["TWO_PI", "clamp", "wrap_2pi", "wrap_pi", "wrap_pi_array"]
 

@@ -10,13 +10,16 @@ cheap enough for every physics step.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
-import numpy.typing as npt
 import pymap3d
 
 from uavguide.geometry.arrays import FloatArray
 from uavguide.geometry.constants import WGS84_A_M, WGS84_E2
+
+if TYPE_CHECKING:                 # numpy.typing costs about 0.2 s to import: annotations only
+    import numpy.typing as npt
 
 
 def tangent_plane_radii_m(lat0_deg: float) -> tuple[float, float]:

@@ -11,11 +11,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
-import numpy.typing as npt
 
 from uavguide.geometry.arrays import FloatArray
+
+if TYPE_CHECKING:                 # numpy.typing costs about 0.2 s to import: annotations only
+    import numpy.typing as npt
 
 __all__ = ["euler_to_quaternion", "quaternion_multiply", "quaternion_to_euler", "quaternion_to_euler_arrays"]
 

@@ -79,9 +79,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import numpy.typing as npt
 
 from uavguide.commands import OuterLoopConfig, altitude_loop, attitude_command
 from uavguide.geometry.arrays import FloatArray
@@ -89,6 +89,9 @@ from uavguide.geometry.constants import G_M_S2, TWO_PI
 from uavguide.guidance.base import GuidanceLaw
 from uavguide.paths.spec import Path2D
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
+
+if TYPE_CHECKING:                 # numpy.typing costs about 0.2 s to import: annotations only
+    import numpy.typing as npt
 
 SINGULAR_V = 1e-6            # |v| below this: grad phi is (numerically) zero
 MIN_REL_SPEED_M_S = 1e-3     # |r_dot| below this: relative course undefined

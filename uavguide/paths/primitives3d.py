@@ -33,13 +33,16 @@ Conventions
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
-import numpy.typing as npt
 
 from uavguide.errors import PathError
 from uavguide.geometry.arrays import FloatArray, Vec3Like
 from uavguide.geometry.constants import TWO_PI
+
+if TYPE_CHECKING:                 # numpy.typing costs about 0.2 s to import: annotations only
+    import numpy.typing as npt
 
 #: ``surfaces(c)``: (a1, a2, grad a1 (3,), grad a2 (3,))
 Surfaces = tuple[float, float, FloatArray, FloatArray]

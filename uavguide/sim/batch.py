@@ -58,10 +58,9 @@ import itertools
 import math
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import numpy.typing as npt
 
 from uavguide.errors import SimError
 from uavguide.geometry.angles import wrap_pi_array
@@ -90,8 +89,14 @@ STEPWISE_CROSS_TRACK = ("line", "circle")
 #: noise standard normals pre-drawn per aircraft and block (bounds the memory: A x steps x 7 floats)
 _NOISE_VALUES_PER_BLOCK = 1 << 22
 
-#: one numpy array per aircraft (floats, booleans or integers)
-_Arr = npt.NDArray[Any]
+#: one numpy array per aircraft (floats, booleans or integers); plain ndarray at run time
+#: (numpy.typing costs about 0.2 s to import)
+if TYPE_CHECKING:
+    import numpy.typing as npt
+
+    _Arr = npt.NDArray[Any]
+else:
+    _Arr = np.ndarray
 _COMPLETED, _GROUND, _NONFINITE = 0, 1, 2
 _STATUS_NAMES = {_COMPLETED: FlightStatus.COMPLETED.value, _GROUND: FlightStatus.GROUND_IMPACT.value,
                  _NONFINITE: FlightStatus.NON_FINITE_STATE.value}
