@@ -23,6 +23,7 @@ disk) is raised in the caller as it would have been there.
 
 from __future__ import annotations
 
+import gc
 import os
 import pickle
 import select
@@ -111,6 +112,10 @@ def _first_renderer(own: tuple[int, int], others: list[tuple[int, int]]) -> None
     """The parent's one child: import matplotlib once, fork the other renderers from itself
     (they share the imported modules, so the import is paid once), serve, and reap them."""
     _prepare()
+    # what the imports made lives as long as the process: out of the collector's sight, so that its
+    # full collections do not walk matplotlib's and scipy's objects again and again (and the
+    # forked renderers do not touch, and so copy, those pages)
+    gc.freeze()
     children = []
     for k, ends in enumerate(others):
         try:

@@ -32,6 +32,7 @@ holds another child's pipe open.
 
 from __future__ import annotations
 
+import gc
 import os
 import pickle
 import select
@@ -75,6 +76,11 @@ def _writer(path: str, options: dict[str, Any], calls_fd: int, replies_fd: int) 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     from uavguide.log.mcap_log import LiveFlightLog
+
+    # the writer only encodes the rows it is sent and lets them go (no reference cycles): the
+    # collector would only walk the imported modules' objects again and again
+    gc.freeze()
+    gc.disable()
 
     def failed(reason: str) -> None:
         try:
