@@ -76,6 +76,10 @@ def _read_msg(fd: int) -> Any:
     return pickle.loads(body)
 
 
+#: how much lower the renderers' scheduling priority is than the parent's (os.nice)
+RENDERER_NICENESS = 5
+
+
 def _prepare() -> None:                                # pragma: no cover - in a renderer
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
@@ -111,6 +115,13 @@ def _serve(job_fd: int, result_fd: int) -> None:     # pragma: no cover - runs i
 def _first_renderer(own: tuple[int, int], others: list[tuple[int, int]]) -> None:  # pragma: no cover
     """The parent's one child: import matplotlib once, fork the other renderers from itself
     (they share the imported modules, so the import is paid once), serve, and reap them."""
+    # below the flying parent (and its log writer): the imports here only need to be done by the
+    # time the flight ends, so on a machine with fewer cores than busy processes they take what
+    # the flight leaves; once the parent waits for the plots, the renderers have the machine
+    try:
+        os.nice(RENDERER_NICENESS)
+    except OSError:
+        pass
     _prepare()
     # what the imports made lives as long as the process: out of the collector's sight, so that its
     # full collections do not walk matplotlib's and scipy's objects again and again (and the
