@@ -673,6 +673,17 @@ class McapFlightWriter:
 
 # --------------------------------------------------------------------------- whole logs
 
+def _guarded(method: str) -> Callable[..., None]:
+    """A :class:`GuardedWriter` method that passes its arguments to the writer's ``method``."""
+
+    def call(self: GuardedWriter, *args: Any, **kwargs: Any) -> None:
+        self._guard(method, *args, **kwargs)
+
+    call.__name__ = method
+    call.__doc__ = f"The writer's ``{method}``, guarded (see :class:`GuardedWriter`)."
+    return call
+
+
 class GuardedWriter:
     """A :class:`McapFlightWriter` (or a :class:`uavguide.log.tlog.TlogWriter`: ``write``,
     ``write_us``) that never stops the caller: the first OSError (disk full,
@@ -696,33 +707,17 @@ class GuardedWriter:
             if self.on_failure is not None:
                 self.on_failure(self.failed)
 
-    def write_meta(self, *a, **k) -> None:
-        self._guard("write_meta", *a, **k)
-
-    def write_row(self, *a, **k) -> None:
-        self._guard("write_row", *a, **k)
-
-    def write_location(self, *a, **k) -> None:
-        self._guard("write_location", *a, **k)
-
-    def write_status(self, *a, **k) -> None:
-        self._guard("write_status", *a, **k)
-
-    def write_path_geometry(self, *a, **k) -> None:
-        self._guard("write_path_geometry", *a, **k)
-
-    def write_pose(self, *a, **k) -> None:
-        self._guard("write_pose", *a, **k)
-
-    def write(self, *a, **k) -> None:
-        """:meth:`uavguide.log.tlog.TlogWriter.write` (packet, unix_time_s), guarded."""
-        self._guard("write", *a, **k)
-
-    def write_us(self, *a, **k) -> None:
-        self._guard("write_us", *a, **k)
-
-    def flush(self) -> None:
-        self._guard("flush")
+    # the writers' methods, each guarded: McapFlightWriter's, and TlogWriter's write (packet,
+    # unix_time_s) and write_us
+    write_meta = _guarded("write_meta")
+    write_row = _guarded("write_row")
+    write_location = _guarded("write_location")
+    write_status = _guarded("write_status")
+    write_path_geometry = _guarded("write_path_geometry")
+    write_pose = _guarded("write_pose")
+    write = _guarded("write")
+    write_us = _guarded("write_us")
+    flush = _guarded("flush")
 
     def close(self) -> None:
         """Close the file; after a failure, close what can be closed and say nothing more."""

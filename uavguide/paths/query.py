@@ -212,26 +212,38 @@ def _minimise(ev: Callable[[float], Eval], p: Vec, lo: float, hi: float, u: floa
             r2 = f[2] - p[2]
             g += r2 * d1[2]
             h += d1[2] * d1[2] + r2 * d2[2]
-        if g > 0.0:
-            hi = u
-        elif g < 0.0:
-            lo = u
-        else:
+        stop, u, lo, hi, tried_end = _newton_step(u, g, h, lo, hi, tried_end, tol)
+        if stop:
             return u, f, d1, d2
-        un = u - g / h if h > 0.0 else 0.5 * (lo + hi)
-        if not lo <= un <= hi:
-            if h > 0.0 and not tried_end:   # a minimum at the end of the bracket: try the end
-                tried_end = True
-                un = hi if un > hi else lo
-                if un == u:
-                    break
-            else:
-                un = 0.5 * (lo + hi)
-        if abs(un - u) <= tol:      # converged: the values at u are those at un to O(tol)
-            return u, f, d1, d2
-        u = un
     f, d1, d2 = ev(u)
     return u, f, d1, d2
+
+
+def _newton_step(u: float, g: float, h: float, lo: float, hi: float, tried_end: bool,
+                 tol: float) -> tuple[bool, float, float, float, bool]:
+    """One step of :func:`_minimise`'s safeguarded Newton iteration at ``u`` with the
+    derivative ``g`` and second derivative ``h`` of the squared distance: (stop, u, lo, hi,
+    tried_end).  ``stop``: the minimum is at ``u`` (a zero derivative, convergence to ``tol``,
+    or the end of the bracket reached again), whose values the caller has; else ``u`` is the
+    next iterate, inside the bracket [lo, hi] shrunk by the sign of ``g``."""
+    if g > 0.0:
+        hi = u
+    elif g < 0.0:
+        lo = u
+    else:
+        return True, u, lo, hi, tried_end
+    un = u - g / h if h > 0.0 else 0.5 * (lo + hi)
+    if not lo <= un <= hi:
+        if h > 0.0 and not tried_end:   # a minimum at the end of the bracket: try the end
+            tried_end = True
+            un = hi if un > hi else lo
+            if un == u:
+                return True, u, lo, hi, tried_end
+        else:
+            un = 0.5 * (lo + hi)
+    if abs(un - u) <= tol:      # converged: the values at u are those at un to O(tol)
+        return True, u, lo, hi, tried_end
+    return False, un, lo, hi, tried_end
 
 
 def _parabola(x0: float, y0: float, x1: float, y1: float, x2: float, y2: float) -> float:
@@ -569,24 +581,9 @@ class _SinusoidQuery(_Planar):
             x2 = -Aw2 * sn                    # d2x/du2; d2y/du2 = 0
             g = r0 * x1 - r1 * d
             hh = x1 * x1 + 1.0 + r0 * x2
-            if g > 0.0:
-                hi = u
-            elif g < 0.0:
-                lo = u
-            else:
+            stop, u, lo, hi, tried_end = _newton_step(u, g, hh, lo, hi, tried_end, tol)
+            if stop:
                 break
-            un = u - g / hh if hh > 0.0 else 0.5 * (lo + hi)
-            if not lo <= un <= hi:
-                if hh > 0.0 and not tried_end:
-                    tried_end = True
-                    un = hi if un > hi else lo
-                    if un == u:
-                        break
-                else:
-                    un = 0.5 * (lo + hi)
-            if abs(un - u) <= tol:
-                break
-            u = un
         else:
             yy = -d * u
             sn, cs = sin(om * yy), cos(om * yy)
