@@ -13,7 +13,7 @@ from uavguide.geometry.constants import TWO_PI
 if TYPE_CHECKING:                 # numpy.typing costs about 0.2 s to import: annotations only
     import numpy.typing as npt
 
-__all__ = ["TWO_PI", "clamp", "wrap_2pi", "wrap_pi", "wrap_pi_array"]
+__all__ = ["TWO_PI", "clamp", "wrap_2pi", "wrap_pi", "wrap_pi_array", "wrap_pi_exact"]
 
 
 def wrap_pi(angle_rad: float) -> float:
@@ -22,6 +22,15 @@ def wrap_pi(angle_rad: float) -> float:
     if a <= 0.0:
         a += TWO_PI
     return a - math.pi
+
+
+def wrap_pi_exact(angle_rad: float) -> float:
+    """An angle wrapped to [-pi, pi] without rounding: the IEEE remainder of the angle by 2 pi
+    (``math.remainder``), so an angle already in range comes back bit for bit and a wrapped one
+    is exact to the last bit of 2 pi.  The guidance laws' course errors and the models' heading
+    use it (their recorded flights are compared bit for bit); :func:`wrap_pi` (to (-pi, pi]) is
+    for the rest."""
+    return math.remainder(angle_rad, TWO_PI)
 
 
 def wrap_2pi(angle_rad: float) -> float:

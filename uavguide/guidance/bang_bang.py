@@ -52,7 +52,7 @@ from types import MappingProxyType
 from typing import TYPE_CHECKING, NamedTuple
 
 from uavguide.commands import OuterLoopConfig, attitude_command
-from uavguide.geometry.constants import TWO_PI
+from uavguide.geometry.angles import wrap_pi_exact
 from uavguide.guidance.base import QueryLaw, ground_velocity_ne, horizontal_tangent
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
 
@@ -151,7 +151,7 @@ class BangBangLaw(QueryLaw):
         sgn = 1.0 if d > 0.0 else -1.0 if d < 0.0 else 0.0
         chi_t = chi_p - sgn * lc.angle_rad                                   # eq. 13
         omega_t = kappa * vg + sgn * vg * abs(lc.curvature_1_m)               # eq. 15a
-        err = math.remainder(chi_t - course, TWO_PI)
+        err = wrap_pi_exact(chi_t - course)
         # course rate per heading rate in a constant wind
         k = va * max(math.cos(course - state.yaw_rad), MIN_COS_CRAB) / vg
         last = None

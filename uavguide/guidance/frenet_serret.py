@@ -58,12 +58,16 @@ Fixed-wing adaptation (docs/frenet_serret.md):
 from __future__ import annotations
 
 import math
-
 from typing import TYPE_CHECKING
 
 from uavguide.commands import OuterLoopConfig, attitude_command
-from uavguide.geometry.constants import TWO_PI
-from uavguide.guidance.base import MIN_HORIZONTAL_TANGENT, QueryLaw, ground_velocity_ne, horizontal_tangent
+from uavguide.geometry.angles import wrap_pi_exact
+from uavguide.guidance.base import (
+    MIN_HORIZONTAL_TANGENT,
+    QueryLaw,
+    ground_velocity_ne,
+    horizontal_tangent,
+)
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
 
 if TYPE_CHECKING:
@@ -89,7 +93,7 @@ def frenet_errors(px: float, py: float, course_rad: float, fx: float, fy: float,
     dx, dy = px - fx, py - fy
     x1 = dx * tx + dy * ty
     x2 = -dx * ty + dy * tx
-    x3 = math.remainder(course_rad - math.atan2(ty, tx), TWO_PI)
+    x3 = wrap_pi_exact(course_rad - math.atan2(ty, tx))
     return x1, x2, x3
 
 

@@ -84,8 +84,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from uavguide.commands import OuterLoopConfig, altitude_loop, attitude_command
+from uavguide.geometry.angles import wrap_pi_exact
 from uavguide.geometry.arrays import FloatArray
-from uavguide.geometry.constants import G_M_S2, TWO_PI
+from uavguide.geometry.constants import G_M_S2
 from uavguide.guidance.base import GuidanceLaw
 from uavguide.paths.spec import Path2D
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
@@ -236,7 +237,7 @@ class GvfLaw(GuidanceLaw):
         target = self.excess_wind_heading(st)
         if target is None:
             return 0.0
-        u = -self.gains.k_delta * math.remainder(st.yaw_rad - target, TWO_PI)
+        u = -self.gains.k_delta * wrap_pi_exact(st.yaw_rad - target)
         u_max = G_M_S2 * math.tan(self.outer.roll_limit_rad) / st.airspeed_m_s
         return max(-u_max, min(u_max, u))
 
@@ -257,7 +258,7 @@ class GvfLaw(GuidanceLaw):
                                                -state.v_down_m_s, state.airspeed_m_s)
         cmd = attitude_command(self.outer, state, u, gamma, gamma_sat)
         # (tracking error, desired course, course rate u*, heading rate u, course error, singular)
-        diag = GuidanceDiagnostics(e, math.remainder(desired, TWO_PI), u_star, u, delta, singular)
+        diag = GuidanceDiagnostics(e, wrap_pi_exact(desired), u_star, u, delta, singular)
         return GuidanceOutput(cmd, diag)
 
 

@@ -48,10 +48,14 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from uavguide.commands import OuterLoopConfig, attitude_command, heading_rate_for_course_rate
-from uavguide.geometry.angles import clamp, wrap_pi
+from uavguide.commands import (
+    OuterLoopConfig,
+    attitude_command,
+    heading_rate_for_course_rate,
+)
+from uavguide.geometry.angles import clamp, wrap_pi, wrap_pi_exact
 from uavguide.geometry.arrays import FloatArray, Vec3Like
-from uavguide.geometry.constants import G_M_S2, TWO_PI
+from uavguide.geometry.constants import G_M_S2
 from uavguide.guidance.base import GuidanceLaw
 from uavguide.paths.primitives3d import Helix3D, Primitive3D
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
@@ -196,7 +200,7 @@ class PathManager:
         if self._progress is None:
             self._progress = w
         else:
-            self._progress += math.remainder(w - self._last_wrapped, TWO_PI)
+            self._progress += wrap_pi_exact(w - self._last_wrapped)
         self._last_wrapped = w
 
     def update(self, c: Vec3Like) -> bool:

@@ -43,6 +43,7 @@ import math
 from collections.abc import Sequence
 
 from uavguide.commands import OuterLoopConfig, altitude_loop, attitude_command
+from uavguide.geometry.angles import wrap_pi_exact
 from uavguide.geometry.arrays import FloatArray
 from uavguide.geometry.constants import TWO_PI
 from uavguide.guidance.base import GuidanceLaw, Vec2Like, ground_velocity_ne
@@ -245,8 +246,8 @@ class L1Law(GuidanceLaw):
                                                state.airspeed_m_s, climb_ref)
         cmd = attitude_command(self.outer, state, heading_rate, gamma, gamma_sat)
         course = math.atan2(vy, vx)
-        diag = GuidanceDiagnostics(err, math.remainder(course_ref, TWO_PI), accel / vg,
-                                   heading_rate, math.remainder(course - course_ref, TWO_PI), False)
+        diag = GuidanceDiagnostics(err, wrap_pi_exact(course_ref), accel / vg,
+                                   heading_rate, wrap_pi_exact(course - course_ref), False)
         self._extra = (float(self.index), l1, nu, accel, self._integral)
         return GuidanceOutput(cmd, diag)
 

@@ -42,10 +42,10 @@ rate omega V / (V_a cos(theta - psi)) (constant wind); the roll limit saturates 
 from __future__ import annotations
 
 import math
-
 from typing import TYPE_CHECKING
 
 from uavguide.commands import OuterLoopConfig, attitude_command
+from uavguide.geometry.angles import wrap_pi_exact
 from uavguide.geometry.constants import TWO_PI
 from uavguide.guidance.base import QueryLaw, ground_velocity_ne, horizontal_tangent
 from uavguide.guidance.frenet_serret import course_rate_to_heading_rate
@@ -63,7 +63,7 @@ def path_errors(px: float, py: float, course_rad: float, cx: float, cy: float, t
     """(d, theta - phi): the signed distance from the path point (cx, cy) with unit tangent
     (tx, ty) (> 0 right of travel) and the course error, wrapped to +-pi."""
     d = -(px - cx) * ty + (py - cy) * tx
-    return d, math.remainder(course_rad - math.atan2(ty, tx), TWO_PI)
+    return d, wrap_pi_exact(course_rad - math.atan2(ty, tx))
 
 
 def gains(period_s: float, damping: float, airspeed_m_s: float) -> tuple[float, float]:

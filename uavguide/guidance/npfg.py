@@ -42,11 +42,10 @@ airspeed command stays the airframe's; docs/npfg.md).
 from __future__ import annotations
 
 import math
-
 from typing import TYPE_CHECKING
 
 from uavguide.commands import OuterLoopConfig, attitude_command
-from uavguide.geometry.constants import TWO_PI
+from uavguide.geometry.angles import wrap_pi_exact
 from uavguide.guidance.base import QueryLaw, ground_velocity_ne
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
 
@@ -176,7 +175,7 @@ class NpfgLaw(QueryLaw):
         course_ref = math.atan2(by, bx)
         course = math.atan2(vy, vx)
         diag = GuidanceDiagnostics(e, course_ref, accel / vg, heading_rate,
-                                   math.remainder(course - course_ref, TWO_PI), False)
+                                   wrap_pi_exact(course - course_ref), False)
         self._extra = (e, e_b, th_l, feas, accel, q.s_m)
         if self._at_open_end(q.s_m) and vx * tx + vy * ty >= 0.0 and e < e_b:
             self._done = True

@@ -113,9 +113,8 @@ from typing import Sequence
 import numpy as np
 
 from uavguide.commands import OuterLoopConfig, attitude_command
-from uavguide.geometry.angles import clamp
+from uavguide.geometry.angles import clamp, wrap_pi_exact
 from uavguide.geometry.arrays import FloatArray, Vec3Like
-from uavguide.geometry.constants import TWO_PI
 from uavguide.guidance.base import GuidanceLaw
 from uavguide.paths.parametric3d import ParametricCurve3D
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
@@ -234,7 +233,7 @@ class ParametricGvfLaw(GuidanceLaw):
             xd = (state.v_north_m_s, state.v_east_m_s, state.v_down_m_s)
             cd = [L * (s * L2b * d2[i] * w_dot - k[i] * L * (xd[i] - d1[i] * w_dot)) for i in range(2)]
             omega_d = (chi[0] * cd[1] - chi[1] * cd[0]) / (h * h)
-        delta = math.remainder(course - desired, TWO_PI)
+        delta = wrap_pi_exact(course - desired)
         u_star = omega_d - self.k_psi * delta
         denom = state.airspeed_m_s * math.cos(course - state.yaw_rad)
         u = u_star * vg / denom if denom > MIN_DENOMINATOR_M_S and vg > 0.0 else u_star
@@ -246,7 +245,7 @@ class ParametricGvfLaw(GuidanceLaw):
         cmd = attitude_command(out, state, u, gamma, gamma != gamma_raw)
         diag = GuidanceDiagnostics(
             tracking_error=math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]),
-            desired_course_rad=math.remainder(desired, TWO_PI), course_rate_cmd_rad_s=u_star,
+            desired_course_rad=wrap_pi_exact(desired), course_rate_cmd_rad_s=u_star,
             heading_rate_cmd_rad_s=u, course_error_rad=delta, singular=singular)
         return GuidanceOutput(cmd, diag)
 

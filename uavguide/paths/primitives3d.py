@@ -38,6 +38,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from uavguide.errors import PathError
+from uavguide.geometry.angles import wrap_pi_exact
 from uavguide.geometry.arrays import FloatArray, Vec3Like
 from uavguide.geometry.constants import TWO_PI
 
@@ -251,7 +252,7 @@ class Helix3D(_PrimitiveBase):
         """direction * (polar angle of c - a0), wrapped to (-pi, pi] (rad)."""
         cn, ce = self.center_ne_m
         phi = math.atan2(float(c[1]) - ce, float(c[0]) - cn)
-        return math.remainder(self.direction * (phi - self.start_angle_rad), TWO_PI)
+        return wrap_pi_exact(self.direction * (phi - self.start_angle_rad))
 
     def unwrapped_turn_rad(self, c: Vec3Like) -> float:
         """theta_u(c): the turn angle of the nearest coil (see the class docstring)."""

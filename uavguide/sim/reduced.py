@@ -33,6 +33,7 @@ import math
 from dataclasses import dataclass
 
 from uavguide.commands import G_M_S2
+from uavguide.geometry.angles import wrap_pi_exact
 from uavguide.sim.model import FlightStatus, NoAngleOfAttack
 from uavguide.sim.wind import WindEstimator, WindModel
 from uavguide.types import AttitudeCommand, VehicleState
@@ -139,7 +140,7 @@ class ReducedOrderModel(NoAngleOfAttack):
             if xn[5] * xn[4] > 0:
                 xn[5] = 0.0
         xn[6] = max(-p.flight_path_limit_rad, min(p.flight_path_limit_rad, xn[6]))
-        xn[3] = math.remainder(xn[3], 2.0 * math.pi)
+        xn[3] = wrap_pi_exact(xn[3])
         self.x = xn
         self._cmd = (phi_c, gamma_c, va_eq)
         self.t_s += dt_s

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 
+from uavguide.geometry.angles import wrap_pi_exact
 from uavguide.sim.model import FlightStatus, NoAngleOfAttack
 from uavguide.sim.wind import WindEstimator, WindModel
 from uavguide.types import AttitudeCommand, VehicleState
@@ -56,7 +57,7 @@ class UnicycleModel(NoAngleOfAttack):
             de = -s / u * (math.cos(a1) - math.cos(a0))
         self.n += dn + self.wind[0] * dt_s
         self.e += de + self.wind[1] * dt_s
-        self.alpha = math.remainder(a0 + u * dt_s, 2.0 * math.pi)
+        self.alpha = wrap_pi_exact(a0 + u * dt_s)
         self.u = u
         self.t_s += dt_s
         if not all(math.isfinite(v) for v in (self.n, self.e, self.alpha)):
