@@ -156,6 +156,7 @@ from uavguide.types import AttitudeCommand
 
 if TYPE_CHECKING:
     from uavguide.link.connection import SourceFilter
+    from uavguide.mission.schema import Mission
     from uavguide.link.progress import ProgressLine
     from uavguide.log.mcap_log import GuardedWriter
 
@@ -229,7 +230,7 @@ class Companion:
     status lines go (default print; None for silence).
     """
 
-    def __init__(self, mission, *, connect: str, profile: str | P.Profile = "ardupilot",
+    def __init__(self, mission: Mission, *, connect: str, profile: str | P.Profile = "ardupilot",
                  log_dir: str | os.PathLike | None = None, take_control: bool = False,
                  signing_key: bytes | None = None, pitch_offset_rad: float = DEFAULT_PITCH_OFFSET_RAD,
                  geofence_radius_m: float | None = None,

@@ -58,7 +58,7 @@ import itertools
 import math
 import time
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -79,6 +79,7 @@ from uavguide.metrics import cross_track_closed_form
 from uavguide.paths.spec import path_from_spec
 from uavguide.sim.build import build_model
 from uavguide.sim.model import AIR_FIELDS, FlightStatus
+from uavguide.sim.reduced import ReducedOrderModel
 from uavguide.sim.runner import FlightResult, RunResult, flight_meta, rows_to_columns
 
 #: the laws the batch flies (``batch_supported`` names the others)
@@ -404,7 +405,8 @@ def fly_batch(missions: list, *, model: str = "reduced", keep: set[int] | None =
     moving = frame.velocity_north_m_s != 0.0 or frame.velocity_east_m_s != 0.0
 
     inits = [next(iter(m.initial_states_map().items())) for m in missions]
-    models = [build_model(m, init, model, seed=(m.sim.seed * 1009 + 0) % 2147483647)
+    # (the batch flies the reduced-order model only: _check_batch)
+    models = [cast(ReducedOrderModel, build_model(m, init, model, seed=(m.sim.seed * 1009 + 0) % 2147483647))
               for m, (_, init) in zip(missions, inits)]
     outers = [outer_loop_config(m, mod.pitch_offset_rad) for m, mod in zip(missions, models)]
 

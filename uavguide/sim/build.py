@@ -3,15 +3,22 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 from uavguide.errors import UavguideError
+from uavguide.names import MODEL_NAMES
 from uavguide.sim.reduced import ReducedOrderModel, ReducedParams
 from uavguide.sim.unicycle import UnicycleModel
 
-MODELS = ("jsbsim", "reduced", "unicycle")
+if TYPE_CHECKING:
+    from uavguide.mission.schema import InitialState, Mission
+    from uavguide.sim.model import AircraftModel
+
+#: the models build_model builds (the one list: uavguide.names)
+MODELS = MODEL_NAMES
 
 
-def build_wind(mission, model: str, seed: int = 0):
+def build_wind(mission: Mission, model: str, seed: int = 0):
     """(truth, estimator) of the mission's wind for ``model``: JSBSim flies its own
     turbulence, so its WindModel leaves the turbulence out."""
     from uavguide.sim.wind import wind_from_mission
@@ -21,10 +28,11 @@ def build_wind(mission, model: str, seed: int = 0):
                              with_turbulence=model != "jsbsim")
 
 
-def build_model(mission, initial, model: str, seed: int = 0):
+def build_model(mission: Mission, initial: InitialState, model: str, seed: int = 0) -> AircraftModel:
     """The aircraft ``model`` at ``initial``, flying in the mission's wind."""
     af = mission.airframe
-    airspeed = initial.airspeed_m_s  # Mission.initial_states_map fills in the nominal airspeed
+    # Mission.initial_states_map fills in the nominal airspeed (an InitialState built otherwise: the airframe's)
+    airspeed = initial.airspeed_m_s if initial.airspeed_m_s is not None else af.airspeed_m_s
     if model not in MODELS:
         raise UavguideError(f"model {model!r} is not available here (available: {', '.join(MODELS)})")
     wind, estimator = build_wind(mission, model, seed)

@@ -34,7 +34,9 @@ Cost: every property the loop reads or writes goes through a property node looke
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
+from types import MappingProxyType
 
 from uavguide.errors import SimError, UavguideError
 from uavguide.geometry.geodesy import tangent_plane_radii_m
@@ -59,10 +61,10 @@ TURB_SEVERITY = {"light": 1, "moderate": 3, "severe": 4}
 
 class JsbsimModel:
     name = "jsbsim"
-    extra_channels = {
+    extra_channels: Mapping[str, tuple[str, ...]] = MappingProxyType({   # read-only
         "surfaces": ("aileron_rad", "elevator_rad", "rudder_rad", "throttle", "propeller_rpm"),
         "air": AIR_FIELDS,
-    }
+    })
 
     def __init__(self, *, north_m: float, east_m: float, altitude_m: float, heading_rad: float,
                  airspeed_m_s: float, wind_ned_m_s=(0.0, 0.0, 0.0), turbulence=None,

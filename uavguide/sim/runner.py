@@ -32,6 +32,7 @@ from uavguide.sim.model import FlightStatus
 from uavguide.types import AttitudeCommand, VehicleState
 
 if TYPE_CHECKING:
+    from uavguide.mission.schema import InitialState
     from uavguide.mission.schema import Mission
 
 
@@ -87,7 +88,7 @@ def _noisy(state: VehicleState, rng: np.random.Generator, pos_m: float, vel_m_s:
         yaw_rad=state.yaw_rad + dh)
 
 
-def fly_run(mission, run_name: str, initial, *, model: str, duration_s: float,
+def fly_run(mission: Mission, run_name: str, initial: InitialState, *, model: str, duration_s: float,
             seed: int, run_index: int = 0,
             progress: Callable[[int], None] | None = None, log_sink=None) -> RunResult:
     """Fly one initial state in the mission's wind; returns the record and its cost.
@@ -245,7 +246,7 @@ def flight_meta(mission: Mission, model: str, duration_s: float, seed: int) -> d
     }
 
 
-def fly_mission(mission, opts: SimOptions = SimOptions(), progress_factory=None,
+def fly_mission(mission: Mission, opts: SimOptions = SimOptions(), progress_factory=None,
                 log_sink=None) -> FlightResult:
     """Fly every initial state of the mission; returns the FlightLog and per-run costs.
 

@@ -62,7 +62,7 @@ import socket
 import sys
 import threading
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from uavguide.errors import UavguideError
 from uavguide.link import protocol as P
@@ -72,6 +72,9 @@ from uavguide.sitl.missions import MAX_ITEMS_DEFAULT, MissionServer
 from uavguide.sitl.params import ARDUPLANE_PARAMS, PX4_PARAMS, ParamServer, ParamTable
 from uavguide.sitl.streams import DATA_STREAMS, REQUESTABLE, STREAM_ALL, Streams
 from uavguide.sitl.vehicle import LOITER_RADIUS_M, Vehicle, parse_mode
+
+if TYPE_CHECKING:
+    from uavguide.mission.schema import Mission
 
 SIGN_POISON_TIMESTAMP = (1 << 48) - 1
 
@@ -96,7 +99,7 @@ class SitlVehicle:
     :class:`uavguide.sitl.vehicle.Vehicle`, ``streams``, ``missions``, ``params`` its other parts.
     """
 
-    def __init__(self, mission, *, model: str = "jsbsim", listen: str = "udpin:127.0.0.1:14550",
+    def __init__(self, mission: Mission, *, model: str = "jsbsim", listen: str = "udpin:127.0.0.1:14550",
                  speedup: float = 1.0, autopilot: str = "ardupilot", initial_mode: str = "LOITER",
                  armed: bool = True, signing_key: bytes | None = None, system_id: int = 1,
                  seed: int | None = None, faults=(), home: tuple[float, float, float] | None = None,

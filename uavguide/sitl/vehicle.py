@@ -53,7 +53,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import deque
-from typing import Any, cast
+from typing import TYPE_CHECKING, Any, cast
 
 from uavguide.commands import altitude_loop, attitude_command
 from uavguide.errors import UavguideError
@@ -64,6 +64,9 @@ from uavguide.link import protocol as P
 from uavguide.paths.spec import path_from_spec
 from uavguide.sim.build import build_model
 from uavguide.types import AttitudeCommand, VehicleState
+
+if TYPE_CHECKING:
+    from uavguide.mission.schema import Mission
 
 LOITER_RADIUS_M = 60.0
 #: modes flown by the pilot's sticks (held centred: wings level, altitude and airspeed held)
@@ -105,7 +108,7 @@ class Vehicle:
 
     ``count(key)`` counts what happened (targets accepted/dropped, mode changes, timeouts)."""
 
-    def __init__(self, mission, *, model: str, autopilot: str, initial_mode: str, armed: bool,
+    def __init__(self, mission: Mission, *, model: str, autopilot: str, initial_mode: str, armed: bool,
                  seed: int | None, home, count):
         self.mission = mission
         self.model_name = model
