@@ -5,20 +5,17 @@
   plain ``pytest`` (and CI) runs everything.  docs/testing.md lists what each kind costs.
 * ``circle_mission``: the reduced-model 80 m circle the daemon and link tests fly against
   their fake vehicles (east at 11.5 m/s from (-120, 0), 50 m up).
-* ``short_mission``: the same circle flown for 10 s (a quick flight end to end).
-* ``make_state``: ``tests/builders.py``'s ``state(n, e, heading_deg, speed, wind, t, alt)``, a
-  level VehicleState whose ground velocity is the airspeed along the heading plus the wind.
 * ``udp_port``: a free UDP port on 127.0.0.1 (network tests use loopback only).
 
-Helpers that are not fixtures (messages as if received, bounded waits, the daemon in a
-thread) are in ``tests/linkkit.py``.
+A level VehicleState for the guidance tests is ``tests/builders.py``'s ``state(n, e,
+heading_deg, speed, wind, t, alt)``.  Helpers that are not fixtures (messages as if received,
+bounded waits, the daemon in a thread) are in ``tests/linkkit.py``.
 """
 
 from __future__ import annotations
 
 import pytest
 
-import builders
 from uavguide.link.connection import free_udp_port
 from uavguide.mission.loader import load_mission_text
 
@@ -39,16 +36,6 @@ def pytest_configure(config):
 @pytest.fixture(scope="session")
 def circle_mission():
     return load_mission_text(CIRCLE_MISSION_YAML, "<test>")
-
-
-@pytest.fixture(scope="session")
-def short_mission():
-    return load_mission_text(CIRCLE_MISSION_YAML.replace("duration_s: 40", "duration_s: 10"), "<test:short>")
-
-
-@pytest.fixture
-def make_state():
-    return builders.state
 
 
 @pytest.fixture

@@ -28,6 +28,15 @@ def _imports(path: Path) -> set[str]:
     return out
 
 
+def _in_fresh_python(code: str):
+    """Run ``code`` in a new interpreter (nothing imported yet) and return the JSON value of the
+    last line it prints; the test fails with its stderr if it does not exit 0."""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT,
+                         check=False)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
 def test_no_module_of_link_imports_the_simulator_the_plots_or_the_summary():
     bad = {}
     for path in sorted((ROOT / "uavguide" / "link").glob("*.py")):
@@ -40,9 +49,7 @@ def test_no_module_of_link_imports_the_simulator_the_plots_or_the_summary():
 def test_the_companion_loads_none_of_them_even_indirectly():
     code = ("import json, sys; import uavguide.link.companion, uavguide.link.progress, uavguide.link.vehicle_mission;"
             "print(json.dumps(sorted(m for m in sys.modules if m.startswith('uavguide.'))))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
-    assert out.returncode == 0, out.stderr
-    loaded = json.loads(out.stdout)
+    loaded = _in_fresh_python(code)
     assert "uavguide.link.companion" in loaded
     assert not [m for m in loaded if m.startswith(FORBIDDEN_IN_LINK)], loaded
 
@@ -73,10 +80,7 @@ def test_flying_without_plots_loads_no_plotting_scipy_or_jsbsim():
             "res = fly_mission(load_mission('line_wind'), SimOptions(model='reduced', duration_s=2))\n"
             "print(json.dumps({'after_import': after_import, 'after_flight': loaded(),"
             " 'status': res.log.runs[0].status, 'samples': len(res.log.runs[0].channels['state']['t_s'])}))\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT,
-                         check=False)
-    assert out.returncode == 0, out.stderr
-    got = json.loads(out.stdout.strip().splitlines()[-1])
+    got = _in_fresh_python(code)
     assert got["status"] == "completed" and got["samples"] == 121      # it flew: 2 s at 60 Hz
     assert got["after_import"] == [], got
     assert got["after_flight"] == [], got
@@ -92,10 +96,7 @@ def test_the_plots_import_matplotlib_when_they_draw_and_the_probe_sees_it():
             "import matplotlib\n"
             "print(json.dumps([before, sorted({m.split('.')[0] for m in sys.modules} & heavy),"
             " matplotlib.get_backend()]))\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT,
-                         check=False)
-    assert out.returncode == 0, out.stderr
-    before, after, backend = json.loads(out.stdout.strip().splitlines()[-1])
+    before, after, backend = _in_fresh_python(code)
     assert before == [] and "matplotlib" in after and backend.lower() == "agg"
 
 
@@ -188,9 +189,7 @@ def test_the_type_aliases_cost_nothing_at_run_time():
     TYPE_CHECKING, never at run time."""
     code = ("import json, sys\n"
             "import uavguide.cli.main, uavguide.sim.runner, uavguide.sim.batch, uavguide.campaign.run\n"
-            "import uavguide.campaign.report, uavguide.geometry.rotations, uavguide.paths.primitives3d, uavguide.bench\n"
+            "import uavguide.campaign.report, uavguide.geometry.rotations, uavguide.paths.primitives3d\n"
+            "import uavguide.bench\n"
             "print(json.dumps('numpy.typing' in sys.modules))\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT,
-                         check=False)
-    assert out.returncode == 0, out.stderr
-    assert json.loads(out.stdout.strip().splitlines()[-1]) is False
+    assert _in_fresh_python(code) is False

@@ -524,8 +524,16 @@ def run_campaign(plan: Plan, out: str | Path, *, scheduler: str | None = None, w
                 pending[client.submit(run_chunk, payload, keep_logs, logs_dir, pure=False)] = payload
 
             def add_rows(rows: list[dict[str, Any]]) -> None:
-                """Rows of finished (or crashed) flights: to the part files, the count and the bar."""
+                """Rows of finished (or crashed) flights: sample 0's track filed apart (OUT/tracks),
+                the rows to the part files, the count and the bar."""
                 nonlocal flown
+                for r in rows:
+                    track = r.pop(TRACK_KEY, None)
+                    if track is not None:
+                        try:
+                            write_track(out, r["flight_id"], track)
+                        except OSError as err:    # the figure loses a track; the row is kept
+                            say(f"warning: track of {r['flight_id']}: {err}")
                 writer.add(rows)
                 flown += len(rows)
                 if bar is not None:
@@ -559,13 +567,6 @@ def run_campaign(plan: Plan, out: str | Path, *, scheduler: str | None = None, w
                                 submit([f])
                             continue
                         rows = _crashed_rows(payload, exc)
-                    for r in rows:
-                        track = r.pop(TRACK_KEY, None)
-                        if track is not None:
-                            try:
-                                write_track(out, r["flight_id"], track)
-                            except OSError as exc:    # the figure loses a track; the row is kept
-                                say(f"warning: track of {r['flight_id']}: {exc}")
                     add_rows(rows)
                 writer.add(())                  # flushes rows that waited past FLUSH_EVERY_S
                 # a cluster left with no worker (every one died and none came back) would leave
