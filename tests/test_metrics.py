@@ -181,6 +181,10 @@ def test_2d_random_points_match_a_dense_independent_projection(name):
         ref = np.minimum(ref, np.hypot(x - px, y - py))
     xt = _measure(path, px, py, 60.0, rng)
     assert np.max(np.abs(xt - ref)) < 1e-8         # measured at most 1.0e-13 m: a floor
+    if spec["type"] in metrics.CLOSED_FORM_KINDS:  # cross_track_m took the closed form: the numeric too
+        t = np.zeros_like(px)
+        north, east = path.frame.to_world(px, py, t)
+        assert np.max(np.abs(metrics.cross_track_numeric_m(path, t, north, east) - ref)) < 1e-8
 
 
 def test_a_curve_far_outside_the_flight_is_found_and_measured_exactly():
@@ -237,7 +241,7 @@ def test_2d_cost_is_linear_in_the_number_of_samples():
         out = []
         for _ in range(repeats):
             t0 = time.perf_counter()
-            xt = metrics.cross_track_m(path, *args)
+            xt = metrics.cross_track_numeric_m(path, *args)      # (cross_track_m has a closed form)
             out.append(time.perf_counter() - t0)
         assert np.all(np.isfinite(xt)) and np.max(xt) < 4.0
         return min(out)
@@ -301,6 +305,52 @@ def test_2d_ellipse_matches_a_brute_force_dense_sampling():
         t = t - np.where(h > 0, g / np.where(h > 0, h, 1.0), 0.0)
     exact = np.hypot(a * np.cos(t) - qx, b * np.sin(t) - qy)
     _assert_matches(metrics.cross_track_m(path, np.zeros_like(n), n, e), exact, 1e-8)   # measured 8.5e-14 m
+
+
+SINUSOIDS = ((50.0, 0.0251), (5.0, 0.2), (100.0, 0.001), (1.0, 3.0), (-20.0, -0.05), (50.0, 0.2008))
+
+
+@pytest.mark.parametrize("amp_m, omega_rad_m", SINUSOIDS)
+def test_2d_sinusoid_closed_form_is_the_numeric_metric(amp_m, omega_rad_m):
+    """The sinusoid's 1-D minimisation (metrics.sinusoid_distance_m) against the numeric method,
+    for the seed's sinusoid and steep, flat, mirrored and fine ones: points far on both sides
+    (where the nearest point is beside a crest, not across), near the curve and on it; and at
+    the crests' centres of curvature, where the distance is the radius of curvature
+    1 / (|A| omega^2) (every case here has it below |A|, inside the band), which the numeric
+    method reaches only to its 2 CHORD_TOL_M bound."""
+    from uavguide.paths.implicit2d import Sinusoid
+    from uavguide.paths.spec import Path2D
+
+    curve = Sinusoid(amp_m, omega_rad_m)
+    path = Path2D(curve, path_from_spec({"type": "line"}).frame, 1, 0.0)
+    rng = np.random.default_rng(11)
+    wave = 2 * math.pi / abs(omega_rad_m)
+    s = rng.uniform(-wave, wave, 300)
+    x = np.concatenate([rng.uniform(-3 * abs(amp_m) - 50, 3 * abs(amp_m) + 50, 3000),
+                        amp_m * np.sin(omega_rad_m * s) + rng.normal(0.0, 0.5, s.size),
+                        amp_m * np.sin(omega_rad_m * s)])
+    y = np.concatenate([rng.uniform(-2 * wave, 2 * wave, 3000), s, s])
+    got = metrics.sinusoid_distance_m(curve, x, y)
+    want = metrics.cross_track_numeric_m(path, np.zeros_like(x), x, y)
+    assert np.max(np.abs(got - want)) < 1e-9           # measured 1e-12 m: the numeric method's floor
+    assert np.max(got[-s.size:]) < 1e-9                  # on the curve
+    radius = 1.0 / (abs(amp_m) * omega_rad_m ** 2)
+    crest = (math.pi / 2 + math.pi * np.arange(-3, 4)) / omega_rad_m
+    top = amp_m * np.sin(omega_rad_m * crest)            # +-A
+    centre = metrics.sinusoid_distance_m(curve, top - np.sign(top) * radius, crest)
+    np.testing.assert_allclose(centre, radius, rtol=1e-12, atol=0)
+    assert metrics.sinusoid_distance_m(curve, np.array(3.0), np.array(0.0)).shape == ()
+
+
+def test_2d_sinusoid_cross_track_is_the_closed_form():
+    """cross_track_m takes the sinusoid's closed form: the same numbers, without the KD-tree."""
+    path = path_from_spec(load_mission("seed000_sinusoid").path_spec())
+    rng = np.random.default_rng(5)
+    t = np.linspace(0.0, 300.0, 5000)
+    n, e = rng.uniform(-100, 3000, t.size), rng.uniform(-100, 250, t.size)
+    x, y = path.frame.to_path(n, e, t)
+    assert "sinusoid" in metrics.CLOSED_FORM_KINDS
+    np.testing.assert_array_equal(metrics.cross_track_m(path, t, n, e), metrics.sinusoid_distance_m(path.curve, x, y))
 
 
 def _polyline_3d(points):

@@ -6,9 +6,10 @@ at a cost linear in the number of samples.
 
 2-D implicit curves {phi = 0}.  The curve may ride a moving, rotated frame: every sample
 is mapped into the path frame at its own time, which preserves distances.  The line, the
-circle and the ellipse have closed forms (``CLOSED_FORM_KINDS``: |phi| with phi the signed
-distance, | |p - c| - R |, and Eberly's one-root solution for the ellipse), about 4 ms for a
-120 s flight against 0.1 s; every other curve goes through the numeric method below
+circle, the ellipse and the sinusoid have closed forms (``CLOSED_FORM_KINDS``: |phi| with phi
+the signed distance, | |p - c| - R |, Eberly's one-root solution for the ellipse, a bracketed
+1-D minimisation over the sinusoid's own parameter), about 4 ms for a 120 s flight (30 ms for
+the sinusoid's 300 s) against 0.1 s; every other curve goes through the numeric method below
 (:func:`cross_track_numeric_m` gives it for every curve: the check of the closed forms):
 
 1. Coarse curve.  Marching squares (contourpy) on a grid of ``GRID_CELLS`` cells across
@@ -437,20 +438,26 @@ def _covers(box, x, y, r) -> np.ndarray:
     return (x - r >= xmin) & (x + r <= xmax) & (y - r >= ymin) & (y + r <= ymax)
 
 
-#: curves whose distance has a closed form (the ellipse: an exact 1-D root): cross_track_m uses it
-CLOSED_FORM_KINDS = ("line", "circle", "ellipse")
+#: curves whose distance has a closed form (the ellipse: an exact 1-D root; the sinusoid: a 1-D
+#: minimisation over the curve's own parameter): cross_track_m uses it
+CLOSED_FORM_KINDS = ("line", "circle", "ellipse", "sinusoid")
+SINUSOID_CELLS_PER_WAVE = 128   # sinusoid: grid cells per wavelength for the bracketing search
+SINUSOID_STARTS = 3             # sinusoid: the lowest grid minima refined per sample
+SINUSOID_STEPS = 8              # sinusoid: safeguarded Newton steps per bracket
 
 
 def closed_form_distance_m(curve, x, y) -> np.ndarray:
     """Distance (m) from path-frame points (x, y) (m) to a curve of ``CLOSED_FORM_KINDS``:
     |phi| for the line (its phi is the signed distance), | |p - c| - R | for the circle,
-    :func:`ellipse_distance_m` for the ellipse."""
+    :func:`ellipse_distance_m` for the ellipse, :func:`sinusoid_distance_m` for the sinusoid."""
     if curve.kind == "line":
         return np.abs(curve.eval(x, y)[0])
     if curve.kind == "circle":
         return np.abs(np.hypot(x - curve.center_x_m, y - curve.center_y_m) - curve.radius_m)
     if curve.kind == "ellipse":
         return ellipse_distance_m(curve, x, y)
+    if curve.kind == "sinusoid":
+        return sinusoid_distance_m(curve, x, y)
     raise ValueError(f"no closed-form distance to a {curve.kind} curve (use cross_track_m)")
 
 
@@ -564,6 +571,104 @@ def ellipse_distance_m(curve, x, y) -> np.ndarray:
         x0, x1 = (r1 + 1.0) * y0[g] / (w + r1), y1[g] / w
         out[g] = np.hypot(x0 - y0[g], x1 - y1[g])
     return out
+
+
+def sinusoid_distance_m(curve, x, y) -> np.ndarray:
+    """Distance (m) from path-frame points (x, y) (m) to a :class:`~uavguide.paths.implicit2d.Sinusoid`
+    phi = x - A sin(omega y), the graph of x = f(s) = A sin(omega s) over y = s.
+
+    The squared distance to the curve point of parameter s is D(s) = (f(s) - x)^2 + (s - y)^2.
+    r, the smaller distance to two points of the curve, (f(y), y) and the nearest crest on the
+    sample's side, bounds the distance; as |f(s) - x| >= |x| - |A| everywhere, the nearest point
+    has |s - y| <= sqrt(r^2 - (|x| - |A|)^2) =: w (at most about half a wavelength far from
+    the curve): D is minimised over [y - w, y + w].  That interval, and one cell beyond each end
+    (where r is the distance to a crest at an end, the minimum can lie just inside it), is cut
+    into cells of at
+    most 1/``SINUSOID_CELLS_PER_WAVE`` of a wavelength (grouped by powers of two, so a batch
+    of samples shares one grid shape); the ``SINUSOID_STARTS`` lowest grid minima (a grid
+    value no higher than its two neighbours brackets a local minimum of D between them) are
+    refined by ``SINUSOID_STEPS`` Newton steps on D' = 0, each kept inside its bracket and
+    replaced by a golden-section probe where it would leave it or where D'' <= 0; the lowest
+    is kept.  A local minimum missed by the grid would have to lie with its neighbouring
+    maximum inside one cell of a 128th of a wavelength, lower than every bracketed one.
+    Every value is the distance to a point of the curve, so none is below the true distance.
+    Agrees with :func:`cross_track_numeric_m` to 1e-9 m, and at the crests' centres of
+    curvature (where the numeric method reaches its 2 ``CHORD_TOL_M`` bound) with the
+    radius of curvature (tests/test_metrics.py); about 30 ms for the 18,001 samples of the
+    seed sinusoid's 300 s flight, against 0.13 s for the numeric method plus 0.17 s to import
+    its KD-tree (scipy.spatial)."""
+    amp, om = float(curve.amplitude_m), float(curve.omega_rad_m)
+    px, py = np.asarray(x, float).reshape(-1), np.asarray(y, float).reshape(-1)
+    out = np.abs(px - amp * np.sin(om * py))           # the distance to (f(y), y)
+    if amp == 0.0 or om == 0.0:
+        return out.reshape(np.shape(x))                 # the line x = 0: that is the distance
+    # a tighter bound far from the curve: the nearest crest on the sample's side
+    side = np.where(px * amp >= 0.0, 1.0, -1.0)         # sin(omega s) = side there
+    turns = np.round((om * py - side * (0.5 * math.pi)) / (2.0 * math.pi))
+    s_c = (side * (0.5 * math.pi) + 2.0 * math.pi * turns) / om
+    out = np.minimum(out, np.hypot(px - amp * np.sin(om * s_c), py - s_c))
+    # |f(s) - x| >= |x| - |A| on the whole curve, so the nearest point has
+    # |s - y| <= sqrt(r^2 - (|x| - |A|)^2) (at most about half a wavelength, whatever r)
+    gap = np.maximum(np.abs(px) - abs(amp), 0.0)
+    half = np.sqrt(np.maximum((out - gap) * (out + gap), 0.0))
+    h_max = 2.0 * math.pi / abs(om) / SINUSOID_CELLS_PER_WAVE
+    # cells per sample: a power of two >= 2 w / h_max + 2 (at least 4)
+    cells = np.maximum(4, 2 ** np.ceil(np.log2(2.0 * half / h_max + 2.0))).astype(np.int64)
+    todo = np.flatnonzero(out > 0.0)                    # 0: on the curve
+    half = np.maximum(half, 1e-9 * (1.0 + np.abs(py)))  # a bracket even where it is one point
+    for n_cells in np.unique(cells[todo]):
+        rows_n = todo[cells[todo] == n_cells]
+        n = int(n_cells)
+        chunk = max(1, (1 << 18) // (n + 1))
+        k = np.arange(n + 1, dtype=float)
+        for i0 in range(0, rows_n.size, chunk):
+            rows = rows_n[i0:i0 + chunk]
+            out[rows] = np.minimum(out[rows], _sinusoid_rows(amp, om, px[rows], py[rows], half[rows], n, k))
+    return out.reshape(np.shape(x))
+
+
+def _sinusoid_rows(amp: float, om: float, px: np.ndarray, py: np.ndarray, half: np.ndarray, n: int,
+                   k: np.ndarray) -> np.ndarray:
+    """:func:`sinusoid_distance_m` for samples sharing a grid of ``n`` cells over [y - half, y + half]."""
+    def sq(s: np.ndarray, qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
+        return (amp * np.sin(om * s) - qx) ** 2 + (s - qy) ** 2
+
+    # one cell beyond each end: the ends of [y - w, y + w] are interior grid points (the bound r
+    # can be the distance to a crest at an end, beside which the minimum lies)
+    step = 2.0 * half / (n - 2)
+    s = (py - half - step)[:, None] + step[:, None] * k[None, :]  # (rows, n + 1)
+    d = sq(s, px[:, None], py[:, None])
+    # interior grid points no higher than both neighbours bracket a local minimum of D
+    inner = d[:, 1:-1]
+    cand = np.where((inner <= d[:, :-2]) & (inner <= d[:, 2:]), inner, np.inf)
+    starts = min(SINUSOID_STARTS, n - 1)
+    pick = np.argpartition(cand, starts - 1, axis=1)[:, :starts] + 1 if n - 1 > starts else \
+        np.broadcast_to(np.arange(1, n), (len(px), n - 1))
+    rows = np.arange(len(px))[:, None]
+    usable = np.isfinite(cand[rows, pick - 1])                   # fewer minima than starts
+    qx, qy = np.broadcast_to(px[:, None], pick.shape), np.broadcast_to(py[:, None], pick.shape)
+    a, b, c = s[rows, pick - 1], s[rows, pick], s[rows, pick + 1]
+    db = d[rows, pick]
+    golden = 0.3819660112501051                                  # 2 - phi
+    aw, a2w2, xaw2 = amp * om, (amp * om) ** 2, qx * (amp * om * om)
+    for _ in range(SINUSOID_STEPS):
+        # a Newton step on D'(s) / 2 = (s - y) + A w cos(ws) (A sin(ws) - x) where it lands
+        # inside the bracket with D'' > 0, else a golden-section probe of the longer side
+        sn, cs = np.sin(om * b), np.cos(om * b)
+        g = (b - qy) + aw * cs * (amp * sn - qx)
+        gp = 1.0 + a2w2 * (cs * cs - sn * sn) + xaw2 * sn
+        t = b - g / np.where(gp > 0.0, gp, 1.0)
+        left = (b - a) > (c - b)
+        probe = np.where(left, b - golden * (b - a), b + golden * (c - b))
+        t = np.where((gp > 0.0) & (t > a) & (t < c) & (t != b), t, probe)
+        dt = sq(t, qx, qy)
+        better = dt < db
+        below = t < b
+        # t below b: a better t makes (a, t, b), a worse one (t, b, c); above b: (b, t, c) or (a, b, t)
+        a, c = np.where(below, np.where(better, a, t), np.where(better, b, a)), \
+            np.where(below, np.where(better, b, c), np.where(better, c, t))
+        b, db = np.where(better, t, b), np.where(better, dt, db)
+    return np.sqrt(np.min(np.where(usable, db, np.inf), axis=1))
 
 
 def _cross_track_path_frame(path: Path2D, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -748,6 +853,16 @@ PATH_TYPES_3D = ("primitives", "waypoints", "parametric")
 
 def is_3d(path_spec: dict) -> bool:
     return path_spec.get("type") in PATH_TYPES_3D
+
+
+def cross_track_is_closed_form(path_spec: dict) -> bool:
+    """Whether :func:`cross_track_by_run` measures this path without the numeric method (and
+    its KD-tree, scipy.spatial): a 2-D curve of ``CLOSED_FORM_KINDS``."""
+    if is_3d(path_spec):
+        return False
+    from uavguide.paths.spec import path_from_spec
+
+    return path_from_spec(path_spec).curve.kind in CLOSED_FORM_KINDS
 
 
 def cross_track_by_run(log) -> dict[str, np.ndarray]:
