@@ -40,6 +40,33 @@ def test_the_pool_draws_the_same_files_as_the_caller(flight, tmp_path):
         assert a.read_bytes() == b.read_bytes(), a.name
 
 
+def test_the_queue_moves_while_the_caller_is_busy_elsewhere(flight, tmp_path):
+    """Four figures for two renderers: the two that wait are handed out as the first two end,
+    by the pool's own thread, while the caller takes no reply (uavguide sim waits for its log
+    writer meanwhile); then finish() has them all."""
+    with PlotPool(2) as pool:
+        finish = start_plots(flight, tmp_path, pool, cross_track=None)   # every figure at once
+        deadline = time.monotonic() + 60.0
+        while not all((tmp_path / f).exists() for f in FIGURES) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert all((tmp_path / f).exists() for f in FIGURES), sorted(p.name for p in tmp_path.iterdir())
+        written = finish(None)
+        assert pool.workers == 2
+    assert [p.name for p in written] == list(FIGURES)
+
+
+def test_a_pinned_job_runs_in_its_own_renderer(tmp_path):
+    """pin=k keeps a job for renderer k (where an earlier job imported what it needs), even when
+    another renderer is idle."""
+    with PlotPool(2) as pool:
+        pids = pool.pids()
+        assert None not in pids and pids[0] != pids[1]
+        tickets = [pool.submit("prepare_cross_track", pin=k) for k in (1, 1, 0, 1)]
+        assert [pool.result(t) for t in tickets] == [pids[1], pids[1], pids[0], pids[1]]
+        free = [pool.submit("prepare_cross_track") for _ in range(4)]
+        assert set(pool.result(t) for t in free) <= set(pids)
+
+
 def test_a_renderer_that_dies_leaves_its_figures_to_the_caller(flight, tmp_path):
     with PlotPool(2, timeout_s=30.0) as pool:
         victim, other = pool.pids()       # the first renderer forked the second: both running

@@ -26,28 +26,34 @@ def write_flight_outputs(result, out_dir: str | Path, *, extra: dict[str, Any] |
     ``before_plots(log, summary)``: called once the summary is known, before anything is
     written (``uavguide sim`` puts the summary's warnings into the log there).  ``say``: where a
     disk error goes (the summary is still returned); None raises it.  ``pool``: a
-    :class:`uavguide.plot_pool.PlotPool`, whose renderers draw the figures that need no
-    cross-track error while the summary is computed here (None: every figure drawn here,
-    after the summary)."""
-    from uavguide.metrics import cross_track_by_run
+    :class:`uavguide.plot_pool.PlotPool`, whose renderers draw the figures while the summary is
+    computed here (None: every figure drawn here, after the summary)."""
+    from uavguide.metrics import cross_track_by_run, cross_track_is_closed_form
     from uavguide.plots import start_plots
     from uavguide.summary import flight_summary
 
     out = Path(out_dir)
     plots = None
-    cross_track_later = None
+    cross_track: dict[str, Any] | None = None
     if pool is not None:
-        # the first renderer computes the cross-track error (it has imported scipy while the
-        # aircraft flew) while the others start on the figures that need none
-        from uavguide.plot_pool import draw
-
-        cross_track_later = draw(pool, "cross_track_of", result.log)
-        try:
-            plots = start_plots(result.log, out, pool)
-        except OSError:
-            plots = None               # drawn (and the error said) below, like any disk error
-    cross_track = cast("dict[str, Any] | None", cross_track_later()) if cross_track_later is not None \
-        else cross_track_by_run(result.log)
+        if cross_track_is_closed_form(result.log.path):
+            # measured here in milliseconds: every figure, the errors too, starts at once
+            cross_track = cross_track_by_run(result.log)
+            try:
+                plots = start_plots(result.log, out, pool, cross_track=cross_track)
+            except OSError:
+                plots = None           # drawn (and the error said) below, like any disk error
+        else:
+            # the numeric method: by the renderer that imported its KD-tree while the aircraft
+            # flew (uavguide sim pins plots.prepare_cross_track there), while the others draw
+            ticket = pool.submit("cross_track_of", result.log, pin=0)
+            try:
+                plots = start_plots(result.log, out, pool)
+            except OSError:
+                plots = None
+            cross_track = cast("dict[str, Any]", pool.result(ticket))
+    else:
+        cross_track = cross_track_by_run(result.log)
     summary = flight_summary(result, cross_track)
     if extra:
         summary.update(extra)

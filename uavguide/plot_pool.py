@@ -3,11 +3,16 @@
 The plots are the largest cost of ``uavguide sim`` after the flight itself: importing
 matplotlib (about 1 s on a slow machine) and drawing four figures (about 3 s), one after
 the other, while the second core sits idle.  A :class:`PlotPool` made before the flight forks
-``workers`` renderer processes that import matplotlib while the aircraft flies; after the
-flight, :func:`uavguide.outputs.write_flight_outputs` hands them the figures that need no
-cross-track error (track, attitude, wind) while it computes the errors itself, then the
-errors figure.  The figures are drawn by the same functions (:mod:`uavguide.plots`) on the
-same data, so the files are the same as when drawn in the caller.
+``workers`` renderer processes that import matplotlib and pay its first-figure costs
+(:func:`uavguide.plots.warm_up`) while the aircraft flies.  After the flight,
+:func:`uavguide.outputs.write_flight_outputs` measures the cross-track error (a closed form, in
+milliseconds, for the line, circle, ellipse and sinusoid) and hands the pool every figure at
+once, longest first (:data:`uavguide.plots.DRAW_ORDER`); each goes to whichever renderer is
+idle first, handed out by the pool's own thread while the caller finishes the log.  A path
+that needs the numeric cross-track method has its KD-tree imported by one renderer during the
+flight, and that renderer measures the flight (``pin``).  The figures are drawn by the same
+functions (:mod:`uavguide.plots`) on the same data, so the files are the same as when drawn in
+the caller.
 
 Why processes made by hand (``os.fork`` and two pipes each) rather than a process pool: a
 renderer must end when its parent does, however the parent ends (a ``kill -9`` included).
@@ -29,6 +34,7 @@ import pickle
 import select
 import signal
 import struct
+import threading
 import time
 from collections import deque
 from pathlib import Path
@@ -86,7 +92,9 @@ def _prepare() -> None:                                # pragma: no cover - in a
     from uavguide import plots
 
     plots._pyplot()                           # the imports that the flight hides
-    import scipy.spatial  # noqa: F401  (the cross-track error's KD-tree: plots.cross_track_of)
+    plots.warm_up()                           # and matplotlib's first-figure costs
+    # (scipy.spatial, the numeric cross-track method's KD-tree, only for a path that needs it:
+    # uavguide sim then pins plots.prepare_cross_track and plots.cross_track_of to one renderer)
 
 
 def _serve(job_fd: int, result_fd: int) -> None:     # pragma: no cover - runs in the child
@@ -158,25 +166,42 @@ def _first_renderer(own: tuple[int, int], others: list[tuple[int, int]]) -> None
 
 
 class _Renderer:
-    def __init__(self, pid: int | None, job_fd: int, result_fd: int, child: bool):
+    def __init__(self, index: int, pid: int | None, job_fd: int, result_fd: int, child: bool):
+        self.index = index                   # its place in the pool (what a job's ``pin`` names)
         self.pid, self.job_fd, self.result_fd = pid, job_fd, result_fd
         self.child = child                       # the parent's own child (the others are its grandchildren)
-        self.owed: deque[int] = deque()      # tickets sent, not yet answered, oldest first
+        self.busy: int | None = None             # the ticket it is drawing (None: idle)
+        self.since = 0.0                         # when that job was sent (time.monotonic)
 
 
 class PlotPool:
     """``workers`` renderer processes (none where ``os.fork`` is missing); a context manager.
 
     ``submit(name, *args)`` queues ``uavguide.plots.<name>(*args)`` and returns a ticket;
-    ``result(ticket)`` its return value.  Jobs go to renderers in turn, each renderer answers
-    its jobs in order; a job whose renderer fails is drawn in the caller."""
+    ``result(ticket)`` its return value.  A renderer draws one job at a time: the queued jobs go,
+    in the order submitted, to whichever renderer is idle first (so submit the longest first).
+    ``pin=k`` keeps a job for renderer ``k`` (its process holds what an earlier job there
+    imported), unless that renderer has gone.  A job whose renderer dies, or has not answered
+    within ``timeout_s``, is drawn in the caller.
+
+    Jobs are handed out and replies taken by a dispatcher thread, so that the queue moves while
+    the caller does something else (``uavguide sim`` waits for its log writer meanwhile).  The
+    thread starts only when a job has to wait for a renderer, or at the first :meth:`result`:
+    a job submitted to an idle renderer is sent at once, in the caller, so that a pool used
+    before the flight (``uavguide sim``: the cross-track method's import) leaves no thread
+    running when the log writer is forked."""
 
     def __init__(self, workers: int = 2, timeout_s: float = 120.0):
         self.timeout_s = timeout_s
         self._renderers: list[_Renderer] = []
-        self._jobs: list[tuple[str, tuple, _Renderer | None]] = []
+        self._jobs: list[tuple[str, tuple, int | None]] = []     # (name, args, pin)
+        self._queue: deque[int] = deque()                        # tickets waiting for a renderer
+        self._here: set[int] = set()                             # tickets to draw in the caller
         self._done: dict[int, tuple[str, Any]] = {}
-        self._next = 0
+        self._cv = threading.Condition()
+        self._thread: threading.Thread | None = None
+        self._wake: tuple[int, int] | None = None                # the thread's wake-up pipe
+        self._closing = False
         if not hasattr(os, "fork") or workers < 1:
             return
         pipes = []
@@ -205,28 +230,32 @@ class PlotPool:
         for k, (job_r, job_w, res_r, res_w) in enumerate(pipes):
             os.close(job_r)
             os.close(res_w)
-            os.set_blocking(job_w, False)     # jobs are written with a deadline (_write_msg)
-            self._renderers.append(_Renderer(pid if k == 0 else None, job_w, res_r, child=k == 0))
+            os.set_blocking(job_w, False)     # jobs are written with a deadline (_send_job)
+            self._renderers.append(_Renderer(k, pid if k == 0 else None, job_w, res_r, child=k == 0))
 
     @property
     def workers(self) -> int:
         """Renderers alive (0: every figure is drawn in the caller)."""
-        return len(self._renderers)
+        with self._cv:
+            return len(self._renderers)
 
     def pids(self, timeout_s: float = 30.0) -> list[int | None]:
         """The renderers' process ids (each renderer's first message says it; None: not heard
         from within ``timeout_s``)."""
         deadline = time.monotonic() + timeout_s
-        for r in self._renderers:
-            while r.pid is None and time.monotonic() < deadline:
-                if select.select([r.result_fd], [], [], max(0.0, deadline - time.monotonic()))[0]:
-                    try:
-                        kind, value = _read_msg(r.result_fd)
-                    except (EOFError, OSError, pickle.UnpicklingError):
-                        break
-                    if kind == "hello":
-                        r.pid = int(value)
-        return [r.pid for r in self._renderers]
+        with self._cv:
+            if self._thread is not None:          # the thread reads the messages: wait for it
+                while any(r.pid is None for r in self._renderers) and time.monotonic() < deadline:
+                    self._cv.wait(max(0.0, min(0.1, deadline - time.monotonic())))
+                return [r.pid for r in self._renderers]
+            for r in self._renderers:
+                while r.pid is None and time.monotonic() < deadline:
+                    if select.select([r.result_fd], [], [], max(0.0, deadline - time.monotonic()))[0]:
+                        try:
+                            self._take(r, _read_msg(r.result_fd))
+                        except (EOFError, OSError, pickle.UnpicklingError):
+                            break
+            return [r.pid for r in self._renderers]
 
     def __enter__(self) -> "PlotPool":
         return self
@@ -235,25 +264,124 @@ class PlotPool:
         # leaving on an error (a bad mission, nothing to draw): stop the renderers at once
         self.close(wait_s=5.0 if exc_type is None else 0.0)
 
-    def submit(self, name: str, *args: Any) -> int:
-        ticket = len(self._jobs)
-        renderer = None
-        if self._renderers:
-            renderer = self._renderers[self._next % len(self._renderers)]
-            self._next += 1
+    def submit(self, name: str, *args: Any, pin: int | None = None) -> int:
+        """Queue ``uavguide.plots.<name>(*args)``; returns its ticket (see the class)."""
+        with self._cv:
+            ticket = len(self._jobs)
+            self._jobs.append((name, args, pin))
+            if not self._renderers:
+                self._here.add(ticket)
+                return ticket
+            self._queue.append(ticket)
+            if self._thread is None:
+                self._dispatch()                  # to an idle renderer now, in this thread
+                if self._queue:
+                    self._start_thread()          # it waits: the thread hands it out
+            self._poke()
+            return ticket
+
+    def result(self, ticket: int) -> Any:
+        """The job's return value (its exception raised here)."""
+        with self._cv:
+            if ticket not in self._done and ticket not in self._here:
+                self._start_thread()
+            while ticket not in self._done and ticket not in self._here:
+                self._cv.wait(0.5)
+            here = ticket in self._here
+            self._here.discard(ticket)
+        if here:
+            name, args, _ = self._jobs[ticket]
+            status, value = self._run_here(name, args)
+        else:
+            with self._cv:
+                status, value = self._done.pop(ticket)
+        if status == "error":
+            raise value
+        return value
+
+    # ---- the dispatcher (every method below runs with self._cv held)
+    def _start_thread(self) -> None:
+        if self._thread is not None or self._closing or not self._renderers:
+            return
+        self._wake = os.pipe()
+        os.set_blocking(self._wake[0], False)
+        self._thread = threading.Thread(target=self._loop, name="uavguide-plot-dispatcher", daemon=True)
+        self._thread.start()
+
+    def _poke(self) -> None:
+        """Wake the thread from its wait (something changed)."""
+        if self._wake is not None:
             try:
-                self._send_job(renderer, (name, args))
-                renderer.owed.append(ticket)
+                os.write(self._wake[1], b"x")
+            except OSError:
+                pass
+
+    def _loop(self) -> None:
+        """The dispatcher thread: hand out queued jobs, take every renderer's messages, give up
+        on renderers that died or fell silent, until :meth:`close`."""
+        wake_r = cast("tuple[int, int]", self._wake)[0]
+        while True:
+            with self._cv:
+                if self._closing:
+                    return
+                self._dispatch()
+                watched = list(self._renderers)
+                busy = [r.since + self.timeout_s for r in watched if r.busy is not None]
+            left = max(0.0, min(busy) - time.monotonic()) if busy else None
+            try:
+                ready = set(select.select([r.result_fd for r in watched] + [wake_r], [], [], left)[0])
+            except (OSError, ValueError):         # a pipe closed under it (close): look again
+                ready = set()
+            with self._cv:
+                if self._closing:
+                    return
+                if wake_r in ready:
+                    try:
+                        while os.read(wake_r, 4096):
+                            pass
+                    except OSError:
+                        pass
+                now = time.monotonic()
+                for r in watched:
+                    if r not in self._renderers:
+                        continue
+                    if r.result_fd in ready:
+                        try:
+                            self._take(r, _read_msg(r.result_fd))
+                        except (EOFError, OSError, pickle.UnpicklingError):
+                            self._drop(r)                # died: its job is drawn here
+                    elif r.busy is not None and now >= r.since + self.timeout_s:
+                        self._drop(r)                    # silent too long: given up on
+                self._dispatch()
+                self._cv.notify_all()
+
+    def _dispatch(self) -> None:
+        """Hand queued jobs to idle renderers, oldest first (a pinned job waits for its own
+        renderer, or for any once that one has gone); with no renderer left, the caller
+        draws what waits."""
+        alive = {r.index for r in self._renderers}
+        for r in list(self._renderers):
+            if r.busy is not None or r not in self._renderers:
+                continue
+            ticket = next((t for t in self._queue if self._jobs[t][2] in (None, r.index)
+                           or self._jobs[t][2] not in alive), None)
+            if ticket is None:
+                continue
+            self._queue.remove(ticket)
+            name, args, _ = self._jobs[ticket]
+            r.busy, r.since = ticket, time.monotonic()
+            try:
+                self._send_job(r, (name, args))
             except (OSError, EOFError, TimeoutError, pickle.PicklingError, pickle.UnpicklingError, TypeError):
-                self._drop(renderer)
-                renderer = None
-        self._jobs.append((name, args, renderer))
-        return ticket
+                self._drop(r)
+        if not self._renderers and self._queue:
+            self._here.update(self._queue)
+            self._queue.clear()
+            self._cv.notify_all()
 
     def _send_job(self, renderer: _Renderer, message: tuple) -> None:
-        """Write one job, taking the renderer's replies meanwhile: a renderer blocked on
-        writing a large reply (a cross-track array) would otherwise never read its next job
-        while this process waits to write it (both pipes full: a deadlock)."""
+        """Write one job to an idle renderer (it reads as this writes), taking any message it
+        writes meanwhile (its first, its pid), with the deadline ``timeout_s``."""
         data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
         view = memoryview(_HEADER.pack(len(data)) + data)
         deadline = time.monotonic() + self.timeout_s
@@ -271,45 +399,13 @@ class PlotPool:
                 self._take(renderer, _read_msg(renderer.result_fd))
 
     def _take(self, renderer: _Renderer, reply: tuple) -> None:
-        """A message from a renderer: its pid, or the reply to its oldest job."""
+        """A message from a renderer: its pid, or the reply to the job it was drawing."""
         if reply[0] == "hello":
             renderer.pid = int(reply[1])
-        else:
-            self._done[renderer.owed.popleft()] = reply
-
-    def result(self, ticket: int) -> Any:
-        """The job's return value (its exception raised here)."""
-        while ticket not in self._done:
-            name, args, renderer = self._jobs[ticket]
-            if renderer is None:
-                self._done[ticket] = self._run_here(name, args)
-                break
-            reply = self._receive(renderer)
-            if reply is None:                       # died or silent: its jobs are drawn here
-                self._drop(renderer)
-                continue
-            self._take(renderer, reply)
-        status, value = self._done.pop(ticket)
-        if status == "error":
-            raise value
-        return value
-
-    def _receive(self, renderer: _Renderer) -> tuple[str, Any] | None:
-        deadline = time.monotonic() + self.timeout_s
-        while True:
-            left = deadline - time.monotonic()
-            if left <= 0:
-                return None
-            ready, _, _ = select.select([renderer.result_fd], [], [], left)
-            if ready:
-                try:
-                    reply = _read_msg(renderer.result_fd)
-                except (EOFError, OSError, pickle.UnpicklingError):
-                    return None
-                if reply[0] == "hello":          # its pid (a grandchild's is known only so)
-                    renderer.pid = int(reply[1])
-                    continue
-                return reply
+        elif renderer.busy is not None:
+            self._done[renderer.busy] = reply
+            renderer.busy = None
+        self._cv.notify_all()
 
     @staticmethod
     def _run_here(name: str, args: tuple) -> tuple[str, Any]:
@@ -321,14 +417,14 @@ class PlotPool:
             return "error", exc
 
     def _drop(self, renderer: _Renderer) -> None:
-        """Stop one renderer; its unanswered jobs are drawn in the caller."""
+        """Stop one renderer; the job it was drawing is drawn in the caller."""
         if renderer in self._renderers:
             self._renderers.remove(renderer)
         self._end(renderer, wait_s=0.0)
-        for i in renderer.owed:
-            name, args, _ = self._jobs[i]
-            self._jobs[i] = (name, args, None)
-        renderer.owed.clear()
+        if renderer.busy is not None:
+            self._here.add(renderer.busy)
+            renderer.busy = None
+        self._cv.notify_all()
 
     @staticmethod
     def _close_pipes(renderer: _Renderer) -> None:
@@ -354,16 +450,30 @@ class PlotPool:
         reap_child(cast(int, renderer.pid), wait_s, 0.01)     # (the parent's own child has its pid)
 
     def close(self, wait_s: float = 5.0) -> None:
-        """End every renderer: all pipes closed first (each renderer exits at end of file),
-        then the parent's child waited for up to ``wait_s`` (it reaps the others), killed if
-        still there, and reaped."""
-        for r in self._renderers:
-            self._close_pipes(r)
-        for r in self._renderers:
-            if r.child:
-                r.job_fd = r.result_fd = -1
-                self._end(r, wait_s=wait_s)
-        self._renderers.clear()
+        """Stop the dispatcher, then end every renderer: all pipes closed first (each renderer
+        exits at end of file), then the parent's child waited for up to ``wait_s`` (it reaps
+        the others), killed if still there, and reaped."""
+        with self._cv:
+            self._closing = True
+            self._poke()
+            thread = self._thread
+        if thread is not None:
+            thread.join(10.0)
+        with self._cv:
+            for r in self._renderers:
+                self._close_pipes(r)
+            for r in self._renderers:
+                if r.child:
+                    r.job_fd = r.result_fd = -1
+                    self._end(r, wait_s=wait_s)
+            self._renderers.clear()
+            if self._wake is not None:
+                for fd in self._wake:
+                    try:
+                        os.close(fd)
+                    except OSError:
+                        pass
+                self._wake = None
 
 
 def reap_child(pid: int, wait_s: float, poll_s: float) -> None:

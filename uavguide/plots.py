@@ -514,41 +514,87 @@ def plot_wind(flight: FlightLog, out_png) -> Path | None:
 
 def cross_track_of(flight: FlightLog) -> dict:
     """:func:`uavguide.metrics.cross_track_by_run` (here so that a renderer of
-    :mod:`uavguide.plot_pool`, which has imported scipy while the aircraft flew, can compute it
-    for :func:`uavguide.outputs.write_flight_outputs`: the same function on the same data)."""
+    :mod:`uavguide.plot_pool` can compute it for :func:`uavguide.outputs.write_flight_outputs`
+    while the others draw: the same function on the same data)."""
     from uavguide.metrics import cross_track_by_run
 
     return cross_track_by_run(flight)
+
+
+def prepare_cross_track() -> int:
+    """Import the numeric cross-track method's KD-tree (scipy.spatial, about 0.2-0.5 s): a
+    renderer's job while the aircraft flies, before it is given :func:`cross_track_of`.
+    Returns the id of the process it ran in."""
+    import os
+
+    import scipy.spatial  # noqa: F401
+
+    return os.getpid()
+
+
+def warm_up() -> None:
+    """Pay matplotlib's first-figure costs (the font cache read, the Agg canvas, the text
+    layout caches) on a figure written nowhere: a renderer's while the aircraft flies.  Leaves
+    no state that changes another figure's pixels (tests/test_plot_pool.py compares them)."""
+    import io
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(2, 1.5))
+    try:
+        ax.plot([0.0, 1.0], [0.0, 1.0], label="x")
+        ax.set_xlabel("t [s]")
+        ax.set_title("warm")
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(io.BytesIO(), format="rgba", dpi=DPI)
+    finally:
+        plt.close(fig)
 
 
 def plot_all(flight: FlightLog, out_dir, cross_track: dict | None = None) -> list[Path]:
     """Write the figures into ``out_dir`` (created if needed): ``track.png``, ``errors.png`` and
     ``attitude.png``, and ``wind.png`` for simulated flights; for 3-D paths ``track.png`` is the
     top view and ``track3d.png`` is added."""
-    return start_plots(flight, out_dir)(cross_track)
+    return start_plots(flight, out_dir, cross_track=cross_track)(cross_track)
 
 
-def start_plots(flight: FlightLog, out_dir, pool=None) -> Callable[[dict | None], list[Path]]:
+#: the figures in the order they are handed to renderers: the longest first (measured on the
+#: seed sinusoid's 300 s flight: attitude 0.25 s, wind 0.2 s, errors 0.14 s, track 0.11 s), so
+#: that two renderers finish together
+DRAW_ORDER = ("plot_track3d", "plot_attitude", "plot_wind", "plot_errors3d", "plot_errors", "plot_track")
+
+
+def start_plots(flight: FlightLog, out_dir, pool=None, *,
+                cross_track: dict | None | bool = False) -> Callable[[dict | None], list[Path]]:
     """:func:`plot_all` in two steps, so that the figures can be drawn while the caller works:
-    the figures that need no cross-track error start now in ``pool`` (a
-    :class:`uavguide.plot_pool.PlotPool`; None: nothing starts now), and the returned call
-    ``finish(cross_track)`` draws the rest and returns the paths, in :func:`plot_all`'s order."""
+    the figures start now in ``pool`` (a :class:`uavguide.plot_pool.PlotPool`; None: nothing
+    starts now), longest first (``DRAW_ORDER``), and the returned call ``finish(cross_track)``
+    returns the paths, in :func:`plot_all`'s order.  The 2-D errors figure needs the
+    cross-track error: given here (``cross_track``: a dict, or None to have the figure compute
+    it), it starts with the others; left out (False), it starts in ``finish``."""
     from uavguide.metrics import is_3d
     from uavguide.plot_pool import draw
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     three_d = is_3d(flight.path)
-    early: list[tuple] = [("plot_track3d", flight, out_dir / "track.png", out_dir / "track3d.png"),
-                          ("plot_errors3d", flight, out_dir / "errors.png")] if three_d else [
+    jobs: list[tuple] = [("plot_track3d", flight, out_dir / "track.png", out_dir / "track3d.png"),
+                         ("plot_errors3d", flight, out_dir / "errors.png")] if three_d else [
         ("plot_track", flight, out_dir / "track.png")]
-    early += [("plot_attitude", flight, out_dir / "attitude.png"), ("plot_wind", flight, out_dir / "wind.png")]
-    started = [draw(pool, *job) for job in early] if pool is not None else None
+    jobs += [("plot_attitude", flight, out_dir / "attitude.png"), ("plot_wind", flight, out_dir / "wind.png")]
+    errors_now = not three_d and cross_track is not False
+    if errors_now:
+        jobs.insert(1, ("plot_errors", flight, out_dir / "errors.png", cross_track))
+    started: dict[str, Callable[[], Any]] = {}
+    if pool is not None:
+        for job in sorted(jobs, key=lambda j: DRAW_ORDER.index(j[0])):
+            started[job[0]] = draw(pool, *job)
 
     def finish(cross_track: dict | None = None) -> list[Path]:
-        pending = started if started is not None else [draw(None, *job) for job in early]
-        if not three_d:          # the errors figure, with the caller's cross-track error
-            pending.insert(1, draw(pool, "plot_errors", flight, out_dir / "errors.png", cross_track))
+        todo = list(jobs)
+        if not three_d and not errors_now:      # the errors figure, with the caller's cross-track error
+            todo.insert(1, ("plot_errors", flight, out_dir / "errors.png", cross_track))
+        pending = [started.get(job[0]) or draw(pool, *job) for job in todo]
         track, errors, attitude, wind = (cast(Any, p()) for p in pending)   # (each plot's own result)
         out = (track if three_d else [track]) + [errors, attitude]
         return out + ([wind] if wind is not None else [])
@@ -557,4 +603,4 @@ def start_plots(flight: FlightLog, out_dir, pool=None) -> Callable[[dict | None]
 
 
 __all__ = ["plot_track", "plot_errors", "plot_attitude", "plot_track3d", "plot_errors3d", "plot_wind", "plot_all",
-           "start_plots"]
+           "start_plots", "warm_up", "prepare_cross_track", "cross_track_of"]

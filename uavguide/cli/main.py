@@ -230,6 +230,13 @@ def _sim(args, pool) -> int:
     _warn_mission(mission)
     out = Path(args.out) if args.out else Path("runs") / mission.name
     out.mkdir(parents=True, exist_ok=True)
+    if pool is not None:
+        from uavguide.metrics import cross_track_is_closed_form
+
+        if not cross_track_is_closed_form(mission.path_spec()):
+            # the numeric cross-track method's KD-tree, imported by one renderer while the
+            # aircraft flies; that renderer measures the flight (uavguide/outputs.py)
+            pool.submit("prepare_cross_track", pin=0)
     from uavguide.log.mcap_log import LiveFlightLog
     from uavguide.sim.runner import SimOptions
 
