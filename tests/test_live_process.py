@@ -77,6 +77,32 @@ def test_a_full_disk_in_the_writer_reaches_the_parent(tmp_path):
     assert len(said) == 1 and "No space left on device" in said[0], said
 
 
+def test_rows_that_overflow_the_pipe_of_a_stopped_writer_arrive_whole(tmp_path):
+    """The flight writes each batch straight into the pipe while it has room; with the writer
+    stopped (SIGSTOP) the pipe fills, a batch goes in part, its rest and every later batch wait
+    for the sender thread, and the flight never waits.  Resumed, the writer receives every
+    message whole and in order: the same log as written in the flight's own process."""
+    mission = load_mission("circle_wind")
+    opts = SimOptions(model="reduced", duration_s=300.0)      # about 7 MB of batches: several pipes full
+    live = ForkedLiveLog(tmp_path / "forked.mcap")
+    os.kill(live._pid, signal.SIGSTOP)
+    try:
+        t0 = time.monotonic()
+        result = fly_mission(mission, opts, log_sink=live)
+        flew_s = time.monotonic() - t0
+        assert live._queue or live._sending, "the pipe never filled: nothing reached the sender thread"
+    finally:
+        os.kill(live._pid, signal.SIGCONT)
+    live.close()
+    assert live.finish(result.log) is True
+    here = LiveFlightLog(tmp_path / "here.mcap")
+    again = fly_mission(mission, opts, log_sink=here)
+    here.close()
+    assert here.finish(again.log) is True
+    _same_channels(read_flight_log(tmp_path / "forked.mcap"), read_flight_log(tmp_path / "here.mcap"))
+    assert flew_s < 120.0                                         # the flight did not wait for the writer
+
+
 def test_the_writer_ends_with_a_parent_killed_by_sigkill(tmp_path):
     code = textwrap.dedent(f"""
         import time

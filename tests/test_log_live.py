@@ -104,6 +104,37 @@ def test_the_live_rows_are_the_bytes_write_flight_log_writes(finished):
         assert [m for m in live if m[0] == topic] == [m for m in ref if m[0] == topic], topic
 
 
+def test_encoding_ahead_of_the_flush_changes_no_message(tmp_path):
+    """LiveFlightLog.encode_ahead (what the forked writer does between batches): steps encoded
+    in several batches before the chunk that holds them is written give the messages
+    write_flight_log writes, and the log still finishes in place, indexed and CRC-checked."""
+    path = tmp_path / "ahead.mcap"
+    live = LiveFlightLog(path, fsync=False)
+    add, seen, emptied = live.add_step, [0], []
+
+    def add_step(rows):
+        add(rows)
+        seen[0] += 1
+        if seen[0] % 97 == 0:
+            before = len(live._pending)
+            live.encode_ahead(min_steps=50)
+            emptied.append(not live._pending if before >= 50 else len(live._pending) == before)
+    live.add_step = add_step
+    try:
+        result = fly_mission(load_mission("seed000_cassini_moving"), SimOptions(model="reduced", duration_s=3.0),
+                             log_sink=live)
+    finally:
+        live.close()
+    assert emptied and all(emptied)                   # each call encoded what was pending (>= 50)
+    assert live.finish(result.log) is True
+    log = read_flight_log(path)                       # the strict reader: footer, index, CRCs
+    ref = path.parent / "reference.mcap"
+    write_flight_log(result.log, ref)
+    _assert_same_flight(log, read_flight_log(ref))
+    ahead = [m for m in _messages(path) if m[0] != META_TOPIC]
+    assert sorted(ahead) == sorted(m for m in _messages(ref) if m[0] != META_TOPIC)
+
+
 def test_the_finished_live_log_is_indexed(finished):
     from mcap.data_stream import ReadDataStream
     from mcap.reader import make_reader

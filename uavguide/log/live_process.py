@@ -6,11 +6,17 @@ the MCAP records, lz4) costs about as much as the flight itself (measured on
 core, while the other core waits.  :class:`ForkedLiveLog` has the same methods as a
 ``LiveFlightLog`` sink; it forks a writer process before the flight that holds the real
 ``LiveFlightLog`` and sends it the calls through a pipe (the rows pickled in batches of at
-most :data:`BATCH_STEPS` steps or :data:`BATCH_S` seconds of wall-clock time).  A sender
-thread writes them to the pipe from a queue of at most :data:`MAX_QUEUED_BYTES`, so the flight
-never waits for the writer unless the writer falls that far behind (about 90,000 steps of a
-JSBSim flight: more than the 300 s flights take).  The file is the same: the same calls reach
-the same class.
+most :data:`BATCH_STEPS` steps or :data:`BATCH_S` seconds of wall-clock time).  A batch goes
+straight into the pipe (widened to :data:`PIPE_BYTES` where the system allows) when nothing is
+ahead of it; what the pipe cannot take waits in a queue of at most :data:`MAX_QUEUED_BYTES`
+for a sender thread, so the flight never waits for the writer unless the writer falls that
+far behind (about 90,000 steps of a JSBSim flight: more than the 300 s flights take).  (A
+sender thread alone delivered the rows late: each batch waited for the flight's thread to let
+go of the interpreter, so the writer received most of a 300 s flight after it had ended, and
+``uavguide sim`` waited about 0.5 s for it.)  The writer, whenever it has read everything
+sent, encodes the steps it holds (:meth:`uavguide.log.mcap_log.LiveFlightLog.encode_ahead`)
+rather than waiting for the flush interval.  The file is the same: the same calls reach the
+same class.
 
 How each way of ending is honest:
 
@@ -22,8 +28,9 @@ How each way of ending is honest:
 * the writer dead, or its disk failing: the parent notices at its next send (a broken pipe)
   or from the writer's report, says so once through ``on_failure`` and flies on; the caller
   writes the complete log whole at the end;
-* Ctrl-C in the parent: it only ever lands in the flight's thread, which queues whole
-  messages; the sender thread writes each whole, so nothing is half-sent.
+* Ctrl-C in the parent: it only ever lands in the flight's thread, which writes a batch into
+  the pipe only where the pipe has room for all of it (else it queues it whole); the sender
+  thread writes each queued message whole, so nothing is half-sent.
 
 The writer ignores SIGINT and SIGTERM (they stop the flight in the parent, which then still
 wants its log) and keeps no file descriptor of the parent's but its own pipes, so it never
@@ -37,6 +44,7 @@ import os
 import pickle
 import select
 import signal
+import struct
 import threading
 import time
 from collections import deque
@@ -48,8 +56,48 @@ from uavguide.plot_pool import _HEADER, _read_msg, _write_msg, reap_child
 BATCH_STEPS = 128
 BATCH_S = 0.05
 REPLY_TIMEOUT_S = 120.0
+#: the writer, caught up with the pipe, encodes the steps it holds once there are this many
+ENCODE_AHEAD_STEPS = 512
 #: the most pickled calls waiting in the parent for the pipe (bytes); beyond it the flight waits
 MAX_QUEUED_BYTES = 64 * 1024 * 1024
+
+
+#: the calls pipe's buffer, where the system lets it be set (Linux: F_SETPIPE_SZ; 64 kB otherwise)
+PIPE_BYTES = 1 << 20
+
+
+_PAGE = 4096                        # a pipe's buffer is a ring of pages (Linux, the BSDs)
+
+
+def _widen_pipe(fd: int) -> int:
+    """Give the pipe ``PIPE_BYTES`` of buffer where the system allows (Linux: F_SETPIPE_SZ);
+    returns its size as the system reports it (F_GETPIPE_SZ), else 0: unknown, and then
+    nothing is written to it from the flight's thread."""
+    import fcntl
+
+    try:
+        fcntl.fcntl(fd, getattr(fcntl, "F_SETPIPE_SZ"), PIPE_BYTES)
+    except (AttributeError, OSError):
+        pass
+    try:
+        return int(fcntl.fcntl(fd, getattr(fcntl, "F_GETPIPE_SZ")))
+    except (AttributeError, OSError):
+        return 0
+
+
+def _pipe_room(fd: int, size: int) -> int:
+    """Bytes that surely go into the pipe in one write, whole: its size less what is unread
+    (FIONREAD), counted in whole pages, less two pages for the partly used ones at each end."""
+    if size <= 0:
+        return 0
+    import fcntl
+    import termios
+
+    try:
+        unread = struct.unpack("i", fcntl.ioctl(fd, termios.FIONREAD, b"\0\0\0\0"))[0]
+    except (AttributeError, OSError, struct.error):
+        return 0
+    return max(0, (size // _PAGE - (unread + _PAGE - 1) // _PAGE - 2) * _PAGE)
 
 
 # the framing of the pipes (a length, then a pickle) is the plot renderers' own: one copy
@@ -90,6 +138,8 @@ def _writer(path: str, options: dict[str, Any], calls_fd: int, replies_fd: int) 
 
     live = LiveFlightLog(path, on_failure=failed, **options)
     while True:
+        if not select.select([calls_fd], [], [], 0)[0]:
+            live.encode_ahead(ENCODE_AHEAD_STEPS)   # caught up: encode now, write at the flush
         try:
             name, args = _receive(calls_fd)
         except (EOFError, OSError, pickle.UnpicklingError):
@@ -155,9 +205,12 @@ class ForkedLiveLog:
         os.close(replies_w)
         self._pid: int | None = pid
         self._calls, self._replies = calls_w, replies_r
+        self._pipe_bytes = _widen_pipe(calls_w)
+        os.set_blocking(calls_w, False)      # written straight from the flight when it has room
         self._queue: deque[bytes] = deque()
         self._queued_bytes = 0
         self._queue_cv = threading.Condition()
+        self._sending = False                # the sender thread is writing a message it took
         self._sender_error: str | None = None
         self._stop_sender = False
         self._sender: threading.Thread | None = threading.Thread(
@@ -234,6 +287,24 @@ class ForkedLiveLog:
         with self._queue_cv:
             while self._queued_bytes > MAX_QUEUED_BYTES and self._sender_error is None:
                 self._queue_cv.wait(0.1)
+            if self._sender_error is not None:
+                return
+            if not self._queue and not self._sending and len(data) <= _pipe_room(self._calls, self._pipe_bytes):
+                # nothing ahead of it and room for all of it: into the pipe now (a thread woken
+                # for every batch waits for the flight's thread to let go of the interpreter,
+                # about 5 ms each: the writer received the rows only after the flight).  Only
+                # whole: a part written, then Ctrl-C landing before the rest is queued, would
+                # tear the stream
+                try:
+                    sent = os.write(self._calls, data)
+                except BlockingIOError:
+                    sent = 0
+                except (OSError, TypeError) as exc:       # the writer died (or the pipe was closed)
+                    self._sender_error = f"the log writer process ended ({exc})"
+                    return
+                if sent == len(data):
+                    return
+                data = data[sent:]                        # (not expected with the room measured)
             self._queue.append(data)
             self._queued_bytes += len(data)
             self._queue_cv.notify_all()
@@ -248,19 +319,25 @@ class ForkedLiveLog:
                 if not self._queue:
                     return                            # stopped, and everything sent
                 data = self._queue.popleft()
+                self._sending = True
             try:
                 view = memoryview(data)
                 while view:
-                    view = view[os.write(self._calls, view):]
-            except (OSError, TypeError) as exc:       # the writer died (or the pipe was closed)
+                    try:
+                        view = view[os.write(self._calls, view):]
+                    except BlockingIOError:           # full: wait until the writer reads
+                        select.select([], [self._calls], [])
+            except (OSError, TypeError, ValueError) as exc:   # the writer died (or the pipe was closed)
                 with cv:
                     self._sender_error = f"the log writer process ended ({exc})"
                     self._queue.clear()
                     self._queued_bytes = 0
+                    self._sending = False
                     cv.notify_all()
                 return
             with cv:
                 self._queued_bytes -= len(data)
+                self._sending = False
                 cv.notify_all()
 
     def _drain(self) -> None:

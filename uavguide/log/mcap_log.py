@@ -1206,6 +1206,22 @@ class LiveFlightLog:
             per_step = (time.perf_counter() - start) / n
             self._max_pending = max(64, int(0.5 * self.flush_interval_s / per_step))
 
+    def encode_ahead(self, min_steps: int = 1) -> None:
+        """Encode the steps received so far (when there are at least ``min_steps``) without
+        writing them: the next :meth:`flush` writes them in its chunk, as if it had encoded
+        them itself.  For a writer with nothing else to do (the forked writer of
+        :mod:`uavguide.log.live_process` between batches), so that the encoding keeps up with
+        the flight instead of waiting for the flush interval."""
+        if self.failed is not None or self._closed or len(self._pending) < min_steps:
+            return
+        try:
+            self._encode_pending()
+        except Exception as exc:       # the log never stops the flight
+            self._fail("encode", exc)
+        except BaseException:
+            self._torn = True
+            raise
+
     def close(self) -> None:
         """Write what is pending and close the file (still without a footer: :meth:`finish`
         may follow)."""
