@@ -467,17 +467,11 @@ class McapFlightWriter:
 
     def _add(self, cid: int, time_ns: int, text: str) -> None:
         """A message at ``time_ns`` after the start (ns of t_s)."""
-        if self._closed:
-            raise LogError(f"{self.name}: writer is closed")
-        seq = self._sequence[cid]
-        self._sequence[cid] = seq + 1
-        self._messages += 1
-        time_ns += self._t0_ns
-        self._writer.add_message(channel_id=cid, log_time=time_ns, data=text.encode(),
-                                 publish_time=time_ns, sequence=seq)
+        self._add_bytes(cid, time_ns, text.encode())
 
     def _add_bytes(self, cid: int, time_ns: int, data: bytes) -> None:
-        """A message whose payload is already encoded (the text write_row would build)."""
+        """A message whose payload is already encoded (the text write_row would build), at
+        ``time_ns`` after the start (ns of t_s)."""
         if self._closed:
             raise LogError(f"{self.name}: writer is closed")
         seq = self._sequence[cid]
