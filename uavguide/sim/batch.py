@@ -20,7 +20,7 @@ does for the mission's first initial state (run index 0):
   drawn in the same order (position 3, velocity 3, heading 1, those whose sigma is > 0), here as
   one (steps, k) block of standard normals at a time scaled by sigma.  numpy's Generator gives
   the same numbers drawn as one array as drawn one call at a time, and ``normal(0, s)`` is
-  ``0 + s * standard_normal()`` (checked in tests/test_batch.py);
+  ``0 + s * standard_normal()`` (checked in tests/sim/test_batch.py);
 * the law ``gvf`` (:class:`uavguide.guidance.gvf.GvfLaw`, both psi maps, the singular and
   excess-wind rules, static and moving frames) and the shared outer loops
   (:mod:`uavguide.commands`: course -> roll with the stall protection's bank limit, the altitude
@@ -40,9 +40,9 @@ Figures (:func:`fly_batch`): those of :func:`uavguide.summary.run_summary`, accu
 step (no per-step arrays kept for the flights not in ``keep``).  Cross-track error: the line's
 and the circle's closed forms (:func:`uavguide.metrics.cross_track_closed_form`) every step; the
 other curves keep the track (two floats per sample) and measure it per flight at the end with
-:func:`uavguide.metrics.cross_track_m` (the ellipse's exact solution, about 3 ms per 120 s
-flight; the numeric method for the rest, about 0.1 s per 120 s flight on a loaded 2-core
-machine, far more than the flight itself).  Timing figures: ``realtime_factor`` is amortised (the batch's wall time
+:func:`uavguide.metrics.cross_track_m` (the ellipse's and the sinusoid's closed forms, about
+3 ms and 12 ms per 120 s flight; the numeric method for the rest, about 0.1 s per 120 s flight
+on a loaded 2-core machine, far more than the flight itself).  Timing figures: ``realtime_factor`` is amortised (the batch's wall time
 shared equally by its flights); ``guidance_step_us_p50`` / ``_p99`` are None (there is no
 per-aircraft step time), and so is every kept record's ``guidance_step_us``.
 
@@ -553,7 +553,7 @@ def fly_batch(missions: list, *, model: str = "reduced", keep: set[int] | None =
                 if r == 0:
                     # One (steps, k) block of standard normals per aircraft: numpy's Generator gives
                     # the same numbers as the single loop's per-step rng.normal(0, sigma, 3) calls,
-                    # and normal(0, s) is 0 + s * standard_normal() (checked: tests/test_batch.py).
+                    # and normal(0, s) is 0 + s * standard_normal() (checked: tests/sim/test_batch.py).
                     c.noise[...] = 0.0
                     for j in np.flatnonzero(c.noisy):
                         i = int(c.gid[j])
