@@ -3,7 +3,7 @@ builders and the metrics derive theirs from these).
 
 * aircraft models: ``ModelName`` (for type hints and pydantic fields) and ``MODEL_NAMES``;
   the SITL vehicle flies the subset ``SITL_MODEL_NAMES`` (the unicycle has no attitude to
-  report);
+  report), and so does ``uavguide replay --refly`` (a replayed law's attitude commands);
 * path types: 2-D implicit curves ``PATH_TYPES_2D`` and 3-D paths ``PATH_TYPES_3D``.
 """
 

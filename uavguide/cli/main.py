@@ -833,7 +833,8 @@ def build_parser() -> argparse.ArgumentParser:
                          "(uavguide fly's summary.json link.lead_s); default 0")
     rp.add_argument("--refly", action="store_true",
                     help="also fly the mission in the simulator from the recorded start, in the log's wind")
-    rp.add_argument("--model", choices=["jsbsim", "reduced"], default="reduced", help="the model --refly flies")
+    rp.add_argument("--model", choices=list(SITL_MODEL_NAMES), default="reduced",
+                    help="the model --refly flies (one that flies attitude commands)")
     rp.set_defaults(func=cmd_replay)
 
     m = sub.add_parser("missions", help="list the shipped missions")
