@@ -22,7 +22,7 @@ import sys
 import time
 from pathlib import Path
 
-DEFAULT_TESTS = ["tests/test_daemon.py", "tests/test_link_trust.py", "tests/test_sitl.py", "tests/test_mavproxy.py"]
+DEFAULT_TESTS = ["tests/link/test_daemon.py", "tests/link/test_link_trust.py", "tests/link/test_sitl.py", "tests/link/test_mavproxy.py"]
 
 
 def _busy(stop, parent: int) -> None:

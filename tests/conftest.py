@@ -3,13 +3,16 @@
 * ``slow``: a test that flies a long or real-time flight (JSBSim SITL over MAVLink, the fault
   matrix, MAVProxy, the mission fuzzer).  The quick loop skips them: ``pytest -m "not slow"``;
   plain ``pytest`` (and CI) runs everything.  docs/testing.md lists what each kind costs.
-* ``circle_mission``: the reduced-model 80 m circle the daemon and link tests fly against
-  their fake vehicles (east at 11.5 m/s from (-120, 0), 50 m up).
+* ``circle_mission``: the short mission, a reduced-model 80 m circle of 40 s that the daemon
+  and link tests fly against their fake vehicles (east at 11.5 m/s from (-120, 0), 50 m up).
 * ``udp_port``: a free UDP port on 127.0.0.1 (network tests use loopback only).
 
 A level VehicleState for the guidance tests is ``tests/builders.py``'s ``state(n, e,
 heading_deg, speed, wind, t, alt)``.  Helpers that are not fixtures (messages as if received,
-bounded waits, the daemon in a thread) are in ``tests/linkkit.py``.
+bounded waits, the daemon in a thread) are in ``tests/linkkit.py``.  The tests live in one
+folder per layer (``tests/core``, ``mission``, ``sim``, ``link``, ``log``, ``reports``,
+``project``: docs/testing.md); this file applies to all of them, and the helpers beside it are
+on pytest's path (``pythonpath`` in pyproject.toml).
 """
 
 from __future__ import annotations

@@ -35,7 +35,7 @@ the sinusoid's 300 s) against 0.1 s; every other curve goes through the numeric 
    chords are bisected ``LOCAL_LEVELS`` times around the sample (midpoints projected on the
    curve, nearest halves kept) and the distance to the final chords is used.
 
-Accuracy measured (tests/test_metrics.py: points from independent parametrisations of
+Accuracy measured (tests/reports/test_metrics.py: points from independent parametrisations of
 every shipped 2-D path, line, circle, ellipse, superellipse expression, figure-8, sinusoid
 and the moving Cassini oval, in flights spanning 60 s, 300 s and 1200 s at 11.5 m/s):
 points on the path report < 2e-12 m (the figure-8 crossing included), points offset along
@@ -509,7 +509,7 @@ def ellipse_distance_m(curve, x, y) -> np.ndarray:
     axis are his closed cases).  G is decreasing and convex there, so Newton started left of the
     root climbs to it monotonically; it is solved in w = s + 1 (no cancellation near the centre,
     where s -> -1), the rare point not settled after 40 steps by bisection.  Agrees with
-    :func:`cross_track_numeric_m` to 1e-9 m (tests/test_metrics.py); about 3 ms for a 120 s
+    :func:`cross_track_numeric_m` to 1e-9 m (tests/reports/test_metrics.py); about 3 ms for a 120 s
     flight's 7201 samples, against 0.1 s for the numeric method."""
     a, b = curve.semi_major_m, curve.semi_minor_m
     c, s = math.cos(curve.rotation_rad), math.sin(curve.rotation_rad)
@@ -594,7 +594,7 @@ def sinusoid_distance_m(curve, x, y) -> np.ndarray:
     Every value is the distance to a point of the curve, so none is below the true distance.
     Agrees with :func:`cross_track_numeric_m` to 1e-9 m, and at the crests' centres of
     curvature (where the numeric method reaches its 2 ``CHORD_TOL_M`` bound) with the
-    radius of curvature (tests/test_metrics.py); about 30 ms for the 18,001 samples of the
+    radius of curvature (tests/reports/test_metrics.py); about 30 ms for the 18,001 samples of the
     seed sinusoid's 300 s flight, against 0.13 s for the numeric method plus 0.17 s to import
     its KD-tree (scipy.spatial)."""
     amp, om = float(curve.amplitude_m), float(curve.omega_rad_m)

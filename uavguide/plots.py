@@ -535,7 +535,7 @@ def prepare_cross_track() -> int:
 def warm_up() -> None:
     """Pay matplotlib's first-figure costs (the font cache read, the Agg canvas, the text
     layout caches) on a figure written nowhere: a renderer's while the aircraft flies.  Leaves
-    no state that changes another figure's pixels (tests/test_plot_pool.py compares them)."""
+    no state that changes another figure's pixels (tests/reports/test_plot_pool.py compares them)."""
     import io
 
     plt = _pyplot()

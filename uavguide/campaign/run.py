@@ -224,7 +224,7 @@ def _batch_module():
     return batch
 
 
-#: for the tests only (tests/test_campaign.py): a chunk holding this sample index kills its
+#: for the tests only (tests/reports/test_campaign.py): a chunk holding this sample index kills its
 #: worker process, as a crash inside a flight would.  The workers inherit it from the
 #: environment of the process that starts the local cluster; unset, it does nothing
 CRASH_SAMPLE_ENV = "UAVGUIDE_TEST_CRASH_SAMPLE"

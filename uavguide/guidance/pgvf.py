@@ -44,7 +44,7 @@ s L^3 (beta f', 1), so x_dot = s V_g f' / |f'_1:2| and w_dot = s V_g / |f'_1:2|,
 x_dot = f'(w) w_dot -- the vehicle and the virtual point f(w) move together.
 Without beta the virtual point would run away 1/beta = 100 times too fast.
 
-Properties (checked in tests/test_pgvf.py):
+Properties (checked in tests/core/test_pgvf.py):
 
 * chi never vanishes: the wedge is orthogonal to the convergence term, so
   |chi| >= |wedge| = L^3 sqrt(1 + beta^2 |f'|^2) > 0 everywhere.  There is no

@@ -76,7 +76,7 @@ sinusoid queries memoise the last (s, parameter) pair they returned, so that the
 call (hint = the previous answer's s) skips the s -> parameter inversion; answers do not
 depend on it beyond rounding.
 
-Accuracy measured (tests/test_path_query.py, against brute force over 1e5 dense samples of
+Accuracy measured (tests/core/test_path_query.py, against brute force over 1e5 dense samples of
 independent parameterisations): nearest distance within 1.3e-7 m (2-D traced curves),
 5e-7 m (3-D), 1e-7 m (sinusoid), i.e. at the brute force's own resolution; s consistent
 with the dense arc length to 3e-7 m (2-D) and 1e-6 m (3-D; 5e-5 m on an open Lissajous
@@ -522,7 +522,7 @@ class _SinusoidQuery(_Planar):
         u0 = last[1] if hint == last[0] else self._u_of(hint)
         w = self._window_m()          # in u: since ds/du >= 1 the s window is at least +-w
         # The local search of _descend + _parabola + _minimise, written out for this one curve
-        # (it is the step's largest cost; tests/test_path_query.py checks it against brute force):
+        # (it is the step's largest cost; tests/core/test_path_query.py checks it against brute force):
         # descent over the nodes u0 + k h (|k| <= w / h) to the local minimum of the squared
         # distance D, the vertex of the parabola through it and its neighbours, then Newton on
         # D'(u) = 0 safeguarded by bisection within one node either side (and the window).

@@ -28,7 +28,7 @@ velocity).  The wind handed to guidance is the mission's estimate model
 Cost: every property the loop reads or writes goes through a property node looked up once
 (``_property_reader``, ``jsbsim_autopilot.attitude_target_writer``): the same doubles as
 ``fdm[name]``, at a fifth of the cost, so the flights are bit for bit those of the plain path
-(tests/test_jsbsim_fast_path.py).
+(tests/sim/test_jsbsim_fast_path.py).
 """
 
 from __future__ import annotations

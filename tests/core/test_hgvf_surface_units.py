@@ -10,7 +10,6 @@ in flight: the paper's k_conv 0.1 at 50 m/s limit-cycles in metres and converges
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,10 +22,10 @@ from uavguide.mission.loader import mission_from_data
 from uavguide.paths.primitives3d import Helix3D, Line3D
 from uavguide.sim.runner import SimOptions, fly_mission
 from uavguide.summary import flight_summary
+from repo_paths import MISSIONS
 
 D2R = math.pi / 180.0
 G = 9.80665
-MISSIONS = Path(__file__).resolve().parents[1] / "missions"
 
 PRIMS = [Line3D((10.0, -20.0, -50.0), 37.0 * D2R, 8.0 * D2R, 500.0),
          Line3D((0.0, 0.0, -200.0), -120.0 * D2R, 0.0, 3000.0),

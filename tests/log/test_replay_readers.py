@@ -31,8 +31,8 @@ from uavguide.replay import (CorruptLogError, Gap, NoFlightError, RecordedFlight
                              detect_format, read_flight, read_flights)
 from uavguide.replay.record import wind_from_direction_to_ned
 from uavguide.types import VehicleState
+from repo_paths import SHARED_LOGS
 
-SHARED_LOGS = Path(__file__).resolve().parents[2] / "shared" / "data" / "logs"
 HOME = (52.0, 5.0, 10.0)                     # lat deg, lon deg, alt m MSL
 OTHER_HOME = (52.01, 5.02, 30.0)             # a second point: must NOT become the origin
 T0_UNIX_S = 1_767_225_600.0                  # 2026-01-01T00:00:00Z

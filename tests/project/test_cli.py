@@ -1,7 +1,7 @@
 """Every command of the ``uavguide`` CLI, run end to end as a user runs it (a subprocess).
 
-``sim`` and ``plot`` are run by tests/test_sim.py, ``fly`` with faults by
-tests/test_fault_matrix.py; here: ``missions``, ``bench-step``, ``bench-link``, ``fly`` over
+``sim`` and ``plot`` are run by tests/sim/test_sim.py, ``fly`` with faults by
+tests/link/test_fault_matrix.py; here: ``missions``, ``bench-step``, ``bench-link``, ``fly`` over
 loopback with each profile, and ``sitl`` in its own process with ``fly --connect`` against it.
 Every process a test starts, it stops (``timeout`` bounds each one).
 """

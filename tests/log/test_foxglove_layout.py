@@ -10,37 +10,11 @@ import importlib.util
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
-
-ROOT = Path(__file__).resolve().parents[1]
-LAYOUT = ROOT / "docs" / "foxglove" / "uavguide.json"
-
-
-def _strings(node):
-    """Every string in the layout, dict keys included."""
-    if isinstance(node, dict):
-        for k, v in node.items():
-            yield k
-            yield from _strings(v)
-    elif isinstance(node, list):
-        for v in node:
-            yield from _strings(v)
-    elif isinstance(node, str):
-        yield node
-
-
-def _topic(path: str) -> str:
-    """A topic or a message path (``/topic.field.sub``) -> the topic (no '.' in a channel name)."""
-    head, _, tail = path.rpartition("/")
-    return head + "/" + tail.split(".", 1)[0]
-
-
-def layout_topics(layout: dict) -> set[str]:
-    return {_topic(s) for s in _strings(layout) if s.startswith("/")}
-
+from foxglove_kit import LAYOUT, layout_topics
+from repo_paths import ROOT
 
 def _panels(node):
     if isinstance(node, dict):

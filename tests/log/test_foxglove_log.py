@@ -25,10 +25,11 @@ from uavguide.log.mcap_log import (GuardedWriter, LiveFlightLog, McapFlightWrite
                                    run_topic, start_meta, write_flight_log)
 from uavguide.mission.loader import load_mission_text
 from uavguide.sim.runner import SimOptions, fly_mission
+from repo_paths import TEST_DATA
 
 HOME = (52.1, 4.3, 12.5)
 START_NS = 1_767_268_800_123_456_789            # 2026-01-01T12:00:00.123456789Z
-OLD_LOG = Path(__file__).parent / "data" / "log_layout_v1.mcap"
+OLD_LOG = TEST_DATA / "log_layout_v1.mcap"
 TWO_RUNS_YAML = """
 name: two_runs
 model: reduced

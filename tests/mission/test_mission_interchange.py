@@ -25,8 +25,9 @@ from uavguide.mission.checks import mission_warnings
 from uavguide.mission.interchange import MAX_IMPORT_BYTES, export_mission, import_mission
 from uavguide.mission.loader import load_mission, load_mission_text
 from uavguide.sim.runner import SimOptions, fly_mission
+from repo_paths import TEST_DATA
 
-DATA = Path(__file__).parent / "data"
+DATA = TEST_DATA
 PLAN = DATA / "interchange_mission.plan"
 WPL = DATA / "interchange_mission.waypoints"
 HOME = (47.3977419, 8.545594, 488.0)

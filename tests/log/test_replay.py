@@ -14,7 +14,6 @@ import json
 import math
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,8 +23,8 @@ from uavguide.mission.loader import load_mission
 from uavguide.replay import read_flight
 from uavguide.replay.run import replay_open_loop, replay_uavguide_log, write_replay_outputs
 from uavguide.sim.runner import SimOptions, fly_mission
+from repo_paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 SHARED_LOGS = ROOT.parent / "shared" / "data" / "logs"
 CLI = [sys.executable, "-m", "uavguide.cli.main"]
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
-from test_foxglove_layout import LAYOUT, layout_topics
+from foxglove_kit import LAYOUT, layout_topics
 
 pytestmark = pytest.mark.slow
 

@@ -4,7 +4,6 @@ between the waypoints, the HGVF's field and half-plane switching on them."""
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import pytest
 import yaml
@@ -15,6 +14,7 @@ from uavguide.mission.checks import mission_warnings
 from uavguide.mission.loader import mission_from_data
 from uavguide.sim.runner import SimOptions, fly_mission
 from uavguide.summary import flight_summary
+from repo_paths import MISSIONS
 
 SQUARE = [[0, 0, 50], [400, 0, 60], [400, 400, 60], [0, 400, 50]]
 
@@ -70,7 +70,7 @@ def test_the_papers_gains_in_seconds_fly_scenario_1():
     """hgvf_s1_line's waypoints as straight legs at 50 m/s with the paper's k_conv 0.1, k_circ 1:
     measured steady lateral RMS 84.9 m (roll saturated 98 %) in metres, 0.22 m (max 0.91 m, no
     saturation) in seconds, where k_conv is 1/s (docs/hgvf.md "Surface units")."""
-    data = yaml.safe_load((Path(__file__).resolve().parents[1] / "missions" / "hgvf_s1_line.yaml").read_text())
+    data = yaml.safe_load((MISSIONS / "hgvf_s1_line.yaml").read_text())
     flown = {}
     for units in ("metres", "seconds"):
         data["guidance"] = {"law": "gvf_waypoints", "k_conv": 0.1, "k_circ": 1.0, "rate_hz": 10,

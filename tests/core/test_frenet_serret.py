@@ -20,6 +20,7 @@ from uavguide.sim.runner import SimOptions, fly_mission
 from uavguide.sim.unicycle import UnicycleModel
 from uavguide.summary import flight_summary
 from uavguide.types import VehicleState
+from repo_paths import MISSIONS
 
 OUTER = OuterLoopConfig(roll_limit_rad=math.radians(45.0))
 V = 11.5
@@ -202,9 +203,8 @@ def test_the_papers_lissajous_on_a_unicycle_at_their_scale():
 def test_the_shipped_lissajous_mission():
     """missions/frenet_serret_lissajous.yaml: the paper's curve x 250 (tightest radius 52 m), 4 m/s
     wind, reduced model, 300 s: measured steady cross-track RMS 0.26 m, max 0.65 m, no saturation."""
-    from pathlib import Path
 
-    mission = load_mission(Path(__file__).resolve().parents[1] / "missions" / "frenet_serret_lissajous.yaml")
+    mission = load_mission(MISSIONS / "frenet_serret_lissajous.yaml")
     q = Q.query_for_parametric(build_parametric(mission.path.curve))
     k = max(abs(q.at(s).curvature_1_m) for s in np.linspace(0, q.length_m, 4000))
     assert 1.0 / k == pytest.approx(0.2088 * 250, rel=0.01)

@@ -11,8 +11,8 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from repo_paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 FORBIDDEN_IN_LINK = ("uavguide.sim", "uavguide.sitl", "uavguide.plots", "uavguide.summary", "uavguide.flight",
                      "uavguide.outputs")
 

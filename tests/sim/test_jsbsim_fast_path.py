@@ -20,21 +20,21 @@ own, against columns built by hand (None as NaN, bools kept).
 Only the law's wall-clock cost (``guidance_step_us``) is left out: it is a timing.  To write
 the reference again (only on purpose, from code known to be right)::
 
-    python tests/test_jsbsim_fast_path.py
+    python tests/sim/test_jsbsim_fast_path.py
 """
 
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from uavguide.mission.loader import load_mission, load_mission_text
 from uavguide.sim.runner import SimOptions, fly_mission
+from repo_paths import TEST_DATA
 
-REFERENCE = Path(__file__).resolve().parent / "data" / "jsbsim_fast_path_reference.npz"
+REFERENCE = TEST_DATA / "jsbsim_fast_path_reference.npz"
 
 GUSTY = ("name: gusty\nmodel: jsbsim\n"
          "initial_state: {north_m: -100, east_m: 0, altitude_m: 50, heading_deg: 0}\n"

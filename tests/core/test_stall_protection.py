@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import math
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,6 +13,7 @@ import pytest
 from uavguide.commands import G_M_S2, OuterLoopConfig, altitude_loop, attitude_command, bank_limit_rad
 from uavguide.mission.loader import mission_from_data
 from uavguide.types import VehicleState
+from repo_paths import SCRIPTS
 
 V_MIN, V_CMD = 9.0, 11.5
 
@@ -105,7 +105,7 @@ def test_the_minimum_airspeed_is_validated_against_the_cruise(tmp_path):
 
 
 def _carrot_loop_in_8_m_s(min_airspeed_m_s: float | None, duration_s: float):
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    sys.path.insert(0, str(SCRIPTS))
     from law_table import _paths
     from uavguide.sim.runner import SimOptions, fly_mission
 

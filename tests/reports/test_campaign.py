@@ -20,8 +20,8 @@ from uavguide.campaign.plan import campaign_from_data, load_campaign, plan_campa
 from uavguide.campaign.report import bootstrap_ci, paired_differences, write_report
 from uavguide.campaign.run import TIMING_COLUMNS, TRACK_KEY, _flight_payload, read_results, run_campaign, run_chunk
 from uavguide.cli.campaign import main as campaign_main
+from repo_paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 
 TINY = """\
 name: tiny

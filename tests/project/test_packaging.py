@@ -1,11 +1,10 @@
 """The wheel ships every subpackage and the data a fresh install needs."""
 
 import re
-from pathlib import Path
 
 import pytest
+from repo_paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _pyproject_packages() -> set[str]:
