@@ -51,10 +51,18 @@ def test_the_forked_writer_finishes_the_same_log_as_the_flights_own_process(tmp_
     _same_channels(logs["forked"], logs["here"])
 
 
-def test_a_writer_that_dies_is_said_once_and_the_flight_goes_on(tmp_path):
+@pytest.mark.parametrize("seen_first", ["when_sending", "by_its_report_pipe"])
+def test_a_writer_that_dies_is_said_once_and_the_flight_goes_on(tmp_path, seen_first):
+    # by_its_report_pipe: the writer is dead before the first step, so the parent learns it from
+    # its report pipe's end of file (not from a failed write) and must then send nothing more
+    # (it once went on to write to the closed pipe and raised TypeError in the flight)
+    import select
+
     said: list[str] = []
     live = ForkedLiveLog(tmp_path / "flight.mcap", on_failure=said.append)
     os.kill(live._pid, signal.SIGKILL)
+    if seen_first == "by_its_report_pipe":
+        assert select.select([live._replies], [], [], 30.0)[0], "the dead writer's pipe never ended"
     result = fly_mission(load_mission("circle_wind"), OPTS, log_sink=live)
     live.close()
     assert result.log.runs[0].status == "completed"

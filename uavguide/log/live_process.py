@@ -95,7 +95,7 @@ def _pipe_room(fd: int, size: int) -> int:
 
     try:
         unread = struct.unpack("i", fcntl.ioctl(fd, termios.FIONREAD, b"\0\0\0\0"))[0]
-    except (AttributeError, OSError, struct.error):
+    except (AttributeError, OSError, TypeError, struct.error):
         return 0
     return max(0, (size // _PAGE - (unread + _PAGE - 1) // _PAGE - 2) * _PAGE)
 
@@ -275,13 +275,17 @@ class ForkedLiveLog:
         self._write((name, args))
 
     def _write(self, message: tuple) -> None:
-        """Queue one whole call for the sender thread (waiting only when the queue is full)."""
+        """Send one whole call: straight into the pipe where it has room for all of it and
+        nothing is ahead of it, else queued for the sender thread (waiting only when the queue
+        is full)."""
         if self._calls is None:
             return
         if self._sender_error is not None:
             self._lost(self._sender_error)
             return
         self._poll()
+        if self._calls is None:                   # the writer's report ended it (_lost)
+            return
         data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
         data = _HEADER.pack(len(data)) + data
         with self._queue_cv:
