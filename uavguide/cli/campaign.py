@@ -29,19 +29,13 @@ from pathlib import Path
 from typing import Any
 
 from uavguide.cli.main import EXIT_BAD_INPUT, EXIT_FLIGHT_FAILED, EXIT_INTERRUPTED, EXIT_OK, run_cli  # noqa: F401
+from uavguide.cli.main import whole_number
 from uavguide.errors import UavguideError
 
 EXIT_FLIGHTS_FAILED = EXIT_FLIGHT_FAILED
 
 
-def _workers(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--workers wants a whole number >= 1, got {text!r}") from None
-    if not 1 <= v <= 4096:
-        raise argparse.ArgumentTypeError(f"--workers wants a whole number in 1..4096, got {text!r}")
-    return v
+_workers = whole_number("--workers", 1, 4096)
 
 
 def add_arguments(c: argparse.ArgumentParser) -> None:

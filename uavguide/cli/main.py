@@ -107,24 +107,25 @@ def _positive(text: str) -> float:
     return v
 
 
-def _seed(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--seed wants a whole number >= 0, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"--seed wants a whole number >= 0, got {text!r}")
-    return v
+def whole_number(option: str, low: int, high: int | None = None) -> Callable[[str], int]:
+    """An argparse ``type`` for ``option``: a whole number in [low, high] (no upper end: None),
+    else one line saying what it wants and what it got."""
+    wants = f"a whole number >= {low}" if high is None else f"a whole number in {low}..{high}"
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{option} wants {wants}, got {text!r}") from None
+        if v < low or (high is not None and v > high):
+            raise argparse.ArgumentTypeError(f"{option} wants {wants}, got {text!r}")
+        return v
+
+    return parse
 
 
-def _non_negative_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
-    if not 0 <= v <= 64:
-        raise argparse.ArgumentTypeError(f"expected a whole number from 0 to 64, got {text!r}")
-    return v
+_seed = whole_number("--seed", 0)
+_helpers = whole_number("--helpers", 0, 64)
 
 
 def _progress_factory(enabled: bool):
@@ -710,7 +711,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--progress", dest="progress", action="store_true", default=None,
                    help="show a progress bar (default: when stderr is a terminal)")
     s.add_argument("--no-progress", dest="progress", action="store_false")
-    s.add_argument("--helpers", type=_non_negative_int, default=None, metavar="N",
+    s.add_argument("--helpers", type=_helpers, default=None, metavar="N",
                    help="helper processes beside the flight: N plot renderers (they import matplotlib while "
                         "it flies) and a process that writes the live log (default 2 on a multi-core machine; "
                         "0: the log and the plots are written by this process alone). The files are the same")
