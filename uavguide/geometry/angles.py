@@ -13,7 +13,7 @@ from uavguide.geometry.constants import TWO_PI
 if TYPE_CHECKING:                 # numpy.typing costs about 0.2 s to import: annotations only
     import numpy.typing as npt
 
-__all__ = ["TWO_PI", "clamp", "wrap_2pi", "wrap_pi", "wrap_pi_array", "wrap_pi_exact"]
+__all__ = ["TWO_PI", "clamp", "wrap_2pi", "wrap_pi", "wrap_pi_array", "wrap_pi_exact", "wrap_pi_exact_array"]
 
 
 def wrap_pi(angle_rad: float) -> float:
@@ -48,6 +48,23 @@ def wrap_pi_array(a: npt.ArrayLike) -> FloatArray:
     w = np.mod(x + math.pi, TWO_PI)
     w = np.where(w <= 0.0, w + TWO_PI, w) - math.pi
     out: FloatArray = np.where((x > -math.pi) & (x <= math.pi), x, w)
+    return out
+
+
+def wrap_pi_exact_array(a: FloatArray) -> FloatArray:
+    """:func:`wrap_pi_exact` for float arrays, elementwise and exactly (``math.remainder``'s
+    numbers): fmod is exact, and the correction by one period is exact too (Sterbenz: the
+    operands lie within a factor two of each other); the rare value halfway (|fmod| = pi) takes
+    remainder's own answer.  Where every |a| <= pi (most steps of a
+    flight) ``a`` itself is returned, not a copy.  For the batched kernel, whose flights must
+    be the single loop's (uavguide/sim/batch.py)."""
+    if np.abs(a).max(initial=0.0) <= math.pi:          # (NaN fails the test: the full path)
+        return a
+    r = np.fmod(a, TWO_PI)
+    out: FloatArray = np.where(r > math.pi, r - TWO_PI, np.where(r < -math.pi, r + TWO_PI, r))
+    tie = np.abs(r) == math.pi                 # halfway: remainder takes the even quotient (+-pi)
+    if tie.any():
+        out[tie] = [math.remainder(float(v), TWO_PI) for v in np.asarray(a)[tie]]
     return out
 
 

@@ -63,7 +63,7 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 
 from uavguide.errors import SimError
-from uavguide.geometry.angles import wrap_pi_array
+from uavguide.geometry.angles import wrap_pi_exact_array as _wrap_pi
 from uavguide.geometry.constants import G_M_S2
 from uavguide.guidance.gvf import MIN_DENOMINATOR_M_S, MIN_REL_SPEED_M_S, SINGULAR_V
 from uavguide.laws import outer_loop_config
@@ -139,14 +139,6 @@ def batch_key(mission) -> tuple:
 
     return (mission.guidance.law, float(mission.guidance.rate_hz), float(mission.sim.physics_rate_hz),
             float(mission.sim.duration_s), json.dumps(mission.path_spec(), sort_keys=True))
-
-
-def _wrap_pi(a: np.ndarray) -> np.ndarray:
-    """:func:`~uavguide.geometry.angles.wrap_pi_array`, skipped where every |a| <= pi (most
-    steps: the array is returned as is, as wrap_pi_array would return it bit for bit)."""
-    if np.abs(a).max(initial=0.0) <= math.pi:          # (NaN fails the test: the full path)
-        return a
-    return wrap_pi_array(a)
 
 
 def _check_batch(missions: list, model: str) -> None:
