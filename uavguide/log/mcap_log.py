@@ -1050,6 +1050,7 @@ class LiveFlightLog:
         self._extra_chunks: list[bytes] = []   # encoded message records of the chunk to come
         self._next_flush = 0.0
         self._max_pending = 1024               # steps per batch, then measured
+        self._unwritten_steps = 0              # steps encoded since the last chunk (encode_ahead's too)
         self._closed = False
         self._torn = False                     # an interrupt landed inside a write
         self._finished = False
@@ -1188,7 +1189,7 @@ class LiveFlightLog:
         # encodes in half an interval, so that the disk never lags by much more than one
         start = time.perf_counter()
         self._next_flush = start + self.flush_interval_s
-        n = len(self._pending)
+        n = len(self._pending) + self._unwritten_steps      # the steps this chunk writes
         try:
             self._flush()
         except Exception as exc:       # the log never stops the flight
@@ -1405,6 +1406,7 @@ class LiveFlightLog:
         steps, self._pending = self._pending, []
         if not steps:
             return
+        self._unwritten_steps += len(steps)
         if self._file is None:
             self._open()
         chans = self._channels
@@ -1605,6 +1607,7 @@ class LiveFlightLog:
         if self._sync_error is not None:
             raise self._sync_error
         data = self._chunk_bytes()
+        self._unwritten_steps = 0
         if data:
             self._file.write(data)
             self._pos += len(data)
