@@ -472,10 +472,9 @@ def cross_track_m(path: Path2D, t_s, north_m, east_m) -> np.ndarray:
     """Distance (m) from each (north, east) at time t to the nearest point of the curve
     (NaN where a sample is not finite): the closed form for a curve of ``CLOSED_FORM_KINDS``,
     else the numeric method of the module docstring (:func:`cross_track_numeric_m`)."""
-    closed = path.curve.kind in CLOSED_FORM_KINDS
-    return _cross_track(path, t_s, north_m, east_m,
-                        (lambda x, y: closed_form_distance_m(path.curve, x, y)) if closed else
-                        (lambda x, y: _cross_track_path_frame(path, x, y)))
+    if path.curve.kind not in CLOSED_FORM_KINDS:
+        return cross_track_numeric_m(path, t_s, north_m, east_m)
+    return _cross_track(path, t_s, north_m, east_m, lambda x, y: closed_form_distance_m(path.curve, x, y))
 
 
 def cross_track_numeric_m(path: Path2D, t_s, north_m, east_m) -> np.ndarray:
@@ -642,8 +641,7 @@ def _sinusoid_rows(amp: float, om: float, px: np.ndarray, py: np.ndarray, half: 
     inner = d[:, 1:-1]
     cand = np.where((inner <= d[:, :-2]) & (inner <= d[:, 2:]), inner, np.inf)
     starts = min(SINUSOID_STARTS, n - 1)
-    pick = np.argpartition(cand, starts - 1, axis=1)[:, :starts] + 1 if n - 1 > starts else \
-        np.broadcast_to(np.arange(1, n), (len(px), n - 1))
+    pick = np.argpartition(cand, starts - 1, axis=1)[:, :starts] + 1
     rows = np.arange(len(px))[:, None]
     usable = np.isfinite(cand[rows, pick - 1])                   # fewer minima than starts
     qx, qy = np.broadcast_to(px[:, None], pick.shape), np.broadcast_to(py[:, None], pick.shape)

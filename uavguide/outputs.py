@@ -34,26 +34,20 @@ def write_flight_outputs(result, out_dir: str | Path, *, extra: dict[str, Any] |
 
     out = Path(out_dir)
     plots = None
-    cross_track: dict[str, Any] | None = None
+    # a closed form (milliseconds), or no pool: measured here; else by the renderer that imported
+    # the numeric method's KD-tree while the aircraft flew (uavguide sim pins
+    # plots.prepare_cross_track there), while the others draw
+    closed = pool is None or cross_track_is_closed_form(result.log.path)
+    cross_track = cross_track_by_run(result.log) if closed else None
+    ticket = None if closed else pool.submit("cross_track_of", result.log, pin=0)
     if pool is not None:
-        if cross_track_is_closed_form(result.log.path):
-            # measured here in milliseconds: every figure, the errors too, starts at once
-            cross_track = cross_track_by_run(result.log)
-            try:
-                plots = start_plots(result.log, out, pool, cross_track=cross_track)
-            except OSError:
-                plots = None           # drawn (and the error said) below, like any disk error
-        else:
-            # the numeric method: by the renderer that imported its KD-tree while the aircraft
-            # flew (uavguide sim pins plots.prepare_cross_track there), while the others draw
-            ticket = pool.submit("cross_track_of", result.log, pin=0)
-            try:
-                plots = start_plots(result.log, out, pool)
-            except OSError:
-                plots = None
-            cross_track = cast("dict[str, Any]", pool.result(ticket))
-    else:
-        cross_track = cross_track_by_run(result.log)
+        try:
+            # with the cross-track error known, every figure (the errors too) starts at once
+            plots = start_plots(result.log, out, pool, cross_track=cross_track if closed else False)
+        except OSError:
+            plots = None               # drawn (and the error said) below, like any disk error
+    if ticket is not None:
+        cross_track = cast("dict[str, Any]", pool.result(ticket))
     summary = flight_summary(result, cross_track)
     if extra:
         summary.update(extra)

@@ -230,7 +230,7 @@ class PlotPool:
         for k, (job_r, job_w, res_r, res_w) in enumerate(pipes):
             os.close(job_r)
             os.close(res_w)
-            os.set_blocking(job_w, False)     # jobs are written with a deadline (_send_job)
+            os.set_blocking(job_w, False)     # jobs are written with a deadline (_write_msg)
             self._renderers.append(_Renderer(k, pid if k == 0 else None, job_w, res_r, child=k == 0))
 
     @property
@@ -371,32 +371,13 @@ class PlotPool:
             name, args, _ = self._jobs[ticket]
             r.busy, r.since = ticket, time.monotonic()
             try:
-                self._send_job(r, (name, args))
+                _write_msg(r.job_fd, (name, args), self.timeout_s)   # (an idle renderer reads it)
             except (OSError, EOFError, TimeoutError, pickle.PicklingError, pickle.UnpicklingError, TypeError):
                 self._drop(r)
         if not self._renderers and self._queue:
             self._here.update(self._queue)
             self._queue.clear()
             self._cv.notify_all()
-
-    def _send_job(self, renderer: _Renderer, message: tuple) -> None:
-        """Write one job to an idle renderer (it reads as this writes), taking any message it
-        writes meanwhile (its first, its pid), with the deadline ``timeout_s``."""
-        data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
-        view = memoryview(_HEADER.pack(len(data)) + data)
-        deadline = time.monotonic() + self.timeout_s
-        while view:
-            try:
-                view = view[os.write(renderer.job_fd, view):]
-                continue
-            except BlockingIOError:
-                pass
-            left = deadline - time.monotonic()
-            if left <= 0:
-                raise TimeoutError("the renderer took no more of its job")
-            readable, _, _ = select.select([renderer.result_fd], [renderer.job_fd], [], left)
-            if readable:
-                self._take(renderer, _read_msg(renderer.result_fd))
 
     def _take(self, renderer: _Renderer, reply: tuple) -> None:
         """A message from a renderer: its pid, or the reply to the job it was drawing."""

@@ -555,7 +555,7 @@ def plot_all(flight: FlightLog, out_dir, cross_track: dict | None = None) -> lis
     """Write the figures into ``out_dir`` (created if needed): ``track.png``, ``errors.png`` and
     ``attitude.png``, and ``wind.png`` for simulated flights; for 3-D paths ``track.png`` is the
     top view and ``track3d.png`` is added."""
-    return start_plots(flight, out_dir, cross_track=cross_track)(cross_track)
+    return start_plots(flight, out_dir)(cross_track)
 
 
 #: the figures in the order they are handed to renderers: the longest first (measured on the
