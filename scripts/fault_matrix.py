@@ -43,10 +43,11 @@ def main() -> int:
     from uavguide.sitl.fault_check import KEY, bad_commands, matrix_rows, named_reasons, \
         truth_steady_cross_track_rms
     from uavguide.mission.loader import load_mission
+    from uavguide.names import SITL_MODEL_NAMES
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mission", default="seed000_sinusoid")
-    ap.add_argument("--model", choices=["jsbsim", "reduced"], default="jsbsim", help="the SITL's aircraft model")
+    ap.add_argument("--model", choices=list(SITL_MODEL_NAMES), default="jsbsim", help="the SITL's aircraft model")
     ap.add_argument("--speedup", type=float, default=4.0)
     ap.add_argument("--duration", type=float, help="flight time (default: the mission's)")
     ap.add_argument("--fault-at", type=float, default=170.0, help="vehicle time (s) the faults start")

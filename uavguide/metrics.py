@@ -67,6 +67,7 @@ from typing import Any
 
 import numpy as np
 
+from uavguide.names import PATH_TYPES_3D
 from uavguide.paths.spec import Path2D
 
 GRID_CELLS = 500            # coarse marching-squares cells along the longer side of the box
@@ -844,9 +845,6 @@ def cross_track_3d(segments_ned_m, north_m, east_m, down_m):
     near[owner[win]] = cc[win]
     off = pts - near
     return dist, np.hypot(off[:, 0], off[:, 1]), -off[:, 2]
-
-
-PATH_TYPES_3D = ("primitives", "waypoints", "parametric")
 
 
 def is_3d(path_spec: dict) -> bool:

@@ -62,10 +62,8 @@ from uavguide.mission.fields import (
 )
 from uavguide.names import MODEL_NAMES, ModelName
 
-__all__ = ["MODELS", "TURBULENCE_LEVELS", "Campaign", "Conditions", "Distribution", "GustCondition", "LawEntry"]
+__all__ = ["TURBULENCE_LEVELS", "Campaign", "Conditions", "Distribution", "GustCondition", "LawEntry"]
 
-#: the aircraft models a campaign may name (``uavguide.names``)
-MODELS = MODEL_NAMES
 TURBULENCE_LEVELS = ("none", "light", "moderate", "severe")
 #: most samples, missions, laws and models in one campaign (memory and plan time stay bounded)
 MAX_RUNS = 1_000_000

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Union
 
 from pydantic import BeforeValidator, Field
 
-from uavguide.laws.base import PATHS_2D, REGISTERED, LawConfig, register  # noqa: F401
+from uavguide.laws.base import REGISTERED, LawConfig, register  # noqa: F401
 
 if TYPE_CHECKING:
     from uavguide.commands import OuterLoopConfig

@@ -23,13 +23,10 @@ from typing import TYPE_CHECKING, Annotated, Any, ClassVar, TypeVar
 from pydantic import Field
 
 from uavguide.mission.fields import NonNegative, Num, Positive, StrictModel
-from uavguide.names import PATH_TYPES_2D
 
 if TYPE_CHECKING:
     from uavguide.mission.schema import Mission
 
-#: the 2-D implicit path types (``uavguide.paths.implicit2d``): ``uavguide.names.PATH_TYPES_2D``
-PATHS_2D = PATH_TYPES_2D
 
 C = TypeVar("C", bound="LawConfig")
 T = TypeVar("T")

@@ -20,6 +20,7 @@ from pydantic import Field
 
 from uavguide.laws.base import LawConfig, register
 from uavguide.mission.fields import Num, Positive
+from uavguide.names import PATH_TYPES_3D
 
 if TYPE_CHECKING:
     from uavguide.mission.schema import Mission
@@ -45,4 +46,4 @@ class NonlinearDubinsConfig(LawConfig):
         cap = None if self.capture_angle_deg is None else math.radians(self.capture_angle_deg)
         return NonlinearDubinsLaw(path_query_for(mission, initial), outer=outer, period_s=self.period_s,
                                   damping=self.damping, capture_angle_rad=cap,
-                                  path_is_3d=mission.path.type in ("primitives", "waypoints"))
+                                  path_is_3d=mission.path.type in PATH_TYPES_3D)

@@ -67,7 +67,6 @@ from uavguide.geometry.angles import wrap_pi_exact_array as _wrap_pi
 from uavguide.geometry.constants import G_M_S2
 from uavguide.guidance.gvf import MIN_DENOMINATOR_M_S, MIN_REL_SPEED_M_S, SINGULAR_V
 from uavguide.laws import outer_loop_config
-from uavguide.laws.base import PATHS_2D
 from uavguide.log.record import (
     COMMAND_FIELDS,
     DIAGNOSTIC_FIELDS,
@@ -76,6 +75,7 @@ from uavguide.log.record import (
     RunRecord,
 )
 from uavguide.metrics import cross_track_closed_form
+from uavguide.names import PATH_TYPES_2D
 from uavguide.paths.spec import path_from_spec
 from uavguide.sim.build import build_model
 from uavguide.sim.model import AIR_FIELDS, FlightStatus
@@ -127,7 +127,7 @@ def batch_supported(mission, model: str) -> str | None:
     law = mission.guidance.law
     if law not in BATCH_LAWS:
         return f"law {law!r}: the batch flies {', '.join(BATCH_LAWS)} only"
-    if mission.path.type not in PATHS_2D:
+    if mission.path.type not in PATH_TYPES_2D:
         return f"path type {mission.path.type!r}: the batch flies 2-D implicit paths only"
     return None
 

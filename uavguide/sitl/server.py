@@ -67,6 +67,7 @@ from typing import TYPE_CHECKING, Any
 from uavguide.errors import UavguideError
 from uavguide.link import protocol as P
 from uavguide.link.connection import load_signing_key, open_connection
+from uavguide.names import SITL_MODEL_NAMES
 from uavguide.sitl.faults import FaultShim, FaultSpecError, parse_faults
 from uavguide.sitl.missions import MAX_ITEMS_DEFAULT, MissionServer
 from uavguide.sitl.params import ARDUPLANE_PARAMS, PX4_PARAMS, ParamServer, ParamTable
@@ -105,8 +106,8 @@ class SitlVehicle:
                  seed: int | None = None, faults=(), home: tuple[float, float, float] | None = None,
                  max_mission_items: int = MAX_ITEMS_DEFAULT):
         faults = parse_faults(faults)
-        if model not in ("jsbsim", "reduced"):
-            raise UavguideError(f"the SITL vehicle flies the jsbsim or reduced model, not {model!r}")
+        if model not in SITL_MODEL_NAMES:
+            raise UavguideError(f"the SITL vehicle flies the {' or '.join(SITL_MODEL_NAMES)} model, not {model!r}")
         if autopilot not in ("ardupilot", "px4"):
             raise UavguideError(f"autopilot must be 'ardupilot' or 'px4', got {autopilot!r}")
         if not speedup > 0:
