@@ -41,5 +41,6 @@ class SimError(UavguideError):
 
 
 class LinkError(UavguideError):
-    """The MAVLink side failed while running (no vehicle, a lost or refused connection): a
-    runtime failure, exit 1."""
+    """The MAVLink side failed while running (no vehicle answering, a failed mission exchange):
+    a runtime failure, exit 1.  (A connection that cannot be opened at all, a bad address or
+    port, is bad input: a plain UavguideError, exit 2.)"""

@@ -237,7 +237,6 @@ def _tracks(out: Path, rows, sample_missions: dict[str, Any], refly: bool, say) 
     campaign wrote, else the kept logs, else flown again on the single loop (``refly``)."""
     from uavguide.campaign.run import read_track, track_of
     from uavguide.log.mcap_log import read_flight_log
-    from uavguide.sim.runner import FlightResult
 
     tracks: dict[str, list] = {}
     for r in rows:
@@ -248,13 +247,13 @@ def _tracks(out: Path, rows, sample_missions: dict[str, Any], refly: bool, say) 
         try:
             track = read_track(out, r["flight_id"])
             if track is None and kept.is_file():
-                track = track_of(FlightResult(read_flight_log(kept, recover=True)))
+                track = track_of(read_flight_log(kept, recover=True))
             elif track is None and refly and r["flight_id"] in sample_missions:
                 from uavguide.mission.loader import mission_from_data
                 from uavguide.sim.runner import SimOptions, fly_mission
 
                 track = track_of(fly_mission(mission_from_data(sample_missions[r["flight_id"]], r["flight_id"]),
-                                             SimOptions()))
+                                             SimOptions()).log)
         except Exception as exc:            # noqa: BLE001 - a track is an illustration: say so, draw the others
             say(f"warning: track of {r['flight_id']}: {type(exc).__name__}: {exc}")
         if track is not None:

@@ -176,10 +176,9 @@ TRACKS_DIR = "tracks"
 TRACK_KEY = "_track"
 
 
-def track_of(result) -> dict[str, Any]:
-    """The first run's ground track of a flight (``north_m``, ``east_m``, m) with what the report
-    draws beside it: the path spec and, for a 3-D law, the flown path's polylines (NED, m)."""
-    log = result.log
+def track_of(log) -> dict[str, Any]:
+    """The first run's ground track of a flight's log (``north_m``, ``east_m``, m) with what the
+    report draws beside it: the path spec and, for a 3-D law, the flown path's polylines (NED, m)."""
     run = log.runs[0]
     st = run.channels["state"]
     return {"north_m": st["north_m"], "east_m": st["east_m"], "path": log.path,
@@ -277,7 +276,7 @@ def run_chunk(flights: list[dict[str, Any]], keep_mode: str | None = None,
                 failed = figs.get("status") not in FINISHED_OK
                 row = rows[k] = _row(flights[k], figs.get("status"), None, figs, wall, _warnings(missions[k], figs))
                 if out[j].result is not None and flights[k]["sample"] == 0:
-                    row[TRACK_KEY] = track_of(out[j].result)
+                    row[TRACK_KEY] = track_of(out[j].result.log)
                 if logs_dir and _keep(keep_mode, flights[k], failed):
                     res = out[j].result
                     try:
@@ -298,7 +297,7 @@ def run_chunk(flights: list[dict[str, Any]], keep_mode: str | None = None,
         wall = time.perf_counter() - t0
         row = rows[k] = _row(f, figs["status"], None, figs, wall, _warnings(missions[k], figs))
         if f["sample"] == 0:
-            row[TRACK_KEY] = track_of(result)
+            row[TRACK_KEY] = track_of(result.log)
         if logs_dir and _keep(keep_mode, f, figs["status"] not in FINISHED_OK):
             try:
                 _write_kept(result, f, logs_dir)
@@ -486,7 +485,6 @@ def run_campaign(plan: Plan, out: str | Path, *, scheduler: str | None = None, w
 
     Ctrl-C (KeyboardInterrupt) stops it: the rows of the finished flights are consolidated,
     the cluster it started is stopped, and the result says ``interrupted``."""
-    import dask
     from dask.distributed import Client, wait
 
     say = say or (lambda line: print(line, file=sys.stderr))
@@ -503,12 +501,12 @@ def run_campaign(plan: Plan, out: str | Path, *, scheduler: str | None = None, w
     interrupted = False
     try:
         if todo:
-            with dask.config.set(DASK_CONFIG):
-                n = workers or os.cpu_count() or 1
-                if scheduler:
-                    client = Client(scheduler, timeout="30s")
-                else:
-                    cluster, client = _local_cluster(n)
+            # (a scheduler's own settings are its processes'; the local cluster takes DASK_CONFIG)
+            n = workers or os.cpu_count() or 1
+            if scheduler:
+                client = Client(scheduler, timeout="30s")
+            else:
+                cluster, client = _local_cluster(n)
             if progress:
                 from tqdm import tqdm
 

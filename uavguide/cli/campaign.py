@@ -28,11 +28,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from uavguide.cli.main import EXIT_BAD_INPUT, EXIT_FLIGHT_FAILED, EXIT_INTERRUPTED, EXIT_OK, run_cli  # noqa: F401
-from uavguide.cli.main import whole_number
+from uavguide.cli.main import (EXIT_FLIGHT_FAILED, EXIT_INTERRUPTED, EXIT_OK, restore_sigterm, run_cli,
+                               sigterm_interrupts, whole_number)
 from uavguide.errors import UavguideError
-
-EXIT_FLIGHTS_FAILED = EXIT_FLIGHT_FAILED
 
 
 _workers = whole_number("--workers", 1, 4096)
@@ -113,7 +111,6 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     if not args.resume and ((out / "results.parquet").is_file() or (out / "parts").is_dir()):
         raise UavguideError(f"{out} already holds a campaign's results: --resume to complete it, or another --out")
     show = args.progress if args.progress is not None else sys.stderr.isatty()
-    from uavguide.cli.main import restore_sigterm, sigterm_interrupts
 
     _say(f"campaign {campaign.name}: {len(plan.flights)} flights ({len(missions)} missions, {len(campaign.laws)} "
          f"laws, {campaign.runs} samples) -> {out}")
@@ -139,7 +136,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         _say(f"error: {r['flight_id']}: {r['status']}: {r.get('error')}")
     if len(bad) > 5:
         _say(f"... and {len(bad) - 5} more flights that did not run (status error or crashed)")
-    return EXIT_FLIGHTS_FAILED if bad else EXIT_OK
+    return EXIT_FLIGHT_FAILED if bad else EXIT_OK
 
 
 def main(argv: list[str] | None = None) -> int:

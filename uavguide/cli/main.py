@@ -18,7 +18,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
-from uavguide.errors import LinkError, LogError, MissionError, PathError, SimError, UavguideError
+from uavguide.errors import LinkError, MissionError, SimError, UavguideError
 from uavguide.names import MODEL_NAMES, SITL_MODEL_NAMES
 
 if TYPE_CHECKING:
@@ -38,11 +38,7 @@ def exit_code_for(exc: UavguideError) -> int:
     * ``MissionError``, ``PathError``, ``LogError``: bad input -> :data:`EXIT_BAD_INPUT` (2);
     * any other ``UavguideError``: bad input too (2), e.g. a bad option value.
     """
-    if isinstance(exc, (SimError, LinkError)):
-        return EXIT_FLIGHT_FAILED
-    if isinstance(exc, (MissionError, PathError, LogError)):
-        return EXIT_BAD_INPUT
-    return EXIT_BAD_INPUT
+    return EXIT_FLIGHT_FAILED if isinstance(exc, (SimError, LinkError)) else EXIT_BAD_INPUT
 
 
 def run_cli(command: Callable[[], int]) -> int:
