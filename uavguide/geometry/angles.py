@@ -38,12 +38,13 @@ def wrap_2pi(angle_rad: float) -> float:
     a = math.fmod(angle_rad, TWO_PI)
     if a < 0.0:
         a += TWO_PI
-    return a if a < TWO_PI else 0.0
+    return 0.0 if a == TWO_PI else a           # (a tiny negative angle rounds up to 2 pi; NaN stays NaN)
 
 
 def wrap_pi_array(a: npt.ArrayLike) -> FloatArray:
-    """:func:`wrap_pi` for arrays: angles wrapped to (-pi, pi], NaN stays NaN, and an angle
-    already in range is returned bit for bit."""
+    """Angles wrapped to (-pi, pi], as :func:`wrap_pi` (to rounding: that one rounds some
+    in-range angles too); NaN stays NaN, and an angle already in range is returned bit for bit.
+    Not exact for wrapped angles: :func:`wrap_pi_exact_array` is."""
     x = np.asarray(a, dtype=np.float64)
     w = np.mod(x + math.pi, TWO_PI)
     w = np.where(w <= 0.0, w + TWO_PI, w) - math.pi

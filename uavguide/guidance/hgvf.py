@@ -55,7 +55,7 @@ from uavguide.commands import (
 )
 from uavguide.geometry.angles import clamp, wrap_pi, wrap_pi_exact
 from uavguide.geometry.arrays import FloatArray, Vec3Like
-from uavguide.geometry.constants import G_M_S2
+from uavguide.geometry.turns import turn_radius_m
 from uavguide.guidance.base import GuidanceLaw
 from uavguide.paths.primitives3d import Helix3D, Primitive3D
 from uavguide.types import GuidanceDiagnostics, GuidanceOutput, VehicleState
@@ -86,7 +86,7 @@ def surface_normalisation(units: str, airspeed_m_s: float, roll_limit_rad: float
     if units == "turn_radius":
         if not 0.0 < roll_limit_rad < math.pi / 2.0:
             raise ValueError(f"surface_units 'turn_radius' needs a roll limit in (0, 90) deg, got {roll_limit_rad} rad")
-        return float(airspeed_m_s) ** 2 / (G_M_S2 * math.tan(roll_limit_rad)), True
+        return turn_radius_m(float(airspeed_m_s), roll_limit_rad), True
     raise ValueError(f"unknown surface_units {units!r} (expected one of {', '.join(SURFACE_UNITS)})")
 
 

@@ -22,10 +22,9 @@ Paths on a moving frame are refused (the law has no frame-velocity term).
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, Any, Literal
 
-from uavguide.geometry.constants import G_M_S2
+from uavguide.geometry.turns import turn_radius_m
 from uavguide.laws.base import LawConfig, register, resolved
 from uavguide.mission.fields import Positive
 from uavguide.names import PATH_TYPES_2D, PATH_TYPES_3D
@@ -56,7 +55,7 @@ class CarrotConfig(LawConfig):
         af = mission.airframe
         delta = self.look_ahead_m
         if delta is None:
-            delta = LOOK_AHEAD_TURN_RADII * af.airspeed_m_s ** 2 / (G_M_S2 * math.tan(af.roll_limit_rad))
+            delta = LOOK_AHEAD_TURN_RADII * turn_radius_m(af.airspeed_m_s, af.roll_limit_rad)
         gain = self.gain_1_s if self.gain_1_s is not None else carrot_gain_1_s(af.airspeed_m_s, delta)
         return self.model_copy(update={"look_ahead_m": delta, "gain_1_s": gain})
 

@@ -19,12 +19,11 @@ constant, slower than the roll loop (0.57 s to 90 % on the reduced model).
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from uavguide.geometry.constants import G_M_S2
+from uavguide.geometry.turns import turn_radius_m
 from uavguide.laws.base import LawConfig, register, resolved
 from uavguide.mission.fields import FieldProblems, Positive
 from uavguide.names import PATH_TYPES_2D
@@ -79,7 +78,7 @@ def default_k_n(mission: Mission, psi: str = "identity", psi_scale: float = 1.0)
     from uavguide.paths.spec import path_from_spec
 
     af = mission.airframe
-    d0 = APPROACH_TURN_RADII * af.airspeed_m_s ** 2 / (G_M_S2 * math.tan(af.roll_limit_rad))
+    d0 = APPROACH_TURN_RADII * turn_radius_m(af.airspeed_m_s, af.roll_limit_rad)
     path = path_from_spec(mission.path_spec())
     box = _hint_box(path)
     if box is None:                      # an unbounded curve: look around where the runs start

@@ -88,14 +88,15 @@ def primitives_for(mission: Mission, initial: Any = None):
     radius = wp.turn_radius_m or dub.min_turn_radius_m(af.airspeed_m_s, af.roll_limit_rad)
     wps = [(n, e, -alt) for n, e, alt in wp.waypoints_m]
     headings = None if wp.headings_deg is None else [math.radians(h) for h in wp.headings_deg]
-    prims = list(dub.plan_waypoints(wps, radius_m=radius, max_climb_rad=af.flight_path_limit_rad * wp.climb_margin,
+    climb = dub.planning_climb_rad(af.flight_path_limit_rad, wp.climb_margin)
+    prims = list(dub.plan_waypoints(wps, radius_m=radius, max_climb_rad=climb,
                                     headings_rad=headings, closed=wp.closed))
     loop_start = 0
     if wp.guidance_path and initial is not None:
         first = prims[0]
         lead = dub.plan((initial.north_m, initial.east_m, -initial.altitude_m), initial.heading_rad,
                         tuple(first.start_ned_m), _start_course(first), radius_m=radius,
-                        max_climb_rad=af.flight_path_limit_rad * wp.climb_margin)
+                        max_climb_rad=climb)
         loop_start = len(lead.primitives)
         prims = list(lead.primitives) + prims
     return prims, wp.closed, loop_start

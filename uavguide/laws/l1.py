@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Any, Literal
 
-from uavguide.geometry.constants import G_M_S2
+from uavguide.geometry.turns import turn_radius_m
 from uavguide.laws.base import LawConfig, path_as, register
 from uavguide.mission.fields import NonNegative, Positive
 
@@ -41,7 +41,7 @@ class L1Config(LawConfig):
         if self.waypoint_radius_m is not None:
             return self
         af = mission.airframe
-        radius = af.airspeed_m_s ** 2 / (G_M_S2 * math.tan(af.roll_limit_rad))
+        radius = turn_radius_m(af.airspeed_m_s, af.roll_limit_rad)
         return self.model_copy(update={"waypoint_radius_m": radius})
 
     def build(self, mission: Mission, outer: Any, initial: Any = None):

@@ -56,7 +56,8 @@ from typing import Any, Callable, Iterable, Literal, Sequence, TypedDict, overlo
 
 from uavguide.errors import PathError
 from uavguide.geometry.angles import wrap_2pi
-from uavguide.geometry.constants import G_M_S2, TWO_PI
+from uavguide.geometry.constants import TWO_PI
+from uavguide.geometry.turns import turn_radius_m
 from uavguide.paths.primitives3d import Helix3D, Line3D, Primitive3D
 
 Vec2 = tuple[float, float]
@@ -125,7 +126,7 @@ def min_turn_radius_m(airspeed_m_s: float, bank_limit_rad: float) -> float:
         raise DubinsPlanError(f"airspeed_m_s must be > 0, got {airspeed_m_s}")
     if not 0.0 < bank_limit_rad < math.pi / 2.0:
         raise DubinsPlanError(f"bank_limit_rad must be in (0, pi/2), got {bank_limit_rad}")
-    return airspeed_m_s ** 2 / (G_M_S2 * math.tan(bank_limit_rad))
+    return turn_radius_m(airspeed_m_s, bank_limit_rad)
 
 
 def planning_climb_rad(flight_path_limit_rad: float, climb_margin: float = DEFAULT_CLIMB_MARGIN) -> float:
