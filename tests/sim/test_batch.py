@@ -170,6 +170,27 @@ def test_a_mixed_batch_flies_each_flight_as_a_batch_of_one():
         _same_figures(out[i].figures, {k: v for k, v in alone.figures.items() if k not in TIMING})
 
 
+@pytest.mark.parametrize("name", ["circle_wind", "ellipse_wind"])
+def test_a_tracked_flight_returns_its_record_s_own_positions(name):
+    """``track`` (what a campaign asks for sample 0): the positions of the kept record's state
+    rows, bit for bit, at every recorded sample (an aircraft that ends early included), without
+    keeping the record; for a stepwise cross-track error (the circle) and a per-flight one (the
+    ellipse, whose samples the batch keeps anyway)."""
+    ms = [_variant(name, 30.0), _variant(name, 30.0, wind={"down_m_s": 7.0}, initial={"altitude_m": 30.0}),
+          _variant(name, 30.0, sim={"seed": 5})]
+    kept = fly_batch(ms, keep={0, 1})
+    out = fly_batch(ms, track={0, 1})
+    assert out[1].status == "ground_impact" and out[1].sim_s < 30.0
+    for i in (0, 1):
+        st = kept[i].result.log.runs[0].channels["state"]
+        assert out[i].result is None and out[i].track is not None
+        assert np.array_equal(out[i].track[0], st["north_m"]) and np.array_equal(out[i].track[1], st["east_m"])
+        assert all(out[i].figures[k] == kept[i].figures[k] for k in out[i].figures if k not in TIMING)
+    assert out[2].track is None
+    with pytest.raises(ValueError, match="track"):
+        fly_batch(ms, track={3})
+
+
 def test_numpy_draws_the_same_normals_as_one_block_as_call_by_call():
     """The kernel pre-draws the runner's per-step noise as (steps, k) blocks of standard normals
     scaled by sigma: numpy's Generator must give the same numbers either way."""

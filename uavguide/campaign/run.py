@@ -263,10 +263,11 @@ def run_chunk(flights: list[dict[str, Any]], keep_mode: str | None = None,
     if batched:
         keep = {j for j, k in enumerate(batched) if _keep(keep_mode, flights[k], failed=False)} \
             if logs_dir else set()
-        keep |= {j for j, k in enumerate(batched) if flights[k]["sample"] == 0}      # their tracks
+        track = {j for j, k in enumerate(batched) if flights[k]["sample"] == 0}      # their tracks only
         t0 = time.perf_counter()
         try:
-            out = batch.fly_batch([missions[k] for k in batched], model="reduced", keep=keep or None)
+            out = batch.fly_batch([missions[k] for k in batched], model="reduced", keep=keep or None,
+                                  track=track or None)
         except Exception:                            # noqa: BLE001 - not the flights' failure: fly them singly
             out = None
         if out is not None:
@@ -275,8 +276,10 @@ def run_chunk(flights: list[dict[str, Any]], keep_mode: str | None = None,
                 figs = dict(out[j].figures)
                 failed = figs.get("status") not in FINISHED_OK
                 row = rows[k] = _row(flights[k], figs.get("status"), None, figs, wall, _warnings(missions[k], figs))
-                if out[j].result is not None and flights[k]["sample"] == 0:
-                    row[TRACK_KEY] = track_of(out[j].result.log)
+                if out[j].track is not None:
+                    north_m, east_m = out[j].track
+                    row[TRACK_KEY] = {"north_m": north_m, "east_m": east_m, "path": missions[k].path_spec(),
+                                      "geometry_ned_m": None}            # (the batch flies 2-D paths only)
                 if logs_dir and _keep(keep_mode, flights[k], failed):
                     res = out[j].result
                     try:

@@ -108,7 +108,8 @@ class BatchFlight:
     """One flight of a batch: the figures ``run_summary`` gives for it (see the module docstring
     for the timing figures), its run name, status, simulated time (s), rejected commands, and
     for the flights in ``keep`` the whole :class:`~uavguide.sim.runner.FlightResult` (``result``;
-    None for the others)."""
+    None for the others), for those in ``track`` the ground track (``track``: north_m, east_m
+    arrays at every recorded sample, the state rows' own numbers; None for the others)."""
 
     mission: str
     run: str
@@ -117,6 +118,7 @@ class BatchFlight:
     rejected_commands: int
     figures: dict[str, Any]
     result: FlightResult | None = None
+    track: tuple[np.ndarray, np.ndarray] | None = None
 
 
 def batch_supported(mission, model: str) -> str | None:
@@ -295,6 +297,7 @@ class _Set:
     fp_lim: _Arr
     gam: _Arr
     gid: _Arr
+    tracked: _Arr
     h: _Arr
     h_dot_sin: _Arr
     have_cmd: _Arr
@@ -369,11 +372,12 @@ _ACC = ("n", "xt2", "xt_max", "roll2", "rsat", "sing", "wind_above", "s_n", "s_x
 
 
 def fly_batch(missions: list, *, model: str = "reduced", keep: set[int] | None = None,
-              _track_hook=None) -> list[BatchFlight]:
+              track: set[int] | None = None, _track_hook=None) -> list[BatchFlight]:
     """Fly each mission's first initial state (run index 0, seed ``mission.sim.seed``, its own
     wind, noise and gains) as ``fly_mission(mission, SimOptions(model=model))`` would, all at
     once; one :class:`BatchFlight` per mission, in order.  ``keep``: indices whose whole
-    FlightResult is returned too (records cost memory: keep few).  The missions must share the
+    FlightResult is returned too (records cost memory: keep few); ``track``: indices whose ground
+    track is returned (two floats a sample, no record kept).  The missions must share the
     model, the guidance and physics rates, the duration, the law and the path (ValueError
     naming the difference); :func:`batch_supported` says which missions qualify.
 
@@ -381,6 +385,7 @@ def fly_batch(missions: list, *, model: str = "reduced", keep: set[int] | None =
     sample with the mission indices of the aircraft it holds and their true positions."""
     _check_batch(missions, model)
     keep = set() if keep is None else set(keep)
+    track = set() if track is None else set(track)
     wall0 = time.perf_counter()
     m0 = missions[0]
     a = len(missions)
@@ -472,8 +477,14 @@ def fly_batch(missions: list, *, model: str = "reduced", keep: set[int] | None =
     status_of = np.zeros(a, dtype=np.int8)
 
     # --- kept flights' rows (the model object computes each state row, estimator included)
-    if any(not 0 <= i < a for i in keep):
-        raise ValueError(f"keep: indices must be in 0..{a - 1} (the missions' positions), got {sorted(keep)}")
+    for what, ids in (("keep", keep), ("track", track)):
+        if any(not 0 <= i < a for i in ids):
+            raise ValueError(f"{what}: indices must be in 0..{a - 1} (the missions' positions), got {sorted(ids)}")
+    # the tracked flights' positions: the samples every other curve keeps anyway (``tracks``),
+    # and for a stepwise cross-track error only those of the tracked flights
+    c.tracked = np.isin(c.gid, sorted(track))          # (compacted with the others as aircraft end)
+    any_tracked = closed and bool(track)
+    track_samples = tracks if not closed else []
     kept_rows: dict[int, tuple[list[Any], list[Any], list[Any], list[Any]]] = {
         i: ([], [], [], []) for i in sorted(keep)}
 
@@ -500,6 +511,10 @@ def fly_batch(missions: list, *, model: str = "reduced", keep: set[int] | None =
             s.acc_xt_max[sl] = np.maximum(s.acc_xt_max[sl], xt)
         else:
             tracks.append((t, s.gid[sl], s.n[sl].copy(), s.e[sl].copy()))
+        if any_tracked:
+            m = s.tracked[sl]
+            if m.any():
+                track_samples.append((t, s.gid[sl][m], s.n[sl][m], s.e[sl][m]))
         s.acc_wind_above[sl] += np.hypot(s.wn[sl], s.we[sl]) >= s.va[sl]
         roll = s.roll[sl]
         s.acc_roll2[sl] += roll * roll
@@ -730,25 +745,33 @@ def fly_batch(missions: list, *, model: str = "reduced", keep: set[int] | None =
         np.seterr(**np_err)
     wall_s = time.perf_counter() - wall0
     return _results(missions, inits, models, res, status_of, tracks, closed, path, rate, kept_rows, wall_s,
-                    model, duration)
+                    model, duration, track, track_samples)
+
+
+def _per_flight(samples: list[tuple], a: int) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """(t, north, east) per flight, each in time order, of samples (t, flight indices, north,
+    east) recorded step by step."""
+    if not samples:
+        return [(np.zeros(0), np.zeros(0), np.zeros(0))] * a
+    gid = np.concatenate([g for _, g, _, _ in samples])
+    order = np.argsort(gid, kind="stable")             # by flight, each in time order
+    ts = np.concatenate([np.full(len(g), t) for t, g, _, _ in samples])[order]
+    ns = np.concatenate([n for _, _, n, _ in samples])[order]
+    es = np.concatenate([e for _, _, _, e in samples])[order]
+    cuts = np.searchsorted(gid[order], np.arange(a + 1))
+    return [(ts[lo:hi], ns[lo:hi], es[lo:hi]) for lo, hi in itertools.pairwise(cuts.tolist())]
 
 
 def _results(missions, inits, models, res, status_of, tracks, closed, path, rate, kept_rows, wall_s, model,
-             duration) -> list[BatchFlight]:
+             duration, track, track_samples) -> list[BatchFlight]:
     """The BatchFlights: each flight's figures from its accumulated sums (run_summary's)."""
     a = len(missions)
     xt_flight = None
+    flights = _per_flight(track_samples, a) if track or not closed else None
     if not closed:                  # per flight, on its recorded track (the ellipse's closed form, else numeric)
         from uavguide.metrics import cross_track_m
 
-        gid = np.concatenate([g for _, g, _, _ in tracks])
-        order = np.argsort(gid, kind="stable")             # by flight, each in time order
-        ts = np.concatenate([np.full(len(g), t) for t, g, _, _ in tracks])[order]
-        ns = np.concatenate([n for _, _, n, _ in tracks])[order]
-        es = np.concatenate([e for _, _, _, e in tracks])[order]
-        cuts = np.searchsorted(gid[order], np.arange(a + 1))
-        xt_flight = [(ts[lo:hi], cross_track_m(path, ts[lo:hi], ns[lo:hi], es[lo:hi]))
-                     for lo, hi in itertools.pairwise(cuts.tolist())]
+        xt_flight = [(t, cross_track_m(path, t, n, e)) for t, n, e in cast(list, flights)]
     out = []
     for i, mission in enumerate(missions):
         cnt, scnt = res["n"][i], res["s_n"][i]
@@ -796,7 +819,8 @@ def _results(missions, inits, models, res, status_of, tracks, closed, path, rate
         if i in kept_rows:
             flight = _flight_result(mission, inits[i][0], models[i], kept_rows[i], status, wall_s / a, sim_s,
                                     rejected, model, duration)
-        out.append(BatchFlight(mission.name, inits[i][0], status, sim_s, rejected, fig, flight))
+        flown = None if i not in track else (cast(list, flights)[i][1], cast(list, flights)[i][2])
+        out.append(BatchFlight(mission.name, inits[i][0], status, sim_s, rejected, fig, flight, flown))
     return out
 
 
