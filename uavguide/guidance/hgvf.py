@@ -333,10 +333,11 @@ class HgvfLaw(GuidanceLaw):
         cmd = attitude_command(out, state, heading_rate, gamma_c, gamma_c != gamma_raw, turn_airspeed_m_s=va,
                                roll_saturated=rate_clamped)
         # course error reported as actual minus desired (the sign GvfLaw uses for delta)
+        chi_c_wrapped = wrap_pi(chi_c)
         diag = GuidanceDiagnostics(
-            tracking_error=err, desired_course_rad=wrap_pi(chi_c), course_rate_cmd_rad_s=course_rate,
+            tracking_error=err, desired_course_rad=chi_c_wrapped, course_rate_cmd_rad_s=course_rate,
             heading_rate_cmd_rad_s=heading_rate, course_error_rad=-course_err, singular=singular)
-        self._last_extra = (float(mgr.active_index), wrap_pi(chi_c), gamma_c, float(mgr.finished))
+        self._last_extra = (float(mgr.active_index), chi_c_wrapped, gamma_c, float(mgr.finished))
         return GuidanceOutput(cmd, diag)
 
     def extra_values(self) -> dict[str, tuple[float, ...]]:
