@@ -24,18 +24,12 @@ from uavguide.paths.spec import path_from_spec
 from uavguide.sim.runner import SimOptions, fly_mission
 from uavguide.sim.unicycle import UnicycleModel
 from uavguide.summary import flight_summary
-from uavguide.types import VehicleState
+from builders import state as _state     # level, wings level, 50 m up
 
 V = 11.5
 OUTER = OuterLoopConfig(roll_limit_rad=math.radians(45.0))
 W_MAX = G_M_S2 * math.tan(math.radians(45.0)) / V           # 0.853 rad/s
 A_MAX = 0.1 * G_M_S2 * math.pi / V                           # 0.268 rad/s^2: the default margin 0.1 of 180 deg/s
-
-
-def _state(n=0.0, e=0.0, course_deg=0.0, speed=V, wind=(0.0, 0.0), t=0.0):
-    h = math.radians(course_deg)
-    return VehicleState(t, n, e, -50.0, speed * math.cos(h) + wind[0], speed * math.sin(h) + wind[1], 0.0,
-                        0.0, 0.0, h, 0.0, 0.0, 0.0, speed, wind[0], wind[1], 0.0)
 
 
 def _law(spec, c_x=1.4e-4, w_max=W_MAX, a_max=A_MAX):
@@ -196,7 +190,7 @@ def test_the_heading_rate_keeps_to_the_turn_rate_and_acceleration_limits(wind):
 def test_on_the_path_with_its_course_the_command_is_the_paths_turn_rate():
     assert _law({"type": "line", "angle_deg": 0}).step(_state()).command.roll_rad == pytest.approx(0.0, abs=1e-12)
     R = 80.0
-    right = _law({"type": "circle", "radius_m": R, "direction": -1}).step(_state(n=R, course_deg=90.0))
+    right = _law({"type": "circle", "radius_m": R, "direction": -1}).step(_state(n=R, heading_deg=90.0))
     assert right.command.roll_rad == pytest.approx(math.atan(V ** 2 / (G_M_S2 * R)), rel=1e-9)
 
 
@@ -248,7 +242,7 @@ def test_commands_are_finite_from_random_and_degenerate_states_and_moving_frames
                         wind=tuple(rng.uniform(-8, 8, 2)), t=k / 60)
             c = law.step(st).command
             assert c.is_finite() and abs(c.roll_rad) <= math.radians(45) + 1e-12
-    for st in (_state(speed=V, wind=(-V, 0.0)), _state(speed=0.0), _state(n=0.0, e=0.0, course_deg=45.0)):
+    for st in (_state(speed=V, wind=(-V, 0.0)), _state(speed=0.0), _state(n=0.0, e=0.0, heading_deg=45.0)):
         c = _law({"type": "circle", "radius_m": 80.0}).step(st).command
         assert c.is_finite()
     data = {"name": "bb", "model": "reduced", "initial_state": {"north_m": 0, "east_m": 0, "altitude_m": 50,

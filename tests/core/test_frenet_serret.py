@@ -21,16 +21,11 @@ from uavguide.sim.unicycle import UnicycleModel
 from uavguide.summary import flight_summary
 from uavguide.types import VehicleState
 from repo_paths import MISSIONS
+from builders import state as _state     # level, wings level, 50 m up
 
 OUTER = OuterLoopConfig(roll_limit_rad=math.radians(45.0))
 V = 11.5
 ROLL_LIMIT = math.radians(45.0)
-
-
-def _state(n=0.0, e=0.0, course_deg=0.0, speed=V, wind=(0.0, 0.0), t=0.0):
-    h = math.radians(course_deg)
-    return VehicleState(t, n, e, -50.0, speed * math.cos(h) + wind[0], speed * math.sin(h) + wind[1], 0.0,
-                        0.0, 0.0, h, 0.0, 0.0, 0.0, speed, wind[0], wind[1], 0.0)
 
 
 def _law(spec, **kw):
@@ -83,8 +78,8 @@ def test_equilibrium_on_the_path_with_its_course():
     atan(V^2 / (g R)), right; counter-clockwise: the same to the left."""
     assert _law({"type": "line", "angle_deg": 0}).step(_state()).command.roll_rad == pytest.approx(0.0, abs=1e-12)
     R = 80.0
-    right = _law({"type": "circle", "radius_m": R, "direction": -1}).step(_state(n=R, course_deg=90.0))
-    left = _law({"type": "circle", "radius_m": R, "direction": 1}).step(_state(n=R, course_deg=-90.0))
+    right = _law({"type": "circle", "radius_m": R, "direction": -1}).step(_state(n=R, heading_deg=90.0))
+    left = _law({"type": "circle", "radius_m": R, "direction": 1}).step(_state(n=R, heading_deg=-90.0))
     assert right.command.roll_rad == pytest.approx(math.atan(V ** 2 / (G_M_S2 * R)), rel=1e-6)
     assert left.command.roll_rad == pytest.approx(-math.atan(V ** 2 / (G_M_S2 * R)), rel=1e-6)
 
@@ -156,7 +151,7 @@ def test_commands_are_finite_and_inside_the_roll_limit_from_random_and_degenerat
                 c = law.step(st).command
                 assert c.is_finite() and abs(c.roll_rad) <= ROLL_LIMIT + 1e-12
     # zero ground speed (an airspeed equal and opposite to the wind), and on the circle's centre
-    for st in (_state(speed=V, wind=(-V, 0.0)), _state(speed=0.0), _state(n=0.0, e=0.0, course_deg=45.0)):
+    for st in (_state(speed=V, wind=(-V, 0.0)), _state(speed=0.0), _state(n=0.0, e=0.0, heading_deg=45.0)):
         c = _law({"type": "circle", "radius_m": 80.0}).step(st).command
         assert c.is_finite() and abs(c.roll_rad) <= ROLL_LIMIT + 1e-12
 

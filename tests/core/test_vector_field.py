@@ -15,19 +15,12 @@ from uavguide.laws import build_law
 from uavguide.mission.loader import mission_from_data
 from uavguide.sim.runner import SimOptions, fly_mission
 from uavguide.sim.unicycle import UnicycleModel
-from uavguide.types import VehicleState
+from builders import state as _state     # level, wings level, 50 m up
 
 OUTER = OuterLoopConfig(roll_limit_rad=math.radians(45.0))
 V = 11.5
 ROLL_LIMIT = math.radians(45.0)
 CHI_INF, K_PATH, K_ORBIT = math.radians(60.0), 0.025, 4.0      # ROSplane's defaults
-
-
-def _state(n=0.0, e=0.0, heading_deg=0.0, speed=V, wind=(0.0, 0.0), t=0.0):
-    """Ground velocity = air velocity (airspeed ``speed`` along the heading) + wind."""
-    h = math.radians(heading_deg)
-    vn, ve = speed * math.cos(h) + wind[0], speed * math.sin(h) + wind[1]
-    return VehicleState(t, n, e, -50.0, vn, ve, 0.0, 0.0, 0.0, h, 0.0, 0.0, 0.0, speed, wind[0], wind[1], 0.0)
 
 
 def _line(course_deg=0.0, point=(0.0, 0.0), **kw):
