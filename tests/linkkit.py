@@ -6,6 +6,7 @@ On the tests' path through ``[tool.pytest.ini_options] pythonpath``.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import subprocess
@@ -173,3 +174,20 @@ class Client:
         self.drain()
         self.mav.param_set_send(1, 1, name.encode(), value, param_type)
         return self.wait("PARAM_VALUE", timeout_s, lambda m: m.param_id == name)
+
+
+@contextlib.contextmanager
+def vehicle_running(vehicle, duration_s: float, name: str = "sitl"):
+    """Run a SitlVehicle's loop in a daemon thread for the ``with`` block; then stop it, close
+    the vehicle and check that the thread ended (every thread a test starts, it stops)."""
+    stop = threading.Event()
+    thread = threading.Thread(target=vehicle.run, kwargs={"stop_event": stop, "duration_s": duration_s},
+                              name=name, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join(timeout=5.0)
+        vehicle.close()
+        assert not thread.is_alive(), "the vehicle thread did not stop"

@@ -12,11 +12,10 @@ import collections
 import contextlib
 import math
 import statistics
-import threading
 import time
 
 import pytest
-from linkkit import CALM
+from linkkit import CALM, vehicle_running
 
 from uavguide.cli.main import main as cli_main
 from uavguide.errors import UavguideError
@@ -325,21 +324,12 @@ def flying(mission, faults, *, speedup: float = 10.0, key: bytes | None = None, 
     port = free_udp_port()
     vehicle = SitlVehicle(mission, model="reduced", listen=f"udpin:127.0.0.1:{port}", speedup=speedup,
                           signing_key=key, faults=faults, **kw)
-    stop = threading.Event()
-    thread = threading.Thread(target=vehicle.run, kwargs={"stop_event": stop, "duration_s": 600.0},
-                              name="sitl-faults", daemon=True)
-    client = None
-    thread.start()
-    try:
+    with vehicle_running(vehicle, 600.0, "sitl-faults"):
         client = Client(port, vehicle, key)
-        yield vehicle, client
-    finally:
-        stop.set()
-        thread.join(timeout=5.0)
-        vehicle.close()
-        if client is not None:
+        try:
+            yield vehicle, client
+        finally:
             client.close()
-        assert not thread.is_alive(), "the vehicle thread did not stop"
 
 
 def stamps(recs) -> list[int]:

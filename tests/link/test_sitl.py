@@ -9,12 +9,11 @@ from __future__ import annotations
 
 import contextlib
 import math
-import threading
 import time
 
 import numpy as np
 import pytest
-from linkkit import CALM, Client
+from linkkit import CALM, Client, vehicle_running
 
 from uavguide.link import protocol as P
 from uavguide.link.connection import free_udp_port
@@ -35,21 +34,12 @@ def vehicle_and_client(mission, key: bytes | None = None, client_key: bytes | No
     kw.setdefault("model", "reduced")
     kw.setdefault("speedup", 10.0)
     vehicle = SitlVehicle(mission, listen=f"udpin:127.0.0.1:{port}", signing_key=key, **kw)
-    stop = threading.Event()
-    thread = threading.Thread(target=vehicle.run, kwargs={"stop_event": stop, "duration_s": 3600.0},
-                              name="sitl", daemon=True)
-    client = None
-    thread.start()
-    try:
+    with vehicle_running(vehicle, 3600.0, "sitl"):
         client = Client(port, key if client_key == "same" else client_key)
-        yield vehicle, client, port
-    finally:
-        stop.set()
-        thread.join(timeout=5.0)
-        vehicle.close()
-        if client is not None:
+        try:
+            yield vehicle, client, port
+        finally:
             client.close()
-        assert not thread.is_alive(), "the vehicle thread did not stop"
 
 
 def roll_deg(msgs) -> list[float]:
