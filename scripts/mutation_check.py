@@ -374,7 +374,7 @@ MUTATIONS: tuple[Mutation, ...] = (
        T + "core/test_bang_bang.py",
        "bang-bang: the switching curve of the time-optimal law is sqrt(alpha |e|), not sqrt(2 alpha |e|)"),
     _m("laws-default-k_n-at-one-radius", "mission", "uavguide/laws/gvf.py",
-       "d0 = APPROACH_TURN_RADII * af.airspeed_m_s ** 2", "d0 = 1.0 * af.airspeed_m_s ** 2",
+       "d0 = APPROACH_TURN_RADII * turn_radius_m(", "d0 = 1.0 * turn_radius_m(",
        T + "core/test_laws.py::test_gvf_k_n_left_out_points_the_field_45_degrees_in_at_four_turn_radii",
        "default k_n: the field meets the path at 45 degrees one turn radius away, not four"),
     _m("laws-outer-tail-drops-trim-alpha", "guidance", CMDS,
